@@ -1,0 +1,518 @@
+//! The whole method in one call: views -> 3D points -> rigid pose ->
+//! per-part transforms -> mesh.
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use nalgebra::{Point2, Point3, Vector3};
+
+use crate::border::{Affine, deform};
+use crate::camera::{Rig, View};
+use crate::model::{Model, Side};
+use crate::parts::{PartFit, PartOptions, fit_part};
+use crate::rigid::{RigidError, RigidFit, RigidOptions, fit_rigid};
+use crate::spline::ResidualSpline;
+use crate::symmetry::{Plane, SymmetryData, fit_symmetry_plane};
+use crate::triangulate::{Ray, TriangulateError, triangulate};
+
+/// The user's marks on the two photos, and the cameras that took them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Views {
+    /// The cameras.
+    pub rig: Rig,
+    /// Feature name -> pixel in the frontal photo.
+    pub front: BTreeMap<String, Point2<f64>>,
+    /// Feature name -> pixel in the profile photo.
+    pub profile: BTreeMap<String, Point2<f64>>,
+}
+
+impl Views {
+    /// The marks of one view.
+    pub fn points(&self, view: View) -> &BTreeMap<String, Point2<f64>> {
+        match view {
+            View::Front => &self.front,
+            View::Profile => &self.profile,
+        }
+    }
+}
+
+/// How far the adaptation goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Stage {
+    /// Triangulation and the rigid fit only.
+    Rigid,
+    /// Rigid, then the parts and the border (and the spline if asked).
+    #[default]
+    Full,
+}
+
+/// How a point seen in one photo only gets its depth.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum OneViewRule {
+    /// Mirror the counterpart across the face's symmetry plane (fitted to the
+    /// data) and take the closest point on the point's own ray; a midline
+    /// point goes where its ray meets the plane. The default: about 1.1 mm
+    /// from the truth on synthetic people.
+    #[default]
+    Symmetric,
+    /// As `Symmetric`, but across the rigidly placed model's own plane.
+    ModelPlane,
+    /// The closest point on the ray to the rigidly placed model's node.
+    ModelDepth,
+}
+
+/// Settings of [`adapt_with`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct AdaptOptions {
+    /// How far to go.
+    pub stage: Stage,
+    /// The rigid solve (loss, LM settings).
+    pub rigid: RigidOptions,
+    /// The per-part fit.
+    pub parts: PartOptions,
+    /// Depth of one-view points.
+    pub one_view: OneViewRule,
+    /// Remove the remaining feature residuals with a smooth spline.
+    pub spline: bool,
+}
+
+impl Default for AdaptOptions {
+    fn default() -> Self {
+        AdaptOptions {
+            stage: Stage::Full,
+            rigid: RigidOptions::default(),
+            parts: PartOptions::default(),
+            one_view: OneViewRule::Symmetric,
+            spline: false,
+        }
+    }
+}
+
+/// Which rule placed a feature point in 3D.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Placement {
+    /// Triangulated from both views; reprojection error in px (front, profile).
+    BothViews {
+        /// Reprojection error in each view, pixels.
+        residual_px: [f64; 2],
+    },
+    /// Seen in one view; the mirror image of its counterpart, moved onto its ray.
+    Mirrored {
+        /// The counterpart's name.
+        counterpart: String,
+    },
+    /// A midline point seen in one view, where its ray meets the symmetry plane.
+    Midplane,
+    /// Seen in one view, at the depth of the rigidly placed model.
+    ModelDepth,
+}
+
+/// A feature point in 3D.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlacedPoint {
+    /// Index into [`Model::features`].
+    pub feature: usize,
+    /// Position in the rig frame.
+    pub point_in_rig: Point3<f64>,
+    /// The rule that placed it.
+    pub placement: Placement,
+}
+
+/// The outcome for one face part.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PartOutcome {
+    /// The part was fitted.
+    Fitted(PartFit),
+    /// The part stayed rigid; why.
+    Rigid(String),
+}
+
+/// Distance of a final feature node from its target and its reprojection.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FeatureResidual {
+    /// Index into [`Model::features`].
+    pub feature: usize,
+    /// 3D distance after the rigid stage, rig units.
+    pub rigid: f64,
+    /// 3D distance after the full adaptation, rig units.
+    pub full: f64,
+    /// Reprojection error of the final node in the views that saw it, px.
+    pub px: [Option<f64>; 2],
+}
+
+/// Seconds spent in each stage.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Timings {
+    /// Triangulation and one-view placement.
+    pub points_s: f64,
+    /// Rigid fits.
+    pub rigid_s: f64,
+    /// Part fits.
+    pub parts_s: f64,
+    /// Moving the vertices (parts, border, spline, pose).
+    pub mesh_s: f64,
+}
+
+/// Everything an adaptation produced.
+#[derive(Clone, Debug)]
+pub struct Adaptation {
+    /// The 3D feature points.
+    pub points: Vec<PlacedPoint>,
+    /// The face's symmetry plane in the rig frame, where one was needed.
+    pub symmetry_plane: Option<Plane>,
+    /// The rigid fit over all points.
+    pub rigid: RigidFit,
+    /// One outcome per model part.
+    pub parts: Vec<PartOutcome>,
+    /// The rigidly placed mesh, rig frame.
+    pub rigid_vertices: Vec<Point3<f64>>,
+    /// The final mesh (equal to `rigid_vertices` for [`Stage::Rigid`]), rig frame.
+    pub vertices: Vec<Point3<f64>>,
+    /// Per-feature residuals.
+    pub residuals: Vec<FeatureResidual>,
+    /// Things the user should know (parts left rigid, clamps).
+    pub warnings: Vec<String>,
+    /// Time per stage.
+    pub timings: Timings,
+}
+
+impl Adaptation {
+    /// A rig-frame point in the model's own orientation and origin, at the
+    /// measured size (rig units): `R^T (p - T)`.
+    pub fn to_model_frame(&self, point_in_rig: &Point3<f64>) -> Point3<f64> {
+        let pose = &self.rigid.pose;
+        Point3::from(pose.rotation().transpose() * (point_in_rig.coords - pose.translation))
+    }
+}
+
+/// Why an adaptation failed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum AdaptError {
+    /// A view names a feature the model does not have.
+    #[error("{view:?} view: unknown feature '{name}'")]
+    UnknownFeature {
+        /// The view.
+        view: View,
+        /// The name.
+        name: String,
+    },
+    /// A point could not be triangulated.
+    #[error("feature '{name}': {source}")]
+    Triangulate {
+        /// The feature.
+        name: String,
+        /// Why.
+        source: TriangulateError,
+    },
+    /// A pixel coordinate is NaN or infinite.
+    #[error("{view:?} view: feature '{name}' has a non-finite coordinate")]
+    NonFinite {
+        /// The view.
+        view: View,
+        /// The feature.
+        name: String,
+    },
+    /// Too few features are seen in both views to place the head.
+    #[error(
+        "only {0} features are marked in both views; placing the head needs at least three that are not on one line"
+    )]
+    TooFewPoints(usize),
+    /// The rigid fit failed.
+    #[error("rigid fit: {0}")]
+    Rigid(#[from] RigidError),
+}
+
+/// [`adapt_with`] with the default options.
+pub fn adapt(model: &Model, views: &Views) -> Result<Adaptation, AdaptError> {
+    adapt_with(model, views, &AdaptOptions::default())
+}
+
+/// Adapts `model` to the marks in `views`.
+pub fn adapt_with(
+    model: &Model,
+    views: &Views,
+    options: &AdaptOptions,
+) -> Result<Adaptation, AdaptError> {
+    let t0 = Instant::now();
+    let mut warnings = model.warnings.clone();
+    let nf = model.features.len();
+    let mut seen: Vec<[Option<Point2<f64>>; 2]> = vec![[None, None]; nf];
+    for (k, view) in [View::Front, View::Profile].into_iter().enumerate() {
+        for (name, px) in views.points(view) {
+            let i = model
+                .feature_index(name)
+                .ok_or_else(|| AdaptError::UnknownFeature {
+                    view,
+                    name: name.clone(),
+                })?;
+            if !(px.x.is_finite() && px.y.is_finite()) {
+                return Err(AdaptError::NonFinite {
+                    view,
+                    name: name.clone(),
+                });
+            }
+            seen[i][k] = Some(*px);
+        }
+    }
+
+    // 1. Triangulate what both views see.
+    let mut placed: Vec<Option<PlacedPoint>> = vec![None; nf];
+    for i in 0..nf {
+        if let [Some(f), Some(p)] = seen[i] {
+            let t = triangulate(&views.rig, f, p).map_err(|source| AdaptError::Triangulate {
+                name: model.features[i].name.clone(),
+                source,
+            })?;
+            placed[i] = Some(PlacedPoint {
+                feature: i,
+                point_in_rig: t.point_in_rig,
+                placement: Placement::BothViews {
+                    residual_px: t.residual_px,
+                },
+            });
+        }
+    }
+    let both: Vec<usize> = (0..nf).filter(|&i| placed[i].is_some()).collect();
+    if both.len() < 3 {
+        return Err(AdaptError::TooFewPoints(both.len()));
+    }
+    let t1 = Instant::now();
+    let fit_on = |ids: &[usize], placed: &[Option<PlacedPoint>]| {
+        let nodes: Vec<_> = ids.iter().map(|&i| model.node(i)).collect();
+        let targets: Vec<_> = ids
+            .iter()
+            .filter_map(|&i| placed[i].as_ref().map(|p| p.point_in_rig))
+            .collect();
+        fit_rigid(&nodes, &targets, &[], &options.rigid).map_err(|e| match e {
+            RigidError::Degenerate | RigidError::TooFewPoints(_) => {
+                AdaptError::TooFewPoints(ids.len())
+            }
+            e => AdaptError::Rigid(e),
+        })
+    };
+    let prelim = fit_on(&both, &placed)?;
+    let mut rigid_s = t1.elapsed().as_secs_f64();
+
+    // 2. Points seen in one view only.
+    let one_view: Vec<usize> = (0..nf)
+        .filter(|&i| placed[i].is_none() && (seen[i][0].is_some() || seen[i][1].is_some()))
+        .collect();
+    let mut symmetry_plane = None;
+    if !one_view.is_empty() {
+        let pose = prelim.pose;
+        let ray_of = |i: usize| {
+            let (view, px) = if let Some(px) = seen[i][0] {
+                (View::Front, px)
+            } else {
+                (View::Profile, seen[i][1].unwrap_or(Point2::origin()))
+            };
+            Ray::through(views.rig.camera(view), px)
+        };
+        let plane = model
+            .symmetry_plane
+            .map(|p| p.transformed(&pose.rotation(), pose.scale, &pose.translation));
+        let plane = match (plane, options.one_view) {
+            (Some(initial), OneViewRule::Symmetric) => {
+                let mut data = SymmetryData::default();
+                for i in 0..nf {
+                    let Some(p) = &placed[i] else { continue };
+                    match (model.features[i].side, model.mirror[i]) {
+                        (Side::Mid, _) => data.midline.push(p.point_in_rig),
+                        (Side::Right, Some(j)) if placed[j].is_some() => data.pairs.push((
+                            p.point_in_rig,
+                            placed[j]
+                                .as_ref()
+                                .map_or(p.point_in_rig, |q| q.point_in_rig),
+                        )),
+                        (_, Some(j)) if placed[j].is_none() && one_view.contains(&j) => {
+                            data.point_and_ray.push((p.point_in_rig, ray_of(j)))
+                        }
+                        _ => {}
+                    }
+                }
+                Some(fit_symmetry_plane(initial, &data))
+            }
+            (plane, _) => plane,
+        };
+        symmetry_plane = plane.filter(|_| options.one_view != OneViewRule::ModelDepth);
+        for &i in &one_view {
+            let ray = ray_of(i);
+            let model_depth = || ray.closest_point(&pose.apply(&model.node(i)));
+            let (point_in_rig, placement) =
+                match (symmetry_plane, model.features[i].side, model.mirror[i]) {
+                    (Some(plane), Side::Mid, _) => match plane.intersect(&ray) {
+                        Some(p) => (p, Placement::Midplane),
+                        None => (model_depth(), Placement::ModelDepth),
+                    },
+                    (Some(plane), _, Some(j))
+                        if matches!(
+                            placed[j].as_ref().map(|p| &p.placement),
+                            Some(Placement::BothViews { .. })
+                        ) =>
+                    {
+                        let counterpart = placed[j]
+                            .as_ref()
+                            .map_or(Point3::origin(), |p| p.point_in_rig);
+                        (
+                            ray.closest_point(&plane.reflect(&counterpart)),
+                            Placement::Mirrored {
+                                counterpart: model.features[j].name.clone(),
+                            },
+                        )
+                    }
+                    _ => (model_depth(), Placement::ModelDepth),
+                };
+            placed[i] = Some(PlacedPoint {
+                feature: i,
+                point_in_rig,
+                placement,
+            });
+        }
+    }
+    let points: Vec<PlacedPoint> = placed.iter().flatten().cloned().collect();
+    let ids: Vec<usize> = points.iter().map(|p| p.feature).collect();
+    let points_s = t0.elapsed().as_secs_f64() - rigid_s;
+
+    // 3. Rigid fit over all points.
+    let t2 = Instant::now();
+    let rigid = if one_view.is_empty() {
+        prelim
+    } else {
+        fit_on(&ids, &placed)?
+    };
+    rigid_s += t2.elapsed().as_secs_f64();
+    let pose = rigid.pose;
+    let pose_map = Affine {
+        linear: pose.rotation() * pose.scale,
+        offset: pose.translation,
+    };
+
+    // 4. Parts, in the model frame.
+    let t3 = Instant::now();
+    let targets_in_model: Vec<Option<Point3<f64>>> = placed
+        .iter()
+        .map(|p| p.as_ref().map(|p| pose.inverse_apply(&p.point_in_rig)))
+        .collect();
+    let mut outcomes = Vec::with_capacity(model.parts.len());
+    let mut maps = vec![Affine::IDENTITY; model.parts.len()];
+    if options.stage == Stage::Full {
+        for (k, part) in model.parts.iter().enumerate() {
+            let with_target: Vec<usize> = part
+                .features
+                .iter()
+                .copied()
+                .filter(|&i| targets_in_model[i].is_some())
+                .collect();
+            if with_target.len() < 3 {
+                let msg = format!(
+                    "part '{}' stays rigid: {} of its {} feature points are marked (it needs three)",
+                    part.name,
+                    with_target.len(),
+                    part.features.len()
+                );
+                warnings.push(msg.clone());
+                outcomes.push(PartOutcome::Rigid(msg));
+                continue;
+            }
+            let nodes: Vec<_> = with_target.iter().map(|&i| model.node(i)).collect();
+            let targets: Vec<_> = with_target
+                .iter()
+                .filter_map(|&i| targets_in_model[i])
+                .collect();
+            let fit = fit_part(&nodes, &targets, &options.parts);
+            for c in &fit.clamped {
+                warnings.push(format!("part '{}': {c}", part.name));
+            }
+            maps[k] = fit.map;
+            outcomes.push(PartOutcome::Fitted(fit));
+        }
+    }
+    let parts_s = t3.elapsed().as_secs_f64();
+
+    // 5. Vertices.
+    let t4 = Instant::now();
+    let positions = &model.mesh.positions;
+    let rigid_vertices: Vec<Point3<f64>> = positions.iter().map(|p| pose_map.apply(p)).collect();
+    let vertices = if options.stage == Stage::Rigid {
+        rigid_vertices.clone()
+    } else if options.spline {
+        let mut moved = vec![Point3::origin(); positions.len()];
+        deform(
+            positions,
+            &model.owner,
+            &model.border,
+            &maps,
+            &Affine::IDENTITY,
+            &mut moved,
+        );
+        let fixed: Vec<usize> = (0..nf).filter(|&i| targets_in_model[i].is_some()).collect();
+        let centres: Vec<_> = fixed
+            .iter()
+            .map(|&i| moved[model.features[i].vertex as usize])
+            .collect();
+        let residuals: Vec<Vector3<f64>> = fixed
+            .iter()
+            .zip(&centres)
+            .filter_map(|(&i, c)| targets_in_model[i].map(|t| t - c))
+            .collect();
+        match ResidualSpline::fit(&centres, &residuals) {
+            Some(spline) => moved
+                .iter()
+                .map(|p| pose_map.apply(&(p + spline.at(p))))
+                .collect(),
+            None => {
+                warnings.push("the residual spline could not be fitted; skipped".into());
+                moved.iter().map(|p| pose_map.apply(p)).collect()
+            }
+        }
+    } else {
+        let mut out = vec![Point3::origin(); positions.len()];
+        deform(
+            positions,
+            &model.owner,
+            &model.border,
+            &maps,
+            &pose_map,
+            &mut out,
+        );
+        out
+    };
+    let mesh_s = t4.elapsed().as_secs_f64();
+
+    let residuals = points
+        .iter()
+        .map(|p| {
+            let v = model.features[p.feature].vertex as usize;
+            let px = |k: usize, view: View| {
+                seen[p.feature][k].and_then(|m| {
+                    views
+                        .rig
+                        .camera(view)
+                        .project(&vertices[v])
+                        .map(|q| (q - m).norm())
+                })
+            };
+            FeatureResidual {
+                feature: p.feature,
+                rigid: (rigid_vertices[v] - p.point_in_rig).norm(),
+                full: (vertices[v] - p.point_in_rig).norm(),
+                px: [px(0, View::Front), px(1, View::Profile)],
+            }
+        })
+        .collect();
+    Ok(Adaptation {
+        points,
+        symmetry_plane,
+        rigid,
+        parts: outcomes,
+        rigid_vertices,
+        vertices,
+        residuals,
+        warnings,
+        timings: Timings {
+            points_s,
+            rigid_s,
+            parts_s,
+            mesh_s,
+        },
+    })
+}

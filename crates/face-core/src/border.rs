@@ -1,0 +1,378 @@
+//! Border nodes: vertices that belong to no part follow their neighbours.
+//!
+//! The paper leaves one row of border nodes between parts and places each by
+//! linear interpolation of its neighbouring part nodes. The natural
+//! generalisation to a border of any width is harmonic interpolation of the
+//! displacements: every border node's displacement is the mean of its mesh
+//! neighbours' (uniform graph Laplacian, `L d = 0` on the border, the part
+//! nodes' displacements fixed). For a one-row border whose neighbours all
+//! belong to parts this *is* the paper's rule.
+//!
+//! Each part moves its nodes by an affine map `x -> M x + b`, so the
+//! displacement it imposes, `(M - I) x + b`, is linear in the twelve numbers
+//! of `(M - I, b)`. The harmonic solution is therefore a fixed linear
+//! combination: for each border node `v` and part `k` we precompute, once per
+//! model, the harmonic extensions `w_k(v)` of the part's indicator and
+//! `g_k(v)` of `x` times that indicator. Then
+//! `d(v) = sum_k (M_k - I) g_k(v) + b_k w_k(v)`: 12 multiply-adds per part
+//! and vertex, no solve and no allocation per adaptation.
+use nalgebra::{Matrix3, Point3, Vector3};
+use rayon::prelude::*;
+
+use crate::model::Mesh;
+
+/// Precomputed harmonic weights of the border nodes.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct BorderWeights {
+    parts: usize,
+    /// For each vertex, its row in `weights`, or `u32::MAX` for a part node
+    /// (or a border node that stays rigid, with `NO_ROW_RIGID`).
+    row_of: Vec<u32>,
+    /// `4 * parts` numbers per border row: `g_k.x, g_k.y, g_k.z, w_k`.
+    weights: Vec<f32>,
+}
+
+const NO_ROW: u32 = u32::MAX;
+
+/// An affine map `x -> linear * x + offset` in the model frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Affine {
+    /// The linear part `M` (rotation times stretch for a face part).
+    pub linear: Matrix3<f64>,
+    /// The offset `b`.
+    pub offset: Vector3<f64>,
+}
+
+impl Affine {
+    /// The identity map.
+    pub const IDENTITY: Affine = Affine {
+        linear: Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0),
+        offset: Vector3::new(0.0, 0.0, 0.0),
+    };
+
+    /// Applies the map.
+    pub fn apply(&self, p: &Point3<f64>) -> Point3<f64> {
+        Point3::from(self.linear * p.coords + self.offset)
+    }
+}
+
+/// Undirected vertex adjacency in compressed rows.
+pub(crate) fn adjacency(vertex_count: usize, triangles: &[[u32; 3]]) -> (Vec<u32>, Vec<u32>) {
+    let mut edges: Vec<(u32, u32)> = Vec::with_capacity(triangles.len() * 6);
+    for t in triangles {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            if a != b {
+                edges.push((a, b));
+                edges.push((b, a));
+            }
+        }
+    }
+    edges.sort_unstable();
+    edges.dedup();
+    let mut start = vec![0u32; vertex_count + 1];
+    for &(a, _) in &edges {
+        start[a as usize + 1] += 1;
+    }
+    for i in 0..vertex_count {
+        start[i + 1] += start[i];
+    }
+    (start, edges.into_iter().map(|(_, b)| b).collect())
+}
+
+impl BorderWeights {
+    /// Solves the harmonic systems once. Border vertices in a connected
+    /// piece that touches no part (a loose eyeball, say) cannot be
+    /// interpolated: they stay rigid, and a warning says how many.
+    pub(crate) fn new(
+        mesh: &Mesh,
+        owner: &[Option<u32>],
+        parts: usize,
+    ) -> Result<(BorderWeights, Vec<String>), String> {
+        let n = mesh.positions.len();
+        let (start, nbr) = adjacency(n, &mesh.triangles);
+        let neighbours = |v: usize| &nbr[start[v] as usize..start[v + 1] as usize];
+        // Border vertices reachable from a part through border vertices.
+        let mut anchored = vec![false; n];
+        let mut stack: Vec<usize> = (0..n)
+            .filter(|&v| {
+                owner[v].is_none() && neighbours(v).iter().any(|&u| owner[u as usize].is_some())
+            })
+            .collect();
+        for &v in &stack {
+            anchored[v] = true;
+        }
+        while let Some(v) = stack.pop() {
+            for &u in neighbours(v) {
+                let u = u as usize;
+                if owner[u].is_none() && !anchored[u] {
+                    anchored[u] = true;
+                    stack.push(u);
+                }
+            }
+        }
+        let mut row_of = vec![NO_ROW; n];
+        let mut rows = 0u32;
+        for v in 0..n {
+            if anchored[v] {
+                row_of[v] = rows;
+                rows += 1;
+            }
+        }
+        let loose = (0..n)
+            .filter(|&v| owner[v].is_none() && !anchored[v])
+            .count();
+        let mut warnings = Vec::new();
+        if loose > 0 {
+            warnings.push(format!(
+                "{loose} border vertices touch no part (through the mesh) and stay rigid"
+            ));
+        }
+        let cols = 4 * parts;
+        let rows_us = rows as usize;
+        if rows_us == 0 || parts == 0 {
+            return Ok((
+                BorderWeights {
+                    parts,
+                    row_of,
+                    weights: vec![0.0; rows_us * cols],
+                },
+                warnings,
+            ));
+        }
+        let mut triplets = Vec::new();
+        let mut rhs = faer::Mat::<f64>::zeros(rows_us, cols);
+        for v in 0..n {
+            let r = row_of[v];
+            if r == NO_ROW {
+                continue;
+            }
+            triplets.push(faer::sparse::Triplet::new(
+                r as usize,
+                r as usize,
+                neighbours(v).len() as f64,
+            ));
+            for &u in neighbours(v) {
+                let u = u as usize;
+                match owner[u] {
+                    Some(k) => {
+                        let p = mesh.positions[u];
+                        let c = 4 * k as usize;
+                        for (a, value) in [p.x, p.y, p.z, 1.0].into_iter().enumerate() {
+                            rhs[(r as usize, c + a)] += value;
+                        }
+                    }
+                    None if row_of[u] < r => triplets.push(faer::sparse::Triplet::new(
+                        r as usize,
+                        row_of[u] as usize,
+                        -1.0,
+                    )),
+                    None => {}
+                }
+            }
+        }
+        let lap = faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(
+            rows_us, rows_us, &triplets,
+        )
+        .map_err(|e| format!("cannot build the Laplacian: {e:?}"))?;
+        let llt = lap
+            .sp_cholesky(faer::Side::Lower)
+            .map_err(|e| format!("the Laplacian is singular: {e:?}"))?;
+        use faer::linalg::solvers::Solve;
+        llt.solve_in_place(rhs.as_mut());
+        let mut weights = vec![0f32; rows_us * cols];
+        for r in 0..rows_us {
+            for c in 0..cols {
+                weights[r * cols + c] = rhs[(r, c)] as f32;
+            }
+        }
+        Ok((
+            BorderWeights {
+                parts,
+                row_of,
+                weights,
+            },
+            warnings,
+        ))
+    }
+
+    /// The displacement of border vertex `v` under the parts' maps, or `None`
+    /// for a vertex without a row.
+    #[inline]
+    fn displacement(
+        &self,
+        v: usize,
+        deltas: &[(Matrix3<f64>, Vector3<f64>)],
+    ) -> Option<Vector3<f64>> {
+        let r = self.row_of[v];
+        if r == NO_ROW {
+            return None;
+        }
+        let cols = 4 * self.parts;
+        let row = &self.weights[r as usize * cols..(r as usize + 1) * cols];
+        let mut d = Vector3::zeros();
+        for (w, (a, b)) in row.chunks_exact(4).zip(deltas) {
+            let g = Vector3::new(w[0] as f64, w[1] as f64, w[2] as f64);
+            d += a * g + b * w[3] as f64;
+        }
+        Some(d)
+    }
+}
+
+/// Moves every vertex: part nodes by their part's map, border nodes by the
+/// harmonic interpolation of the parts' displacements, then all through
+/// `then` (the rigid pose, say). Writes `out[v]`; runs in parallel on large
+/// meshes.
+pub(crate) fn deform(
+    positions: &[Point3<f64>],
+    owner: &[Option<u32>],
+    border: &BorderWeights,
+    maps: &[Affine],
+    then: &Affine,
+    out: &mut [Point3<f64>],
+) {
+    let deltas: Vec<(Matrix3<f64>, Vector3<f64>)> = maps
+        .iter()
+        .map(|m| (m.linear - Matrix3::identity(), m.offset))
+        .collect();
+    let chunk = 8192;
+    let work = |(c, out): (usize, &mut [Point3<f64>])| {
+        for (i, o) in out.iter_mut().enumerate() {
+            let v = c * chunk + i;
+            let x = positions[v];
+            let moved = match owner[v] {
+                Some(k) => maps[k as usize].apply(&x),
+                None => {
+                    x + border
+                        .displacement(v, &deltas)
+                        .unwrap_or_else(Vector3::zeros)
+                }
+            };
+            *o = then.apply(&moved);
+        }
+    };
+    if positions.len() > 4 * chunk {
+        out.par_chunks_mut(chunk).enumerate().for_each(work);
+    } else {
+        out.chunks_mut(chunk).enumerate().for_each(work);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::tests::grid;
+
+    #[test]
+    fn one_row_border_is_the_mean_of_its_neighbours() {
+        // Two parts on a 7 x 3 grid: columns 0-2 and 4-6; column 3 is the border.
+        let mesh = grid(7, 3);
+        let owner: Vec<Option<u32>> = (0..21)
+            .map(|v| match v % 7 {
+                0..=2 => Some(0),
+                3 => None,
+                _ => Some(1),
+            })
+            .collect();
+        let (border, warnings) = BorderWeights::new(&mesh, &owner, 2).unwrap();
+        assert!(warnings.is_empty());
+        let maps = [
+            Affine {
+                linear: Matrix3::identity() * 1.1,
+                offset: Vector3::new(0.0, 1.0, 0.0),
+            },
+            Affine {
+                linear: Matrix3::identity(),
+                offset: Vector3::new(0.0, 0.0, 2.0),
+            },
+        ];
+        let mut out = vec![Point3::origin(); 21];
+        deform(
+            &mesh.positions,
+            &owner,
+            &border,
+            &maps,
+            &Affine::IDENTITY,
+            &mut out,
+        );
+        // Middle row border vertex 10 = (3, 1): neighbours are (2,1), (4,1), (3,0), (3,2), (2,0), (4,2) in this triangulation.
+        let (start, nbr) = adjacency(21, &mesh.triangles);
+        for v in [3usize, 10, 17] {
+            let ns = &nbr[start[v] as usize..start[v + 1] as usize];
+            let mean = ns
+                .iter()
+                .map(|&u| out[u as usize].coords - mesh.positions[u as usize].coords)
+                .sum::<Vector3<f64>>()
+                / ns.len() as f64;
+            let d = out[v] - mesh.positions[v];
+            assert!((d - mean).norm() < 1e-5, "{v}: {d} vs {mean}");
+        }
+    }
+
+    #[test]
+    fn one_common_translation_moves_the_border_with_it() {
+        // If every part moves alike, the border moves the same way: no seam.
+        let mesh = grid(9, 9);
+        let owner: Vec<Option<u32>> = (0..81)
+            .map(|v| {
+                if v % 9 < 2 {
+                    Some(0)
+                } else if v % 9 > 6 {
+                    Some(1)
+                } else {
+                    None
+                }
+            })
+            .collect();
+        let (border, _) = BorderWeights::new(&mesh, &owner, 2).unwrap();
+        let shift = Affine {
+            linear: Matrix3::identity(),
+            offset: Vector3::new(1.0, 2.0, 3.0),
+        };
+        let mut out = vec![Point3::origin(); 81];
+        deform(
+            &mesh.positions,
+            &owner,
+            &border,
+            &[shift, shift],
+            &Affine::IDENTITY,
+            &mut out,
+        );
+        for (p, o) in mesh.positions.iter().zip(&out) {
+            assert!((shift.apply(p) - o).norm() < 1e-5, "{p} -> {o}");
+        }
+        // (An affine map with a linear part is not reproduced exactly: the
+        // displacement's zero normal derivative at the mesh's open boundary
+        // bends it. For the face that boundary is far from the parts.)
+    }
+
+    #[test]
+    fn loose_pieces_stay_rigid() {
+        let mut mesh = grid(3, 3);
+        mesh.positions.push(Point3::new(10.0, 0.0, 0.0));
+        mesh.positions.push(Point3::new(11.0, 0.0, 0.0));
+        mesh.positions.push(Point3::new(10.0, 1.0, 0.0));
+        mesh.triangles.push([9, 10, 11]);
+        let owner: Vec<Option<u32>> = (0..12).map(|v| (v < 3).then_some(0)).collect();
+        let (border, warnings) = BorderWeights::new(&mesh, &owner, 1).unwrap();
+        assert_eq!(warnings.len(), 1);
+        let m = Affine {
+            linear: Matrix3::identity(),
+            offset: Vector3::new(0.0, 0.0, 1.0),
+        };
+        let mut out = vec![Point3::origin(); 12];
+        deform(
+            &mesh.positions,
+            &owner,
+            &border,
+            &[m],
+            &Affine::IDENTITY,
+            &mut out,
+        );
+        assert_eq!(out[10], mesh.positions[10]);
+        assert!(
+            (out[5].z - 1.0).abs() < 1e-6,
+            "the grid's border follows the part: {}",
+            out[5]
+        );
+    }
+}

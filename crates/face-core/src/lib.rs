@@ -1,0 +1,55 @@
+//! # face-core
+//!
+//! Adapts a generic 3D head model to a person from a frontal and a profile
+//! photo, after Sarris & Strintzis, "Three dimensional facial model
+//! adaptation": feature points marked in both photos are triangulated with
+//! a two-camera perspective model (eq. 1), the model is rotated, translated
+//! and scaled onto them by Levenberg-Marquardt (eq. 2-4), and then each face
+//! part is centred, aligned, stretched and moved back (eq. 5-9) while the
+//! border nodes between parts follow by interpolation.
+//!
+//! ```
+//! use face_core::{adapt, camera::{ProfileSide, Rig}, model::{Feature, Mesh, Model, Side}, Views};
+//! use nalgebra::{Point2, Point3};
+//!
+//! // A toy "head": a tetrahedron whose four corners are feature nodes.
+//! let corners = [[0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [0.0, 5.0, 0.0], [0.0, 0.0, 3.0]];
+//! let mesh = Mesh {
+//!     positions: corners.iter().map(|c| Point3::new(c[0], c[1], c[2])).collect(),
+//!     triangles: vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
+//!     uvs: None,
+//! };
+//! let features = (0..4).map(|i| Feature { name: format!("f{i}"), vertex: i, side: Side::Mid }).collect();
+//! let model = Model::new(mesh, features, vec![]).unwrap();
+//!
+//! // The paper's rig, and the model seen 10% larger, moved in front of both cameras.
+//! let rig = Rig::orthogonal_pair(2000.0, 100.0, [1000.0, 1000.0], [1000.0, 1000.0], ProfileSide::Right);
+//! let place = |p: &Point3<f64>| Point3::new(100.0 + 1.1 * p.x, 1.1 * p.y, 100.0 + 1.1 * p.z);
+//! let mut views = Views { rig, front: Default::default(), profile: Default::default() };
+//! for (i, p) in model.mesh.positions.iter().enumerate() {
+//!     views.front.insert(format!("f{i}"), rig.front.project(&place(p)).unwrap());
+//!     views.profile.insert(format!("f{i}"), rig.profile.project(&place(p)).unwrap());
+//! }
+//! let result = adapt(&model, &views).unwrap();
+//! assert!((result.rigid.pose.scale - 1.1).abs() < 1e-9);
+//! assert!((result.vertices[1] - place(&model.mesh.positions[1])).norm() < 1e-6);
+//! ```
+#![warn(missing_docs)]
+
+pub mod adapt;
+pub mod border;
+pub mod camera;
+pub mod io;
+pub mod layout;
+pub mod model;
+pub mod parts;
+pub mod rigid;
+mod small_lm;
+pub mod spline;
+pub mod surface;
+pub mod symmetry;
+pub mod synthetic;
+pub mod triangulate;
+
+pub use adapt::{AdaptError, AdaptOptions, Adaptation, Stage, Views, adapt, adapt_with};
+pub use model::Model;

@@ -1,0 +1,446 @@
+//! The generic model: a mesh plus named feature nodes, face parts and the
+//! border nodes between them, validated on construction.
+use std::collections::{BTreeMap, BTreeSet};
+
+use nalgebra::Point3;
+
+use crate::border::BorderWeights;
+use crate::symmetry::{Plane, model_plane};
+
+/// A triangle mesh in the model's own frame and units.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Mesh {
+    /// Vertex positions.
+    pub positions: Vec<Point3<f64>>,
+    /// Triangles as indices into `positions`, counter-clockwise seen from outside.
+    pub triangles: Vec<[u32; 3]>,
+    /// Texture coordinates, indexed per triangle corner (seams keep their own UVs).
+    pub uvs: Option<MeshUvs>,
+}
+
+/// Texture coordinates of a [`Mesh`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MeshUvs {
+    /// The UV pairs (u right, v up, as in OBJ).
+    pub texcoords: Vec<[f32; 2]>,
+    /// For each mesh triangle, the index of each corner's UV.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// Where a feature lies on the face; `Right` and `Left` are the subject's own.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Side {
+    /// On the midsagittal plane.
+    Mid,
+    /// The subject's right.
+    Right,
+    /// The subject's left.
+    Left,
+}
+
+/// A named feature node of the model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Feature {
+    /// Name from the feature vocabulary (e.g. `nose_tip`).
+    pub name: String,
+    /// The mesh vertex that carries it.
+    pub vertex: u32,
+    /// Where it lies on the face.
+    pub side: Side,
+}
+
+/// A face part as defined by a user: its feature nodes and its vertices.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PartDef {
+    /// Name (e.g. `nose`).
+    pub name: String,
+    /// Names of the features whose nodes drive it (at least three).
+    pub features: Vec<String>,
+    /// Mesh vertices the part's transform moves.
+    pub vertices: Vec<u32>,
+}
+
+/// A validated face part.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Part {
+    /// Name.
+    pub name: String,
+    /// Indices into [`Model::features`].
+    pub features: Vec<usize>,
+    /// Mesh vertices it moves.
+    pub vertices: Vec<u32>,
+}
+
+/// What is wrong with a model definition.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    /// The mesh has no vertex or no triangle, or a non-finite position.
+    #[error("the mesh is empty or has a non-finite vertex position")]
+    BadMesh,
+    /// A triangle or definition refers to a vertex that does not exist.
+    #[error("{what}: vertex {index} is out of range (the mesh has {count} vertices)")]
+    IndexOutOfRange {
+        /// Which item holds the index.
+        what: String,
+        /// The index.
+        index: u32,
+        /// Number of vertices.
+        count: usize,
+    },
+    /// Two features or parts share a name.
+    #[error("the name '{0}' is defined twice")]
+    DuplicateName(String),
+    /// A part refers to a feature that is not defined.
+    #[error("part '{part}': unknown feature '{feature}'")]
+    UnknownFeature {
+        /// The part.
+        part: String,
+        /// The unknown name.
+        feature: String,
+    },
+    /// A part has fewer than three feature nodes.
+    #[error("part '{part}' has {count} feature nodes; a part needs at least three")]
+    TooFewFeatures {
+        /// The part.
+        part: String,
+        /// How many it has.
+        count: usize,
+    },
+    /// A feature drives two parts.
+    #[error("feature '{feature}' belongs to both part '{first}' and part '{second}'")]
+    FeatureInTwoParts {
+        /// The feature.
+        feature: String,
+        /// One part.
+        first: String,
+        /// The other.
+        second: String,
+    },
+    /// A vertex is listed in two parts.
+    #[error("parts '{first}' and '{second}' overlap (both hold vertex {vertex})")]
+    OverlappingParts {
+        /// One part.
+        first: String,
+        /// The other.
+        second: String,
+        /// A vertex they share.
+        vertex: u32,
+    },
+    /// A feature on one side has no counterpart named on the other.
+    #[error("feature '{0}' is on one side of the face but '{1}' is not defined on the other")]
+    MissingMirror(String, String),
+    /// The border interpolation system could not be solved.
+    #[error("border interpolation: {0}")]
+    Border(String),
+}
+
+/// A generic head model, validated, with everything that depends on the
+/// model alone precomputed (border interpolation weights, symmetry plane).
+#[derive(Clone, Debug)]
+pub struct Model {
+    /// The mesh.
+    pub mesh: Mesh,
+    /// Feature nodes.
+    pub features: Vec<Feature>,
+    /// Face parts.
+    pub parts: Vec<Part>,
+    /// For each feature, its counterpart on the other side of the face.
+    pub mirror: Vec<Option<usize>>,
+    /// For each vertex, the part that owns it, `None` for a border node.
+    pub owner: Vec<Option<u32>>,
+    /// The model's own plane of symmetry, from its feature nodes.
+    pub symmetry_plane: Option<Plane>,
+    pub(crate) border: BorderWeights,
+    /// Notes from construction (e.g. vertices that stay rigid).
+    pub warnings: Vec<String>,
+}
+
+/// The name of the counterpart of a sided feature: the `r` token of the
+/// underscore-separated name swapped for `l` (`eye_r_outer` <-> `eye_l_outer`).
+pub fn mirror_name(name: &str, side: Side) -> Option<String> {
+    let (from, to) = match side {
+        Side::Right => ("r", "l"),
+        Side::Left => ("l", "r"),
+        Side::Mid => return None,
+    };
+    let tokens: Vec<&str> = name.split('_').collect();
+    tokens.contains(&from).then(|| {
+        tokens
+            .iter()
+            .map(|t| if *t == from { to } else { t })
+            .collect::<Vec<_>>()
+            .join("_")
+    })
+}
+
+impl Model {
+    /// Validates a definition and precomputes what depends on it.
+    pub fn new(
+        mesh: Mesh,
+        features: Vec<Feature>,
+        parts: Vec<PartDef>,
+    ) -> Result<Model, ModelError> {
+        let n = mesh.positions.len();
+        if n == 0
+            || mesh.triangles.is_empty()
+            || !mesh
+                .positions
+                .iter()
+                .all(|p| p.coords.iter().all(|c| c.is_finite()))
+        {
+            return Err(ModelError::BadMesh);
+        }
+        let check = |what: &dyn Fn() -> String, index: u32| {
+            if (index as usize) < n {
+                Ok(())
+            } else {
+                Err(ModelError::IndexOutOfRange {
+                    what: what(),
+                    index,
+                    count: n,
+                })
+            }
+        };
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            for &v in tri {
+                check(&|| format!("triangle {t}"), v)?;
+            }
+        }
+        if let Some(uv) = &mesh.uvs {
+            if uv.triangles.len() != mesh.triangles.len()
+                || uv
+                    .triangles
+                    .iter()
+                    .flatten()
+                    .any(|&i| i as usize >= uv.texcoords.len())
+            {
+                return Err(ModelError::BadMesh);
+            }
+        }
+        let mut by_name = BTreeMap::new();
+        for (i, f) in features.iter().enumerate() {
+            check(&|| format!("feature '{}'", f.name), f.vertex)?;
+            if by_name.insert(f.name.clone(), i).is_some() {
+                return Err(ModelError::DuplicateName(f.name.clone()));
+            }
+        }
+        let mut mirror = vec![None; features.len()];
+        for (i, f) in features.iter().enumerate() {
+            if let Some(m) = mirror_name(&f.name, f.side) {
+                match by_name.get(&m) {
+                    Some(&j) => mirror[i] = Some(j),
+                    None => return Err(ModelError::MissingMirror(f.name.clone(), m)),
+                }
+            }
+        }
+        let mut owner: Vec<Option<u32>> = vec![None; n];
+        let mut feature_part: Vec<Option<usize>> = vec![None; features.len()];
+        let mut part_names = BTreeSet::new();
+        let mut validated = Vec::with_capacity(parts.len());
+        for (k, part) in parts.into_iter().enumerate() {
+            if !part_names.insert(part.name.clone()) {
+                return Err(ModelError::DuplicateName(part.name));
+            }
+            let mut ids = Vec::new();
+            for name in &part.features {
+                let &i = by_name
+                    .get(name)
+                    .ok_or_else(|| ModelError::UnknownFeature {
+                        part: part.name.clone(),
+                        feature: name.clone(),
+                    })?;
+                if let Some(other) = feature_part[i] {
+                    let first: &Part = &validated[other];
+                    return Err(ModelError::FeatureInTwoParts {
+                        feature: name.clone(),
+                        first: first.name.clone(),
+                        second: part.name.clone(),
+                    });
+                }
+                feature_part[i] = Some(k);
+                ids.push(i);
+            }
+            if ids.len() < 3 {
+                return Err(ModelError::TooFewFeatures {
+                    part: part.name,
+                    count: ids.len(),
+                });
+            }
+            for &v in &part.vertices {
+                check(&|| format!("part '{}'", part.name), v)?;
+                if let Some(o) = owner[v as usize] {
+                    let first = if o as usize == k {
+                        part.name.clone()
+                    } else {
+                        validated[o as usize].name.clone()
+                    };
+                    return Err(ModelError::OverlappingParts {
+                        first,
+                        second: part.name,
+                        vertex: v,
+                    });
+                }
+                owner[v as usize] = Some(k as u32);
+            }
+            validated.push(Part {
+                name: part.name,
+                features: ids,
+                vertices: part.vertices,
+            });
+        }
+        let (border, warnings) =
+            BorderWeights::new(&mesh, &owner, validated.len()).map_err(ModelError::Border)?;
+        let symmetry_plane = {
+            let pos = |i: usize| mesh.positions[features[i].vertex as usize];
+            let midline: Vec<_> = (0..features.len())
+                .filter(|&i| features[i].side == Side::Mid)
+                .map(pos)
+                .collect();
+            let pairs: Vec<_> = (0..features.len())
+                .filter(|&i| features[i].side == Side::Right)
+                .filter_map(|i| mirror[i].map(|j| (pos(i), pos(j))))
+                .collect();
+            model_plane(&midline, &pairs)
+        };
+        Ok(Model {
+            mesh,
+            features,
+            parts: validated,
+            mirror,
+            owner,
+            symmetry_plane,
+            border,
+            warnings,
+        })
+    }
+
+    /// Index of the feature called `name`.
+    pub fn feature_index(&self, name: &str) -> Option<usize> {
+        self.features.iter().position(|f| f.name == name)
+    }
+
+    /// Position of a feature node in the model frame.
+    pub fn node(&self, feature: usize) -> Point3<f64> {
+        self.mesh.positions[self.features[feature].vertex as usize]
+    }
+
+    /// Number of border (interpolated) vertices.
+    pub fn border_count(&self) -> usize {
+        self.owner.iter().filter(|o| o.is_none()).count()
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// A small grid mesh (`w` x `h` vertices) in the z = 0 plane.
+    pub(crate) fn grid(w: u32, h: u32) -> Mesh {
+        let positions = (0..h)
+            .flat_map(|y| (0..w).map(move |x| Point3::new(x as f64, y as f64, 0.0)))
+            .collect();
+        let mut triangles = Vec::new();
+        for y in 0..h - 1 {
+            for x in 0..w - 1 {
+                let i = y * w + x;
+                triangles.push([i, i + 1, i + w + 1]);
+                triangles.push([i, i + w + 1, i + w]);
+            }
+        }
+        Mesh {
+            positions,
+            triangles,
+            uvs: None,
+        }
+    }
+
+    fn feat(name: &str, vertex: u32) -> Feature {
+        Feature {
+            name: name.into(),
+            vertex,
+            side: Side::Mid,
+        }
+    }
+
+    #[test]
+    fn mirror_names() {
+        assert_eq!(
+            mirror_name("eye_r_outer", Side::Right).as_deref(),
+            Some("eye_l_outer")
+        );
+        assert_eq!(
+            mirror_name("mouth_l", Side::Left).as_deref(),
+            Some("mouth_r")
+        );
+        assert_eq!(mirror_name("nose_tip", Side::Mid), None);
+    }
+
+    #[test]
+    fn validation_errors_are_specific() {
+        let mesh = grid(5, 5);
+        let f = vec![feat("a", 0), feat("b", 1), feat("c", 5), feat("d", 24)];
+        let part = |name: &str, fs: &[&str], vs: Vec<u32>| PartDef {
+            name: name.into(),
+            features: fs.iter().map(|s| s.to_string()).collect(),
+            vertices: vs,
+        };
+        let ok = Model::new(
+            mesh.clone(),
+            f.clone(),
+            vec![part("p", &["a", "b", "c"], vec![0, 1, 5, 6])],
+        )
+        .unwrap();
+        assert_eq!(ok.border_count(), 21);
+        let err = |parts, features| Model::new(mesh.clone(), features, parts).unwrap_err();
+        assert!(matches!(
+            err(vec![part("p", &["a", "b", "x"], vec![])], f.clone()),
+            ModelError::UnknownFeature { .. }
+        ));
+        assert!(matches!(
+            err(vec![part("p", &["a", "b"], vec![0])], f.clone()),
+            ModelError::TooFewFeatures { count: 2, .. }
+        ));
+        assert!(matches!(
+            err(vec![part("p", &["a", "b", "c"], vec![99])], f.clone()),
+            ModelError::IndexOutOfRange { index: 99, .. }
+        ));
+        let overlap = vec![
+            part("p", &["a", "b", "c"], vec![0, 1]),
+            part("q", &["d", "a", "b"], vec![1, 2]),
+        ];
+        assert!(matches!(
+            err(overlap, f.clone()),
+            ModelError::FeatureInTwoParts { .. }
+        ));
+        let f5 = vec![
+            feat("a", 0),
+            feat("b", 1),
+            feat("c", 5),
+            feat("d", 24),
+            feat("e", 23),
+            feat("g", 22),
+        ];
+        let overlap = vec![
+            part("p", &["a", "b", "c"], vec![0, 1]),
+            part("q", &["d", "e", "g"], vec![1, 2]),
+        ];
+        assert!(matches!(
+            err(overlap, f5),
+            ModelError::OverlappingParts { vertex: 1, .. }
+        ));
+        assert!(matches!(
+            err(vec![], vec![feat("a", 0), feat("a", 1)]),
+            ModelError::DuplicateName(_)
+        ));
+        assert!(matches!(
+            err(vec![], vec![feat("a", 40)]),
+            ModelError::IndexOutOfRange { .. }
+        ));
+        let sided = vec![Feature {
+            name: "eye_r".into(),
+            vertex: 0,
+            side: Side::Right,
+        }];
+        assert!(matches!(err(vec![], sided), ModelError::MissingMirror(..)));
+    }
+}

@@ -1,0 +1,232 @@
+//! Synthetic people with a known 3D shape, photographed by a known camera:
+//! the ground truth that the tests and the accuracy table measure against.
+//!
+//! A person is the ICT-FaceKit neutral head plus `sum_k w_k mode_k` with
+//! `w_k ~ N(0, spread^2)`; the head is turned by a random rotation of up to
+//! `max_turn_deg`, placed in front of the paper's rig and its feature
+//! vertices projected, with Gaussian pixel noise. The frontal view sees every
+//! feature but `head_back`; the profile sees the midline and its own side.
+use std::collections::BTreeMap;
+
+use nalgebra::{Matrix3, Point2, Point3, Rotation3, Unit, Vector2, Vector3};
+
+use crate::adapt::Views;
+use crate::border::Affine;
+use crate::camera::{ProfileSide, Rig};
+use crate::io::ict::IctData;
+use crate::layout::{Layout, PartSpec, layout_parts};
+use crate::model::{Feature, Model, ModelError, Side};
+
+/// SplitMix64: a small, seedable, portable random stream.
+#[derive(Clone, Debug)]
+pub struct Rng(u64);
+
+impl Rng {
+    /// A stream from a seed.
+    pub fn new(seed: u64) -> Rng {
+        Rng(seed)
+    }
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in `[0, 1)`.
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    /// Uniform in `[lo, hi)`.
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.uniform()
+    }
+    /// Standard normal (Box-Muller).
+    pub fn normal(&mut self) -> f64 {
+        let u = 1.0 - self.uniform();
+        let v = self.uniform();
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+}
+
+/// What kind of scene to draw.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SceneParams {
+    /// Standard deviation of the identity weights (1 = the model's own spread).
+    pub spread: f64,
+    /// Largest head turn, degrees.
+    pub max_turn_deg: f64,
+    /// Focal length range, pixels.
+    pub focal_px: (f64, f64),
+    /// Baseline range, cm.
+    pub baseline_cm: (f64, f64),
+    /// Range of the pixel noise's standard deviation.
+    pub noise_px: (f64, f64),
+    /// Which side the profile shows.
+    pub side: ProfileSide,
+}
+
+impl Default for SceneParams {
+    /// The realistic cases of the accuracy tests.
+    fn default() -> Self {
+        SceneParams {
+            spread: 1.5,
+            max_turn_deg: 8.0,
+            focal_px: (1500.0, 3500.0),
+            baseline_cm: (60.0, 150.0),
+            noise_px: (0.0, 2.0),
+            side: ProfileSide::Right,
+        }
+    }
+}
+
+/// A synthetic person in front of a rig, and what the rig saw.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// The person's true vertices in the rig frame (cm).
+    pub truth_in_rig: Vec<Point3<f64>>,
+    /// The person's vertices in the model frame.
+    pub truth_in_model: Vec<Point3<f64>>,
+    /// The true head pose, model frame to rig frame.
+    pub rig_from_model: Affine,
+    /// The marks the views hold.
+    pub views: Views,
+    /// The pixel noise used.
+    pub noise_px: f64,
+}
+
+/// Whether the frontal camera sees a feature.
+pub fn front_sees(feature: &Feature) -> bool {
+    feature.name != "head_back"
+}
+
+/// Whether a profile camera on `side` sees a feature.
+pub fn profile_sees(feature: &Feature, side: ProfileSide) -> bool {
+    matches!(
+        (feature.side, side),
+        (Side::Mid, _) | (Side::Right, ProfileSide::Right) | (Side::Left, ProfileSide::Left)
+    )
+}
+
+/// The model frame (x to the subject's left, y up, z out of the face) to
+/// the rig frame (y down, the face looking at the frontal camera, i.e. -z).
+pub fn rig_from_model_axes() -> Matrix3<f64> {
+    Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0))
+}
+
+/// Draws a scene.
+pub fn random_scene(data: &IctData, rng: &mut Rng, params: &SceneParams) -> Scene {
+    let weights: Vec<f64> = (0..data.mode_count)
+        .map(|_| params.spread * rng.normal())
+        .collect();
+    let truth_in_model = data.person(&weights);
+    let focal = rng.range(params.focal_px.0, params.focal_px.1);
+    let b = rng.range(params.baseline_cm.0, params.baseline_cm.1);
+    let axis = Unit::new_normalize(Vector3::new(rng.normal(), rng.normal(), rng.normal()));
+    let turn = Rotation3::from_axis_angle(&axis, rng.range(0.0, params.max_turn_deg).to_radians());
+    let offset = Vector3::new(
+        rng.range(-2.0, 2.0),
+        rng.range(-2.0, 2.0),
+        rng.range(-2.0, 2.0),
+    );
+    let centre_x = match params.side {
+        ProfileSide::Right => b,
+        ProfileSide::Left => b,
+    };
+    let rig_from_model = Affine {
+        linear: turn.into_inner() * rig_from_model_axes(),
+        offset: Vector3::new(centre_x, 0.0, b) + offset,
+    };
+    let truth_in_rig: Vec<_> = truth_in_model
+        .iter()
+        .map(|p| rig_from_model.apply(p))
+        .collect();
+    let rig = Rig::orthogonal_pair(focal, b, [1000.0, 1500.0], [1000.0, 1500.0], params.side);
+    let noise_px = rng.range(params.noise_px.0, params.noise_px.1);
+    let mut noisy = |p: Point2<f64>| p + Vector2::new(rng.normal(), rng.normal()) * noise_px;
+    let mut front = BTreeMap::new();
+    let mut profile = BTreeMap::new();
+    for f in data.features.iter().map(|f| &f.feature) {
+        let p = truth_in_rig[f.vertex as usize];
+        if front_sees(f) {
+            if let Some(px) = rig.front.project(&p) {
+                front.insert(f.name.clone(), noisy(px));
+            }
+        }
+        if profile_sees(f, params.side) {
+            if let Some(px) = rig.profile.project(&p) {
+                profile.insert(f.name.clone(), noisy(px));
+            }
+        }
+    }
+    Scene {
+        truth_in_rig,
+        truth_in_model,
+        rig_from_model,
+        views: Views {
+            rig,
+            front,
+            profile,
+        },
+        noise_px,
+    }
+}
+
+/// The face parts of the ICT head, by feature name.
+pub fn ict_part_specs() -> Vec<PartSpec> {
+    let spec = |name: &str, features: &[&str]| PartSpec {
+        name: name.into(),
+        features: features.iter().map(|s| s.to_string()).collect(),
+    };
+    vec![
+        spec("brow_r", &["brow_r_outer", "brow_r_mid", "brow_r_inner"]),
+        spec("brow_l", &["brow_l_outer", "brow_l_mid", "brow_l_inner"]),
+        spec(
+            "eye_r",
+            &["eye_r_outer", "eye_r_upper", "eye_r_inner", "eye_r_lower"],
+        ),
+        spec(
+            "eye_l",
+            &["eye_l_outer", "eye_l_upper", "eye_l_inner", "eye_l_lower"],
+        ),
+        spec(
+            "nose",
+            &[
+                "nasion",
+                "nose_tip",
+                "subnasale",
+                "nose_r_alar",
+                "nose_l_alar",
+            ],
+        ),
+        spec("mouth", &["lip_upper", "lip_lower", "mouth_r", "mouth_l"]),
+        spec("jaw", &["chin", "jaw_r_mid", "jaw_l_mid"]),
+        spec(
+            "cheeks",
+            &["cheek_r", "cheek_l", "jaw_r_angle", "jaw_l_angle"],
+        ),
+        spec("cranium", &["glabella", "head_top", "head_back"]),
+    ]
+}
+
+/// The ICT neutral head as a model, with [`ict_part_specs`] laid out by `layout`.
+pub fn ict_model(data: &IctData, layout: Layout) -> Result<Model, ModelError> {
+    let features = data.model_features();
+    let parts = layout_parts(&data.neutral, &features, &ict_part_specs(), layout);
+    Model::new(data.neutral.clone(), features, parts)
+}
+
+/// The layout measured best on synthetic people.
+pub const DEFAULT_LAYOUT: Layout = Layout::Local { radius: 1.75 };
+
+/// Mean distance (rig units) from the given vertices of `adapted` to the
+/// true surface `truth` (same triangles).
+pub fn mean_surface_distance(
+    index: &crate::surface::SurfaceIndex,
+    adapted: &[Point3<f64>],
+    vertices: std::ops::Range<usize>,
+) -> f64 {
+    let n = vertices.len().max(1) as f64;
+    vertices.map(|v| index.distance(&adapted[v])).sum::<f64>() / n
+}
