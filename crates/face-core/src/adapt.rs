@@ -60,6 +60,36 @@ pub enum OneViewRule {
     ModelDepth,
 }
 
+/// How border nodes (vertices of no part) are placed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Fill {
+    /// Harmonic interpolation of the parts' displacements: the paper's
+    /// linear interpolation, generalised to a border of any width.
+    Harmonic,
+    /// A smooth spline through all feature displacements carries the
+    /// border; the harmonic interpolation adds only each part's deviation
+    /// from that spline. Far from every part the face then follows the
+    /// trend of the features instead of their average. Measured better.
+    #[default]
+    SplineGuided,
+}
+
+/// The tangent (first-order) map of the guide spline at each part's centre
+/// of feature nodes: the part's displacement minus this is what the
+/// harmonic interpolation spreads.
+fn part_tangents(model: &Model, spline: &ResidualSpline) -> Vec<Affine> {
+    model
+        .parts
+        .iter()
+        .map(|part| {
+            let c = part.features.iter().map(|&i| model.node(i).coords).sum::<Vector3<f64>>()
+                / part.features.len() as f64;
+            let j = spline.jacobian(&Point3::from(c));
+            Affine { linear: j, offset: spline.at(&Point3::from(c)) - j * c }
+        })
+        .collect()
+}
+
 /// Settings of [`adapt_with`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct AdaptOptions {
@@ -73,6 +103,12 @@ pub struct AdaptOptions {
     pub one_view: OneViewRule,
     /// Remove the remaining feature residuals with a smooth spline.
     pub spline: bool,
+    /// How the border nodes follow the parts.
+    pub fill: Fill,
+    /// Before the parts, stretch the whole head along the model's axes
+    /// (the per-part steps 1, 3 and 4 applied to all feature nodes): the
+    /// rigid stage has one scale, heads differ in width, height and depth.
+    pub global_stretch: bool,
 }
 
 impl Default for AdaptOptions {
@@ -83,6 +119,8 @@ impl Default for AdaptOptions {
             parts: PartOptions::default(),
             one_view: OneViewRule::Symmetric,
             spline: false,
+            fill: Fill::SplineGuided,
+            global_stretch: false,
         }
     }
 }
@@ -161,6 +199,8 @@ pub struct Adaptation {
     pub symmetry_plane: Option<Plane>,
     /// The rigid fit over all points.
     pub rigid: RigidFit,
+    /// The whole-head stretch applied before the parts, if any.
+    pub global: Option<PartFit>,
     /// One outcome per model part.
     pub parts: Vec<PartOutcome>,
     /// The rigidly placed mesh, rig frame.
@@ -394,6 +434,19 @@ pub fn adapt_with(
         .collect();
     let mut outcomes = Vec::with_capacity(model.parts.len());
     let mut maps = vec![Affine::IDENTITY; model.parts.len()];
+    let mut global = None;
+    if options.stage == Stage::Full && options.global_stretch {
+        let ids: Vec<usize> = (0..nf).filter(|&i| targets_in_model[i].is_some()).collect();
+        let nodes: Vec<_> = ids.iter().map(|&i| model.node(i)).collect();
+        let targets: Vec<_> = ids.iter().filter_map(|&i| targets_in_model[i]).collect();
+        let whole = PartOptions {
+            rotation: crate::parts::RotationRule::None,
+            stretch_ridge: 0.0,
+            ..options.parts
+        };
+        global = Some(fit_part(&nodes, &targets, &whole));
+    }
+    let global_map = global.as_ref().map_or(Affine::IDENTITY, |g| g.map);
     if options.stage == Stage::Full {
         for (k, part) in model.parts.iter().enumerate() {
             let with_target: Vec<usize> = part
@@ -413,7 +466,10 @@ pub fn adapt_with(
                 outcomes.push(PartOutcome::Rigid(msg));
                 continue;
             }
-            let nodes: Vec<_> = with_target.iter().map(|&i| model.node(i)).collect();
+            let nodes: Vec<_> = with_target
+                .iter()
+                .map(|&i| global_map.apply(&model.node(i)))
+                .collect();
             let targets: Vec<_> = with_target
                 .iter()
                 .filter_map(|&i| targets_in_model[i])
@@ -434,46 +490,48 @@ pub fn adapt_with(
     let rigid_vertices: Vec<Point3<f64>> = positions.iter().map(|p| pose_map.apply(p)).collect();
     let vertices = if options.stage == Stage::Rigid {
         rigid_vertices.clone()
-    } else if options.spline {
-        let mut moved = vec![Point3::origin(); positions.len()];
-        deform(
-            positions,
-            &model.owner,
-            &model.border,
-            &maps,
-            &Affine::IDENTITY,
-            &mut moved,
-        );
-        let fixed: Vec<usize> = (0..nf).filter(|&i| targets_in_model[i].is_some()).collect();
-        let centres: Vec<_> = fixed
-            .iter()
-            .map(|&i| moved[model.features[i].vertex as usize])
-            .collect();
-        let residuals: Vec<Vector3<f64>> = fixed
-            .iter()
-            .zip(&centres)
-            .filter_map(|(&i, c)| targets_in_model[i].map(|t| t - c))
-            .collect();
-        match ResidualSpline::fit(&centres, &residuals) {
-            Some(spline) => moved
+    } else {
+        let with_target: Vec<usize> = (0..nf).filter(|&i| targets_in_model[i].is_some()).collect();
+        // The guide: a spline through the feature displacements of the generic model.
+        let guide = match options.fill {
+            Fill::Harmonic => None,
+            Fill::SplineGuided => {
+                let centres: Vec<_> = with_target.iter().map(|&i| model.node(i)).collect();
+                let moves: Vec<Vector3<f64>> = with_target
+                    .iter()
+                    .zip(&centres)
+                    .filter_map(|(&i, c)| targets_in_model[i].map(|t| t - c))
+                    .collect();
+                let spline = ResidualSpline::fit(&centres, &moves);
+                if spline.is_none() {
+                    warnings.push("the guide spline could not be fitted: harmonic fill used".into());
+                }
+                spline.map(|s| {
+                    let local = part_tangents(model, &s);
+                    (crate::spline::SplineLanes::new(&s), local)
+                })
+            }
+        };
+        let guide_ref = guide.as_ref().map(|(s, l)| (s, l.as_slice()));
+        let then = if options.spline { Affine::IDENTITY } else { pose_map };
+        let mut out = vec![Point3::origin(); positions.len()];
+        deform(positions, &model.owner, &model.border, &global_map, &maps, guide_ref, &then, &mut out);
+        if options.spline {
+            let centres: Vec<_> = with_target.iter().map(|&i| out[model.features[i].vertex as usize]).collect();
+            let residuals: Vec<Vector3<f64>> = with_target
                 .iter()
-                .map(|p| pose_map.apply(&(p + spline.at(p))))
-                .collect(),
-            None => {
+                .zip(&centres)
+                .filter_map(|(&i, c)| targets_in_model[i].map(|t| t - c))
+                .collect();
+            let spline = ResidualSpline::fit(&centres, &residuals).map(|s| crate::spline::SplineLanes::new(&s));
+            if spline.is_none() {
                 warnings.push("the residual spline could not be fitted; skipped".into());
-                moved.iter().map(|p| pose_map.apply(p)).collect()
+            }
+            for p in &mut out {
+                let d = spline.as_ref().map_or(Vector3::zeros(), |s| s.at(p));
+                *p = pose_map.apply(&(*p + d));
             }
         }
-    } else {
-        let mut out = vec![Point3::origin(); positions.len()];
-        deform(
-            positions,
-            &model.owner,
-            &model.border,
-            &maps,
-            &pose_map,
-            &mut out,
-        );
         out
     };
     let mesh_s = t4.elapsed().as_secs_f64();
@@ -503,6 +561,7 @@ pub fn adapt_with(
         points,
         symmetry_plane,
         rigid,
+        global,
         parts: outcomes,
         rigid_vertices,
         vertices,

@@ -139,37 +139,42 @@ impl BorderWeights {
                 warnings,
             ));
         }
-        let mut triplets = Vec::new();
         let mut rhs = faer::Mat::<f64>::zeros(rows_us, cols);
-        for v in 0..n {
-            let r = row_of[v];
-            if r == NO_ROW {
-                continue;
-            }
-            triplets.push(faer::sparse::Triplet::new(
-                r as usize,
-                r as usize,
-                neighbours(v).len() as f64,
-            ));
-            for &u in neighbours(v) {
-                let u = u as usize;
-                match owner[u] {
-                    Some(k) => {
-                        let p = mesh.positions[u];
-                        let c = 4 * k as usize;
-                        for (a, value) in [p.x, p.y, p.z, 1.0].into_iter().enumerate() {
-                            rhs[(r as usize, c + a)] += value;
+        let mut triplets = {
+            let mut triplets = Vec::new();
+            for v in 0..n {
+                let r = row_of[v];
+                if r == NO_ROW {
+                    continue;
+                }
+                triplets.push(faer::sparse::Triplet::new(
+                    r as usize,
+                    r as usize,
+                    neighbours(v).len() as f64,
+                ));
+                for &u in neighbours(v) {
+                    let u = u as usize;
+                    match owner[u] {
+                        Some(k) => {
+                            let p = mesh.positions[u];
+                            let c = 4 * k as usize;
+                            for (a, value) in [p.x, p.y, p.z, 1.0].into_iter().enumerate() {
+                                rhs[(r as usize, c + a)] += value;
+                            }
                         }
+                        None if row_of[u] < r => triplets.push(faer::sparse::Triplet::new(
+                            r as usize,
+                            row_of[u] as usize,
+                            -1.0,
+                        )),
+                        None => {}
                     }
-                    None if row_of[u] < r => triplets.push(faer::sparse::Triplet::new(
-                        r as usize,
-                        row_of[u] as usize,
-                        -1.0,
-                    )),
-                    None => {}
                 }
             }
-        }
+
+            triplets
+        };
+        merge_duplicates(&mut triplets);
         let lap = faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(
             rows_us, rows_us, &triplets,
         )
@@ -218,33 +223,62 @@ impl BorderWeights {
     }
 }
 
-/// Moves every vertex: part nodes by their part's map, border nodes by the
-/// harmonic interpolation of the parts' displacements, then all through
-/// `then` (the rigid pose, say). Writes `out[v]`; runs in parallel on large
-/// meshes.
+fn merge_duplicates(t: &mut Vec<faer::sparse::Triplet<usize, usize, f64>>) {
+    t.sort_unstable_by_key(|e| (e.col, e.row));
+    let mut out: Vec<faer::sparse::Triplet<usize, usize, f64>> = Vec::with_capacity(t.len());
+    for e in t.drain(..) {
+        match out.last_mut() {
+            Some(last) if last.row == e.row && last.col == e.col => last.val += e.val,
+            _ => out.push(e),
+        }
+    }
+    *t = out;
+}
+
+/// Moves every vertex: first all through `global` (the whole-head stretch),
+/// then part nodes by their part's map and border nodes by the harmonic
+/// interpolation of the parts' displacements, then all through `then` (the
+/// rigid pose). Writes `out[v]`; runs in parallel on large meshes.
+///
+/// The parts' displacements relative to `global`, `(M_k - I)(G x + g) + b_k`,
+/// are affine in the original `x`, so the weights precomputed on the
+/// undeformed mesh serve: `A_k = (M_k - I) G`, `a_k = (M_k - I) g + b_k`.
 pub(crate) fn deform(
     positions: &[Point3<f64>],
     owner: &[Option<u32>],
     border: &BorderWeights,
+    global: &Affine,
     maps: &[Affine],
+    guide: Option<(&crate::spline::SplineLanes, &[Affine])>,
     then: &Affine,
     out: &mut [Point3<f64>],
 ) {
     let deltas: Vec<(Matrix3<f64>, Vector3<f64>)> = maps
         .iter()
-        .map(|m| (m.linear - Matrix3::identity(), m.offset))
+        .enumerate()
+        .map(|(k, m)| {
+            let a = m.linear - Matrix3::identity();
+            let (a, b) = (a * global.linear, a * global.offset + m.offset);
+            match guide {
+                Some((_, local)) => (a - local[k].linear, b - local[k].offset),
+                None => (a, b),
+            }
+        })
         .collect();
     let chunk = 8192;
     let work = |(c, out): (usize, &mut [Point3<f64>])| {
         for (i, o) in out.iter_mut().enumerate() {
             let v = c * chunk + i;
             let x = positions[v];
+            let g = global.apply(&x);
             let moved = match owner[v] {
-                Some(k) => maps[k as usize].apply(&x),
+                Some(k) => maps[k as usize].apply(&g),
                 None => {
-                    x + border
-                        .displacement(v, &deltas)
-                        .unwrap_or_else(Vector3::zeros)
+                    let base = guide.map_or(Vector3::zeros(), |(s, _)| s.at(&x));
+                    g + base
+                        + border
+                            .displacement(v, &deltas)
+                            .unwrap_or_else(Vector3::zeros)
                 }
             };
             *o = then.apply(&moved);
@@ -290,7 +324,9 @@ mod tests {
             &mesh.positions,
             &owner,
             &border,
+            &Affine::IDENTITY,
             &maps,
+            None,
             &Affine::IDENTITY,
             &mut out,
         );
@@ -333,7 +369,9 @@ mod tests {
             &mesh.positions,
             &owner,
             &border,
+            &Affine::IDENTITY,
             &[shift, shift],
+            None,
             &Affine::IDENTITY,
             &mut out,
         );
@@ -364,7 +402,9 @@ mod tests {
             &mesh.positions,
             &owner,
             &border,
+            &Affine::IDENTITY,
             &[m],
+            None,
             &Affine::IDENTITY,
             &mut out,
         );

@@ -218,7 +218,7 @@ pub fn ict_model(data: &IctData, layout: Layout) -> Result<Model, ModelError> {
 }
 
 /// The layout measured best on synthetic people.
-pub const DEFAULT_LAYOUT: Layout = Layout::Local { radius: 1.75 };
+pub const DEFAULT_LAYOUT: Layout = Layout::Local { radius: 1.0 };
 
 /// Mean distance (rig units) from the given vertices of `adapted` to the
 /// true surface `truth` (same triangles).
