@@ -82,10 +82,17 @@ fn part_tangents(model: &Model, spline: &ResidualSpline) -> Vec<Affine> {
         .parts
         .iter()
         .map(|part| {
-            let c = part.features.iter().map(|&i| model.node(i).coords).sum::<Vector3<f64>>()
+            let c = part
+                .features
+                .iter()
+                .map(|&i| model.node(i).coords)
+                .sum::<Vector3<f64>>()
                 / part.features.len() as f64;
             let j = spline.jacobian(&Point3::from(c));
-            Affine { linear: j, offset: spline.at(&Point3::from(c)) - j * c }
+            Affine {
+                linear: j,
+                offset: spline.at(&Point3::from(c)) - j * c,
+            }
         })
         .collect()
 }
@@ -159,7 +166,7 @@ pub struct PlacedPoint {
 #[derive(Clone, Debug, PartialEq)]
 pub enum PartOutcome {
     /// The part was fitted.
-    Fitted(PartFit),
+    Fitted(Box<PartFit>),
     /// The part stayed rigid; why.
     Rigid(String),
 }
@@ -479,7 +486,7 @@ pub fn adapt_with(
                 warnings.push(format!("part '{}': {c}", part.name));
             }
             maps[k] = fit.map;
-            outcomes.push(PartOutcome::Fitted(fit));
+            outcomes.push(PartOutcome::Fitted(Box::new(fit)));
         }
     }
     let parts_s = t3.elapsed().as_secs_f64();
@@ -487,7 +494,8 @@ pub fn adapt_with(
     // 5. Vertices.
     let t4 = Instant::now();
     let positions = &model.mesh.positions;
-    let rigid_vertices: Vec<Point3<f64>> = positions.iter().map(|p| pose_map.apply(p)).collect();
+    let mut rigid_vertices = Vec::new();
+    crate::border::transform(positions, &pose_map, &mut rigid_vertices);
     let vertices = if options.stage == Stage::Rigid {
         rigid_vertices.clone()
     } else {
@@ -504,26 +512,52 @@ pub fn adapt_with(
                     .collect();
                 let spline = ResidualSpline::fit(&centres, &moves);
                 if spline.is_none() {
-                    warnings.push("the guide spline could not be fitted: harmonic fill used".into());
+                    warnings
+                        .push("the guide spline could not be fitted: harmonic fill used".into());
                 }
                 spline.map(|s| {
-                    let local = part_tangents(model, &s);
-                    (crate::spline::SplineLanes::new(&s), local)
+                    let (w, linear, offset) = s.coefficients();
+                    let mut weights = vec![Vector3::zeros(); nf];
+                    for (&i, w) in with_target.iter().zip(w) {
+                        weights[i] = *w;
+                    }
+                    crate::border::Guide {
+                        weights,
+                        affine: Affine { linear, offset },
+                        tangents: part_tangents(model, &s),
+                    }
                 })
             }
         };
-        let guide_ref = guide.as_ref().map(|(s, l)| (s, l.as_slice()));
-        let then = if options.spline { Affine::IDENTITY } else { pose_map };
+        let guide_ref = guide.as_ref();
+        let then = if options.spline {
+            Affine::IDENTITY
+        } else {
+            pose_map
+        };
         let mut out = vec![Point3::origin(); positions.len()];
-        deform(positions, &model.owner, &model.border, &global_map, &maps, guide_ref, &then, &mut out);
+        deform(
+            positions,
+            &model.owner,
+            &model.border,
+            &global_map,
+            &maps,
+            guide_ref,
+            &then,
+            &mut out,
+        );
         if options.spline {
-            let centres: Vec<_> = with_target.iter().map(|&i| out[model.features[i].vertex as usize]).collect();
+            let centres: Vec<_> = with_target
+                .iter()
+                .map(|&i| out[model.features[i].vertex as usize])
+                .collect();
             let residuals: Vec<Vector3<f64>> = with_target
                 .iter()
                 .zip(&centres)
                 .filter_map(|(&i, c)| targets_in_model[i].map(|t| t - c))
                 .collect();
-            let spline = ResidualSpline::fit(&centres, &residuals).map(|s| crate::spline::SplineLanes::new(&s));
+            let spline = ResidualSpline::fit(&centres, &residuals)
+                .map(|s| crate::spline::SplineLanes::new(&s));
             if spline.is_none() {
                 warnings.push("the residual spline could not be fitted; skipped".into());
             }

@@ -28,11 +28,14 @@ pub(crate) struct BorderWeights {
     /// For each vertex, its row in `weights`, or `u32::MAX` for a part node
     /// (or a border node that stays rigid, with `NO_ROW_RIGID`).
     row_of: Vec<u32>,
-    /// `4 * parts` numbers per border row: `g_k.x, g_k.y, g_k.z, w_k`.
+    /// `stride` numbers per border row: `g_k.x, g_k.y, g_k.z, w_k` for each
+    /// part, zero-padded to a multiple of [`LANES`].
     weights: Vec<f32>,
+    stride: usize,
 }
 
 const NO_ROW: u32 = u32::MAX;
+const LANES: usize = 8;
 
 /// An affine map `x -> linear * x + offset` in the model frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -87,6 +90,7 @@ impl BorderWeights {
         mesh: &Mesh,
         owner: &[Option<u32>],
         parts: usize,
+        centres: &[Point3<f64>],
     ) -> Result<(BorderWeights, Vec<String>), String> {
         let n = mesh.positions.len();
         let (start, nbr) = adjacency(n, &mesh.triangles);
@@ -124,23 +128,13 @@ impl BorderWeights {
         let mut warnings = Vec::new();
         if loose > 0 {
             warnings.push(format!(
-                "{loose} border vertices touch no part (through the mesh) and stay rigid"
+                "{loose} border vertices touch no part through the mesh: no part moves them (only the guide spline does, where used)"
             ));
         }
         let cols = 4 * parts;
         let rows_us = rows as usize;
-        if rows_us == 0 || parts == 0 {
-            return Ok((
-                BorderWeights {
-                    parts,
-                    row_of,
-                    weights: vec![0.0; rows_us * cols],
-                },
-                warnings,
-            ));
-        }
         let mut rhs = faer::Mat::<f64>::zeros(rows_us, cols);
-        let mut triplets = {
+        if rows_us > 0 && parts > 0 {
             let mut triplets = Vec::new();
             for v in 0..n {
                 let r = row_of[v];
@@ -171,68 +165,70 @@ impl BorderWeights {
                     }
                 }
             }
-
-            triplets
-        };
-        merge_duplicates(&mut triplets);
-        let lap = faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(
-            rows_us, rows_us, &triplets,
-        )
-        .map_err(|e| format!("cannot build the Laplacian: {e:?}"))?;
-        let llt = lap
-            .sp_cholesky(faer::Side::Lower)
-            .map_err(|e| format!("the Laplacian is singular: {e:?}"))?;
-        use faer::linalg::solvers::Solve;
-        llt.solve_in_place(rhs.as_mut());
-        let mut weights = vec![0f32; rows_us * cols];
-        for r in 0..rows_us {
-            for c in 0..cols {
-                weights[r * cols + c] = rhs[(r, c)] as f32;
+            let lap = faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(
+                rows_us, rows_us, &triplets,
+            )
+            .map_err(|e| format!("cannot build the Laplacian: {e:?}"))?;
+            let llt = lap
+                .sp_cholesky(faer::Side::Lower)
+                .map_err(|e| format!("the Laplacian is singular: {e:?}"))?;
+            use faer::linalg::solvers::Solve;
+            llt.solve_in_place(rhs.as_mut());
+        }
+        // One row per border vertex: its harmonic weights (zero where no part
+        // reaches it), then its distance to each centre of the guide spline.
+        let stride = (cols + centres.len()).div_ceil(LANES) * LANES;
+        let mut weights = Vec::new();
+        let mut final_row = vec![NO_ROW; n];
+        for v in 0..n {
+            if owner[v].is_some() {
+                continue;
+            }
+            final_row[v] = (weights.len() / stride) as u32;
+            let start = weights.len();
+            weights.resize(start + stride, 0f32);
+            if row_of[v] != NO_ROW {
+                for c in 0..cols {
+                    weights[start + c] = rhs[(row_of[v] as usize, c)] as f32;
+                }
+            }
+            for (i, c) in centres.iter().enumerate() {
+                weights[start + cols + i] = (mesh.positions[v] - c).norm() as f32;
             }
         }
         Ok((
             BorderWeights {
                 parts,
-                row_of,
+                row_of: final_row,
                 weights,
+                stride,
             },
             warnings,
         ))
     }
 
-    /// The displacement of border vertex `v` under the parts' maps, or `None`
-    /// for a vertex without a row.
+    /// The displacement of border vertex `v`: the dot products of its
+    /// weight row with the three rows of `deltas` (see [`deform`]), in `f32`
+    /// lanes so that they vectorise. `None` for a vertex without a row.
     #[inline]
-    fn displacement(
-        &self,
-        v: usize,
-        deltas: &[(Matrix3<f64>, Vector3<f64>)],
-    ) -> Option<Vector3<f64>> {
-        let r = self.row_of[v];
-        if r == NO_ROW {
+    fn displacement(&self, v: usize, deltas: &[Vec<f32>; 3]) -> Option<Vector3<f64>> {
+        let r = self.row_of[v] as usize;
+        if r == NO_ROW as usize {
             return None;
         }
-        let cols = 4 * self.parts;
-        let row = &self.weights[r as usize * cols..(r as usize + 1) * cols];
-        let mut d = Vector3::zeros();
-        for (w, (a, b)) in row.chunks_exact(4).zip(deltas) {
-            let g = Vector3::new(w[0] as f64, w[1] as f64, w[2] as f64);
-            d += a * g + b * w[3] as f64;
+        let row = &self.weights[r * self.stride..(r + 1) * self.stride];
+        let mut acc = [[0f32; LANES]; 3];
+        for (c, w) in row.chunks_exact(LANES).enumerate() {
+            for (a, d) in deltas.iter().enumerate() {
+                let d = &d[c * LANES..(c + 1) * LANES];
+                for l in 0..LANES {
+                    acc[a][l] += w[l] * d[l];
+                }
+            }
         }
-        Some(d)
+        let sum = |a: &[f32; LANES]| a.iter().map(|x| *x as f64).sum::<f64>();
+        Some(Vector3::new(sum(&acc[0]), sum(&acc[1]), sum(&acc[2])))
     }
-}
-
-fn merge_duplicates(t: &mut Vec<faer::sparse::Triplet<usize, usize, f64>>) {
-    t.sort_unstable_by_key(|e| (e.col, e.row));
-    let mut out: Vec<faer::sparse::Triplet<usize, usize, f64>> = Vec::with_capacity(t.len());
-    for e in t.drain(..) {
-        match out.last_mut() {
-            Some(last) if last.row == e.row && last.col == e.col => last.val += e.val,
-            _ => out.push(e),
-        }
-    }
-    *t = out;
 }
 
 /// Moves every vertex: first all through `global` (the whole-head stretch),
@@ -243,29 +239,46 @@ fn merge_duplicates(t: &mut Vec<faer::sparse::Triplet<usize, usize, f64>>) {
 /// The parts' displacements relative to `global`, `(M_k - I)(G x + g) + b_k`,
 /// are affine in the original `x`, so the weights precomputed on the
 /// undeformed mesh serve: `A_k = (M_k - I) G`, `a_k = (M_k - I) g + b_k`.
+#[allow(clippy::too_many_arguments)] // one call site; a struct would only rename them
 pub(crate) fn deform(
     positions: &[Point3<f64>],
     owner: &[Option<u32>],
     border: &BorderWeights,
     global: &Affine,
     maps: &[Affine],
-    guide: Option<(&crate::spline::SplineLanes, &[Affine])>,
+    guide: Option<&Guide>,
     then: &Affine,
     out: &mut [Point3<f64>],
 ) {
-    let deltas: Vec<(Matrix3<f64>, Vector3<f64>)> = maps
-        .iter()
-        .enumerate()
-        .map(|(k, m)| {
-            let a = m.linear - Matrix3::identity();
-            let (a, b) = (a * global.linear, a * global.offset + m.offset);
-            match guide {
-                Some((_, local)) => (a - local[k].linear, b - local[k].offset),
-                None => (a, b),
+    // Row a of the 3 x (4 parts) matrix [A_1 a_1 A_2 a_2 ...], so that a
+    // border node's displacement is this matrix times its weight row.
+    let mut deltas: [Vec<f32>; 3] = std::array::from_fn(|_| vec![0f32; border.stride]);
+    for (k, m) in maps.iter().enumerate().take(border.parts) {
+        let a = m.linear - Matrix3::identity();
+        let (mut a, mut b) = (a * global.linear, a * global.offset + m.offset);
+        if let Some(guide) = guide {
+            a -= guide.tangents[k].linear;
+            b -= guide.tangents[k].offset;
+        }
+        for (r, row) in deltas.iter_mut().enumerate() {
+            row[4 * k..4 * k + 3].copy_from_slice(&[
+                a[(r, 0)] as f32,
+                a[(r, 1)] as f32,
+                a[(r, 2)] as f32,
+            ]);
+            row[4 * k + 3] = b[r] as f32;
+        }
+    }
+    let cols = 4 * border.parts;
+    if let Some(guide) = guide {
+        for (i, w) in guide.weights.iter().enumerate() {
+            for (r, row) in deltas.iter_mut().enumerate() {
+                row[cols + i] = w[r] as f32;
             }
-        })
-        .collect();
-    let chunk = 8192;
+        }
+    }
+    let affine = guide.map(|g| g.affine);
+    let chunk = 2048;
     let work = |(c, out): (usize, &mut [Point3<f64>])| {
         for (i, o) in out.iter_mut().enumerate() {
             let v = c * chunk + i;
@@ -274,7 +287,7 @@ pub(crate) fn deform(
             let moved = match owner[v] {
                 Some(k) => maps[k as usize].apply(&g),
                 None => {
-                    let base = guide.map_or(Vector3::zeros(), |(s, _)| s.at(&x));
+                    let base = affine.map_or(Vector3::zeros(), |a| a.linear * x.coords + a.offset);
                     g + base
                         + border
                             .displacement(v, &deltas)
@@ -288,6 +301,29 @@ pub(crate) fn deform(
         out.par_chunks_mut(chunk).enumerate().for_each(work);
     } else {
         out.chunks_mut(chunk).enumerate().for_each(work);
+    }
+}
+
+/// A spline that carries the border: `d(x) = sum_i weights_i |x - c_i| +
+/// affine(x)` over the model's feature nodes `c_i` (weight zero for a
+/// feature not marked), and its tangent map at each part's centre.
+#[derive(Clone, Debug)]
+pub(crate) struct Guide {
+    pub(crate) weights: Vec<Vector3<f64>>,
+    pub(crate) affine: Affine,
+    pub(crate) tangents: Vec<Affine>,
+}
+
+/// `out[v] = map(positions[v])`, in parallel on large meshes.
+pub(crate) fn transform(positions: &[Point3<f64>], map: &Affine, out: &mut Vec<Point3<f64>>) {
+    out.clear();
+    if positions.len() > 8192 {
+        positions
+            .par_iter()
+            .map(|p| map.apply(p))
+            .collect_into_vec(out);
+    } else {
+        out.extend(positions.iter().map(|p| map.apply(p)));
     }
 }
 
@@ -307,7 +343,7 @@ mod tests {
                 _ => Some(1),
             })
             .collect();
-        let (border, warnings) = BorderWeights::new(&mesh, &owner, 2).unwrap();
+        let (border, warnings) = BorderWeights::new(&mesh, &owner, 2, &[]).unwrap();
         assert!(warnings.is_empty());
         let maps = [
             Affine {
@@ -359,7 +395,7 @@ mod tests {
                 }
             })
             .collect();
-        let (border, _) = BorderWeights::new(&mesh, &owner, 2).unwrap();
+        let (border, _) = BorderWeights::new(&mesh, &owner, 2, &[]).unwrap();
         let shift = Affine {
             linear: Matrix3::identity(),
             offset: Vector3::new(1.0, 2.0, 3.0),
@@ -391,7 +427,7 @@ mod tests {
         mesh.positions.push(Point3::new(10.0, 1.0, 0.0));
         mesh.triangles.push([9, 10, 11]);
         let owner: Vec<Option<u32>> = (0..12).map(|v| (v < 3).then_some(0)).collect();
-        let (border, warnings) = BorderWeights::new(&mesh, &owner, 1).unwrap();
+        let (border, warnings) = BorderWeights::new(&mesh, &owner, 1, &[]).unwrap();
         assert_eq!(warnings.len(), 1);
         let m = Affine {
             linear: Matrix3::identity(),

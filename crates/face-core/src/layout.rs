@@ -87,10 +87,11 @@ pub fn layout_parts(
         for v in 0..n {
             for &u in &nbr[start[v] as usize..start[v + 1] as usize] {
                 let u = u as usize;
-                if let (Some(a), Some(b)) = (owner[v], owner[u]) {
-                    if a < b && !is_feature[v] {
-                        border[v] = true;
-                    }
+                if let (Some(a), Some(b)) = (owner[v], owner[u])
+                    && a < b
+                    && !is_feature[v]
+                {
+                    border[v] = true;
                 }
             }
         }
@@ -113,8 +114,13 @@ pub fn layout_parts(
         .collect()
 }
 
-#[derive(Clone, Copy, PartialEq, PartialOrd)]
+#[derive(Clone, Copy, PartialEq)]
 struct Ordered(f64);
+impl PartialOrd for Ordered {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
 impl Eq for Ordered {}
 impl Ord for Ordered {
     fn cmp(&self, other: &Self) -> std::cmp::Ordering {
@@ -158,7 +164,7 @@ mod tests {
         let assigned: usize = parts.iter().map(|p| p.vertices.len()).sum();
         let border = 100 - assigned;
         assert!(
-            border >= 10 && border <= 20,
+            (10..=20).contains(&border),
             "one row of ~10 border nodes, got {border}"
         );
         assert!(parts.iter().all(|p| !p.vertices.is_empty()));

@@ -35,6 +35,8 @@
 //! assert!((result.vertices[1] - place(&model.mesh.positions[1])).norm() < 1e-6);
 //! ```
 #![warn(missing_docs)]
+// `!(x > 0.0)` is how this crate rejects NaN together with non-positive values.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod adapt;
 pub mod border;
@@ -46,6 +48,7 @@ pub mod parts;
 pub mod rigid;
 mod small_lm;
 pub mod spline;
+pub mod subdivide;
 pub mod surface;
 pub mod symmetry;
 pub mod synthetic;

@@ -206,16 +206,15 @@ impl Model {
                 check(&|| format!("triangle {t}"), v)?;
             }
         }
-        if let Some(uv) = &mesh.uvs {
-            if uv.triangles.len() != mesh.triangles.len()
+        if let Some(uv) = &mesh.uvs
+            && (uv.triangles.len() != mesh.triangles.len()
                 || uv
                     .triangles
                     .iter()
                     .flatten()
-                    .any(|&i| i as usize >= uv.texcoords.len())
-            {
-                return Err(ModelError::BadMesh);
-            }
+                    .any(|&i| i as usize >= uv.texcoords.len()))
+        {
+            return Err(ModelError::BadMesh);
         }
         let mut by_name = BTreeMap::new();
         for (i, f) in features.iter().enumerate() {
@@ -288,8 +287,16 @@ impl Model {
                 vertices: part.vertices,
             });
         }
-        let (border, warnings) =
-            BorderWeights::new(&mesh, &owner, validated.len()).map_err(ModelError::Border)?;
+        let (border, warnings) = BorderWeights::new(
+            &mesh,
+            &owner,
+            validated.len(),
+            &features
+                .iter()
+                .map(|f| mesh.positions[f.vertex as usize])
+                .collect::<Vec<_>>(),
+        )
+        .map_err(ModelError::Border)?;
         let symmetry_plane = {
             let pos = |i: usize| mesh.positions[features[i].vertex as usize];
             let midline: Vec<_> = (0..features.len())

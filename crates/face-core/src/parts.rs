@@ -128,16 +128,16 @@ pub fn fit_part(nodes: &[Point3<f64>], targets: &[Point3<f64>], options: &PartOp
     };
     let mut rot = Rotation3::from_matrix_unchecked(rotation);
     let mut angle = rot.angle();
-    if angle > options.max_rotation_rad {
-        if let Some((axis, _)) = rot.axis_angle() {
-            rot = Rotation3::from_axis_angle(&axis, options.max_rotation_rad);
-            rotation = rot.into_inner();
-            angle = options.max_rotation_rad;
-            clamped.push(format!(
-                "rotation clamped to {:.1} deg",
-                options.max_rotation_rad.to_degrees()
-            ));
-        }
+    if angle > options.max_rotation_rad
+        && let Some((axis, _)) = rot.axis_angle()
+    {
+        rot = Rotation3::from_axis_angle(&axis, options.max_rotation_rad);
+        rotation = rot.into_inner();
+        angle = options.max_rotation_rad;
+        clamped.push(format!(
+            "rotation clamped to {:.1} deg",
+            options.max_rotation_rad.to_degrees()
+        ));
     }
 
     let rotated: Vec<Vector3<f64>> = pc.iter().map(|p| rotation * p).collect();

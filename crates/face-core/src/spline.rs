@@ -53,6 +53,17 @@ impl ResidualSpline {
             })
     }
 
+    /// The weight of each centre and the affine part `(A, a)`, `A x + a`.
+    pub fn coefficients(&self) -> (&[Vector3<f64>], nalgebra::Matrix3<f64>, Vector3<f64>) {
+        let n = self.centres.len();
+        let a = &self.coefficients[n..];
+        (
+            &self.coefficients[..n],
+            nalgebra::Matrix3::from_columns(&[a[0], a[1], a[2]]),
+            a[3],
+        )
+    }
+
     /// The spline's derivative (Jacobian) at `p`.
     pub fn jacobian(&self, p: &Point3<f64>) -> nalgebra::Matrix3<f64> {
         let n = self.centres.len();
@@ -106,7 +117,10 @@ impl SplineLanes {
             }
         }
         let a = &spline.coefficients[n..];
-        SplineLanes { blocks, affine: [a[0], a[1], a[2], a[3]] }
+        SplineLanes {
+            blocks,
+            affine: [a[0], a[1], a[2], a[3]],
+        }
     }
 
     /// The spline's displacement at `p` (to `f32` precision in the radial part).
@@ -125,7 +139,11 @@ impl SplineLanes {
         }
         let sum = |a: &[f32; LANES]| a.iter().map(|v| *v as f64).sum::<f64>();
         let a = &self.affine;
-        Vector3::new(sum(&acc[0]), sum(&acc[1]), sum(&acc[2])) + a[0] * p.x + a[1] * p.y + a[2] * p.z + a[3]
+        Vector3::new(sum(&acc[0]), sum(&acc[1]), sum(&acc[2]))
+            + a[0] * p.x
+            + a[1] * p.y
+            + a[2] * p.z
+            + a[3]
     }
 }
 

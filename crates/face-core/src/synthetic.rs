@@ -149,15 +149,15 @@ pub fn random_scene(data: &IctData, rng: &mut Rng, params: &SceneParams) -> Scen
     let mut profile = BTreeMap::new();
     for f in data.features.iter().map(|f| &f.feature) {
         let p = truth_in_rig[f.vertex as usize];
-        if front_sees(f) {
-            if let Some(px) = rig.front.project(&p) {
-                front.insert(f.name.clone(), noisy(px));
-            }
+        if front_sees(f)
+            && let Some(px) = rig.front.project(&p)
+        {
+            front.insert(f.name.clone(), noisy(px));
         }
-        if profile_sees(f, params.side) {
-            if let Some(px) = rig.profile.project(&p) {
-                profile.insert(f.name.clone(), noisy(px));
-            }
+        if profile_sees(f, params.side)
+            && let Some(px) = rig.profile.project(&p)
+        {
+            profile.insert(f.name.clone(), noisy(px));
         }
     }
     Scene {

@@ -1,0 +1,124 @@
+//! Benchmarks of every stage on the ICT head (needs `../shared/data`; prints
+//! a note and measures nothing without it).
+//!
+//! `cargo bench -p face-core --bench pipeline`
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use face_core::adapt::{AdaptOptions, Stage, adapt_with};
+use face_core::io::ict::{IctData, locate};
+use face_core::model::Model;
+use face_core::parts::{PartOptions, fit_part};
+use face_core::rigid::{RigidOptions, fit_rigid};
+use face_core::synthetic::{
+    DEFAULT_LAYOUT, Rng, SceneParams, ict_model, ict_part_specs, random_scene,
+};
+use face_core::triangulate::triangulate;
+
+fn stages(c: &mut Criterion) {
+    let Some(dir) = locate() else {
+        eprintln!("skipped: ../shared/data/ict-facekit not found");
+        return;
+    };
+    let data = IctData::load(&dir).expect("ICT data");
+    let model = ict_model(&data, DEFAULT_LAYOUT).expect("model");
+    let mut rng = Rng::new(1);
+    let scene = random_scene(&data, &mut rng, &SceneParams::default());
+    let views = &scene.views;
+
+    let pairs: Vec<_> = model
+        .features
+        .iter()
+        .filter_map(|f| Some((*views.front.get(&f.name)?, *views.profile.get(&f.name)?)))
+        .collect();
+    c.bench_function(&format!("triangulate {} points", pairs.len()), |b| {
+        b.iter(|| {
+            for (f, p) in &pairs {
+                black_box(triangulate(&views.rig, *f, *p).expect("ok"));
+            }
+        })
+    });
+
+    // The rigid fit on the 3D points of the feature vertices of a real person.
+    for count in [20usize, 33] {
+        let nodes: Vec<_> = (0..count).map(|i| model.node(i)).collect();
+        let targets: Vec<_> = (0..count)
+            .map(|i| scene.truth_in_rig[model.features[i].vertex as usize])
+            .collect();
+        c.bench_function(&format!("rigid fit, {count} points"), |b| {
+            b.iter(|| {
+                black_box(fit_rigid(&nodes, &targets, &[], &RigidOptions::default()).expect("ok"))
+            })
+        });
+    }
+
+    let specs = ict_part_specs();
+    let part_problems: Vec<(Vec<_>, Vec<_>)> = specs
+        .iter()
+        .map(|s| {
+            let ids: Vec<usize> = s
+                .features
+                .iter()
+                .filter_map(|n| model.feature_index(n))
+                .collect();
+            (
+                ids.iter().map(|&i| model.node(i)).collect(),
+                ids.iter()
+                    .map(|&i| scene.truth_in_model[model.features[i].vertex as usize])
+                    .collect(),
+            )
+        })
+        .collect();
+    c.bench_function(&format!("fit all {} parts", part_problems.len()), |b| {
+        b.iter(|| {
+            for (n, t) in &part_problems {
+                black_box(fit_part(n, t, &PartOptions::default()));
+            }
+        })
+    });
+
+    let rigid_only = AdaptOptions {
+        stage: Stage::Rigid,
+        ..Default::default()
+    };
+    let n = model.mesh.positions.len();
+    c.bench_function(&format!("adapt, rigid stage, {n} vertices"), |b| {
+        b.iter(|| black_box(adapt_with(&model, views, &rigid_only).expect("ok")))
+    });
+    c.bench_function(&format!("adapt, full, {n} vertices"), |b| {
+        b.iter(|| black_box(adapt_with(&model, views, &AdaptOptions::default()).expect("ok")))
+    });
+    let spline = AdaptOptions {
+        spline: true,
+        ..Default::default()
+    };
+    c.bench_function(
+        &format!("adapt, full + residual spline, {n} vertices"),
+        |b| b.iter(|| black_box(adapt_with(&model, views, &spline).expect("ok"))),
+    );
+
+    // A dense head: every triangle split into 10 x 10.
+    let dense_mesh = face_core::subdivide::subdivide(&data.neutral, 10);
+    let features = data.model_features();
+    let t = std::time::Instant::now();
+    let parts = face_core::layout::layout_parts(&dense_mesh, &features, &specs, DEFAULT_LAYOUT);
+    let dense = Model::new(dense_mesh, features, parts).expect("dense model");
+    eprintln!(
+        "dense model of {} vertices prepared in {:.1} s (once per model)",
+        dense.mesh.positions.len(),
+        t.elapsed().as_secs_f64()
+    );
+    let n = dense.mesh.positions.len();
+    let mut group = c.benchmark_group("dense");
+    group.sample_size(20);
+    group.bench_function(format!("adapt, full, {n} vertices"), |b| {
+        b.iter(|| black_box(adapt_with(&dense, views, &AdaptOptions::default()).expect("ok")))
+    });
+    group.bench_function(format!("adapt, rigid stage, {n} vertices"), |b| {
+        b.iter(|| black_box(adapt_with(&dense, views, &rigid_only).expect("ok")))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, stages);
+criterion_main!(benches);
