@@ -32,6 +32,17 @@ pub enum Layout {
     },
 }
 
+impl Layout {
+    /// The same layout for a mesh whose unit is `factor` times smaller
+    /// (a radius in cm becomes `10 x` that in mm: `scaled(10.0)`).
+    pub fn scaled(self, factor: f64) -> Layout {
+        match self {
+            Layout::Paper => Layout::Paper,
+            Layout::Local { radius } => Layout::Local { radius: radius * factor },
+        }
+    }
+}
+
 /// Assigns vertices to parts. Feature names that are not in `features` are
 /// ignored here (the model's validation reports them).
 pub fn layout_parts(

@@ -217,8 +217,11 @@ pub fn ict_model(data: &IctData, layout: Layout) -> Result<Model, ModelError> {
     Model::new(data.neutral.clone(), features, parts)
 }
 
-/// The layout measured best on synthetic people.
-pub const DEFAULT_LAYOUT: Layout = Layout::Local { radius: 1.0 };
+/// The layout measured best on synthetic people (the ICT head is in cm).
+pub const DEFAULT_LAYOUT: Layout = DEFAULT_LAYOUT_IN_CM;
+
+/// The default layout for a head measured in cm: parts reach 1 cm.
+pub const DEFAULT_LAYOUT_IN_CM: Layout = Layout::Local { radius: 1.0 };
 
 /// Mean distance (rig units) from the given vertices of `adapted` to the
 /// true surface `truth` (same triangles).

@@ -1,8 +1,12 @@
 //! Reading and writing files: meshes and the ICT-FaceKit data.
 //!
 //! This is the only part of `face-core` that touches the file system.
+pub mod definition;
+pub mod export;
 pub mod ict;
 pub mod obj;
+pub mod views;
+pub mod write;
 
 use std::path::{Path, PathBuf};
 

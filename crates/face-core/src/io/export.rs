@@ -1,0 +1,204 @@
+//! Mesh output: OBJ (+ MTL) and binary glTF (GLB), with recomputed normals.
+use std::fmt::Write as _;
+
+use nalgebra::{Point3, Vector3};
+
+use crate::model::Mesh;
+
+/// Area-weighted vertex normals (unit; zero for an unused vertex).
+pub fn vertex_normals(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<Vector3<f64>> {
+    let mut n = vec![Vector3::zeros(); positions.len()];
+    for t in triangles {
+        let [a, b, c] = t.map(|i| positions[i as usize]);
+        let face = (b - a).cross(&(c - a));
+        for &i in t {
+            n[i as usize] += face;
+        }
+    }
+    for v in &mut n {
+        let len = v.norm();
+        if len > 0.0 {
+            *v /= len;
+        }
+    }
+    n
+}
+
+/// OBJ text of `positions` with the topology and UVs of `mesh`, and the
+/// matching MTL text. `comment` goes at the top (units, provenance).
+pub fn obj_text(mesh: &Mesh, positions: &[Point3<f64>], comment: &str, mtl_name: &str) -> (String, String) {
+    let normals = vertex_normals(positions, &mesh.triangles);
+    let mut s = String::with_capacity(positions.len() * 80);
+    for line in comment.lines() {
+        let _ = writeln!(s, "# {line}");
+    }
+    let _ = writeln!(s, "mtllib {mtl_name}\no head");
+    for p in positions {
+        let _ = writeln!(s, "v {:.6} {:.6} {:.6}", p.x, p.y, p.z);
+    }
+    for n in &normals {
+        let _ = writeln!(s, "vn {:.6} {:.6} {:.6}", n.x, n.y, n.z);
+    }
+    if let Some(uv) = &mesh.uvs {
+        for t in &uv.texcoords {
+            let _ = writeln!(s, "vt {:.6} {:.6}", t[0], t[1]);
+        }
+    }
+    let _ = writeln!(s, "usemtl head");
+    for (k, t) in mesh.triangles.iter().enumerate() {
+        match &mesh.uvs {
+            Some(uv) => {
+                let u = uv.triangles[k];
+                let _ = writeln!(s, "f {}/{}/{} {}/{}/{} {}/{}/{}", t[0] + 1, u[0] + 1, t[0] + 1, t[1] + 1, u[1] + 1, t[1] + 1, t[2] + 1, u[2] + 1, t[2] + 1);
+            }
+            None => {
+                let _ = writeln!(s, "f {}//{} {}//{} {}//{}", t[0] + 1, t[0] + 1, t[1] + 1, t[1] + 1, t[2] + 1, t[2] + 1);
+            }
+        }
+    }
+    let mtl = "# faceadapt head material\nnewmtl head\nKa 0 0 0\nKd 0.8 0.68 0.6\nKs 0.05 0.05 0.05\nNs 10\nd 1\nillum 2\n".to_string();
+    (s, mtl)
+}
+
+/// A binary glTF 2.0 file of one mesh. `positions` are written as given
+/// (the caller converts to metres), normals recomputed; where the mesh has
+/// UVs, vertices on UV seams are split so that every glTF vertex has one UV
+/// (glTF's V runs down, so `v` becomes `1 - v`).
+pub fn glb_bytes(mesh: &Mesh, positions: &[Point3<f64>], generator: &str) -> Vec<u8> {
+    let normals = vertex_normals(positions, &mesh.triangles);
+    // One glTF vertex per (position, uv) pair.
+    let mut key_to_index = std::collections::HashMap::new();
+    let mut corners: Vec<(u32, Option<u32>)> = Vec::new();
+    let mut indices: Vec<u32> = Vec::with_capacity(mesh.triangles.len() * 3);
+    for (k, t) in mesh.triangles.iter().enumerate() {
+        for c in 0..3 {
+            let key = (t[c], mesh.uvs.as_ref().map(|uv| uv.triangles[k][c]));
+            let next = corners.len() as u32;
+            let idx = *key_to_index.entry(key).or_insert_with(|| {
+                corners.push(key);
+                next
+            });
+            indices.push(idx);
+        }
+    }
+    let mut bin: Vec<u8> = Vec::new();
+    let mut min = [f32::MAX; 3];
+    let mut max = [f32::MIN; 3];
+    let pos_offset = bin.len();
+    for (p, _) in &corners {
+        let p = positions[*p as usize];
+        for a in 0..3 {
+            let v = p[a] as f32;
+            min[a] = min[a].min(v);
+            max[a] = max[a].max(v);
+            bin.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    let nrm_offset = bin.len();
+    for (p, _) in &corners {
+        let n = normals[*p as usize];
+        let n = if n.norm() > 0.0 { n } else { Vector3::z() };
+        for a in 0..3 {
+            bin.extend_from_slice(&(n[a] as f32).to_le_bytes());
+        }
+    }
+    let uv_offset = bin.len();
+    if let Some(uv) = &mesh.uvs {
+        for (_, t) in &corners {
+            let t = uv.texcoords[t.unwrap_or(0) as usize];
+            bin.extend_from_slice(&t[0].to_le_bytes());
+            bin.extend_from_slice(&(1.0 - t[1]).to_le_bytes());
+        }
+    }
+    let idx_offset = bin.len();
+    for i in &indices {
+        bin.extend_from_slice(&i.to_le_bytes());
+    }
+    while bin.len() % 4 != 0 {
+        bin.push(0);
+    }
+    let n = corners.len();
+    let mut views = vec![
+        serde_json::json!({"buffer": 0, "byteOffset": pos_offset, "byteLength": n * 12, "target": 34962}),
+        serde_json::json!({"buffer": 0, "byteOffset": nrm_offset, "byteLength": n * 12, "target": 34962}),
+    ];
+    let mut accessors = vec![
+        serde_json::json!({"bufferView": 0, "componentType": 5126, "count": n, "type": "VEC3", "min": min, "max": max}),
+        serde_json::json!({"bufferView": 1, "componentType": 5126, "count": n, "type": "VEC3"}),
+    ];
+    let mut attributes = serde_json::json!({"POSITION": 0, "NORMAL": 1});
+    if mesh.uvs.is_some() {
+        views.push(serde_json::json!({"buffer": 0, "byteOffset": uv_offset, "byteLength": n * 8, "target": 34962}));
+        accessors.push(serde_json::json!({"bufferView": 2, "componentType": 5126, "count": n, "type": "VEC2"}));
+        attributes["TEXCOORD_0"] = serde_json::json!(2);
+    }
+    views.push(serde_json::json!({"buffer": 0, "byteOffset": idx_offset, "byteLength": indices.len() * 4, "target": 34963}));
+    accessors.push(serde_json::json!({"bufferView": views.len() - 1, "componentType": 5125, "count": indices.len(), "type": "SCALAR"}));
+    let json = serde_json::json!({
+        "asset": {"version": "2.0", "generator": generator},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0, "name": "head"}],
+        "meshes": [{"name": "head", "primitives": [{"attributes": attributes, "indices": accessors.len() - 1, "material": 0, "mode": 4}]}],
+        "materials": [{"name": "skin", "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.68, 0.6, 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.7}}],
+        "accessors": accessors,
+        "bufferViews": views,
+        "buffers": [{"byteLength": bin.len()}],
+    });
+    let mut json = serde_json::to_vec(&json).unwrap_or_default();
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    let total = 12 + 8 + json.len() + 8 + bin.len();
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&json);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(&bin);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::MeshUvs;
+
+    fn quad() -> Mesh {
+        Mesh {
+            positions: vec![Point3::new(0.0, 0.0, 0.0), Point3::new(1.0, 0.0, 0.0), Point3::new(1.0, 1.0, 0.0), Point3::new(0.0, 1.0, 0.0)],
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+            uvs: Some(MeshUvs { texcoords: vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.5, 0.5]], triangles: vec![[0, 1, 2], [4, 2, 3]] }),
+        }
+    }
+
+    #[test]
+    fn glb_reads_back_with_the_gltf_crate() {
+        let mesh = quad();
+        let bytes = glb_bytes(&mesh, &mesh.positions, "test");
+        let (doc, buffers, _) = gltf::import_slice(&bytes).expect("a valid GLB");
+        let prim = doc.meshes().next().unwrap().primitives().next().unwrap();
+        let reader = prim.reader(|b| Some(&buffers[b.index()]));
+        let positions: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
+        // Vertex 0 has two UVs (a seam), so it is split: five glTF vertices.
+        assert_eq!(positions.len(), 5);
+        let normals: Vec<[f32; 3]> = reader.read_normals().unwrap().collect();
+        assert!(normals.iter().all(|n| (n[2] - 1.0).abs() < 1e-6), "counter-clockwise faces face +z");
+        assert_eq!(reader.read_indices().unwrap().into_u32().count(), 6);
+    }
+
+    #[test]
+    fn obj_round_trips_through_our_reader() {
+        let mesh = quad();
+        let (obj, _) = obj_text(&mesh, &mesh.positions, "units: cm", "head.mtl");
+        assert!(obj.starts_with("# units: cm"));
+        let back = super::super::obj::parse_obj(&obj, std::path::Path::new("x.obj")).unwrap();
+        assert_eq!(back.positions, mesh.positions);
+        assert_eq!(back.triangles, mesh.triangles);
+        assert_eq!(back.uvs.unwrap().triangles, mesh.uvs.unwrap().triangles);
+    }
+}
