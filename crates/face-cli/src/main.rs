@@ -1,1 +1,116 @@
-fn main() {}
+//! `face-cli`: adapt the generic head to a person's two photos.
+//!
+//! Exit codes: 0 success, 2 bad input or usage, 1 internal failure.
+mod batch;
+mod job;
+mod report;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+#[derive(Parser)]
+#[command(
+    name = "face-cli",
+    version,
+    about = "Adapt a generic 3D head to a frontal and a profile photo (Sarris & Strintzis)."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Adapt the head to one views file, or to every views file of a batch manifest.
+    #[command(after_help = "Examples:
+  face-cli adapt --views assets/examples/person-1/views.json --out head.glb --report report.json
+  face-cli adapt --views views.json --model my_head.toml --out head.obj --frame world
+  face-cli adapt --batch people.jsonl --out-dir heads/
+
+The views file is format face-views/1 (docs/formats.md). Without --model the shipped
+ICT-FaceKit head is used. glTF output is in metres; OBJ output in the views file's units.")]
+    Adapt(AdaptArgs),
+}
+
+#[derive(clap::Args)]
+pub(crate) struct AdaptArgs {
+    /// The views file (face-views/1 JSON).
+    #[arg(long, required_unless_present = "batch", conflicts_with = "batch")]
+    views: Option<PathBuf>,
+    /// A manifest: one views file per line (a JSON string, or {"views": ..., "name": ...}).
+    #[arg(long, requires = "out_dir")]
+    batch: Option<PathBuf>,
+    /// The model definition (face-model/1 TOML); default: the shipped head.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Output mesh: .glb (default) or .obj (with .mtl beside it).
+    #[arg(long, default_value = "head.glb", conflicts_with = "batch")]
+    out: PathBuf,
+    /// Output directory for --batch.
+    #[arg(long)]
+    out_dir: Option<PathBuf>,
+    /// Write a JSON report (pose, residuals, parts, warnings, timings).
+    #[arg(long, conflicts_with = "batch")]
+    report: Option<PathBuf>,
+    /// How far to adapt.
+    #[arg(long, value_enum, default_value_t = StageArg::Full)]
+    stage: StageArg,
+    /// Output frame: the model's own (upright, facing +z, at the measured size) or the rig's of eq. (1).
+    #[arg(long, value_enum, default_value_t = FrameArg::Model)]
+    frame: FrameArg,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum StageArg {
+    /// Triangulation and the rigid fit only.
+    Rigid,
+    /// Rigid, then the face parts and the border.
+    Full,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum FrameArg {
+    /// The generic model's orientation and origin, at the measured size.
+    Model,
+    /// The rig frame of eq. (1), where the 3D points live.
+    World,
+}
+
+/// A failure: bad input (exit 2) or an internal error (exit 1).
+pub(crate) enum Failure {
+    Input(anyhow::Error),
+    Internal(anyhow::Error),
+}
+
+impl Failure {
+    fn code(&self) -> u8 {
+        match self {
+            Failure::Input(_) => 2,
+            Failure::Internal(_) => 1,
+        }
+    }
+    pub(crate) fn message(&self) -> String {
+        match self {
+            Failure::Input(e) | Failure::Internal(e) => format!("{e:#}"),
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Adapt(args) => match &args.batch {
+            Some(manifest) => batch::run(&args, manifest),
+            None => job::run_single(&args),
+        },
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("error: {}", f.message());
+            ExitCode::from(f.code())
+        }
+    }
+}

@@ -38,7 +38,9 @@ impl Layout {
     pub fn scaled(self, factor: f64) -> Layout {
         match self {
             Layout::Paper => Layout::Paper,
-            Layout::Local { radius } => Layout::Local { radius: radius * factor },
+            Layout::Local { radius } => Layout::Local {
+                radius: radius * factor,
+            },
         }
     }
 }

@@ -66,30 +66,58 @@ struct RawLayout {
 /// Reads a definition and the mesh it names (OBJ, or glTF/GLB: the first
 /// mesh's first primitive), and validates the model.
 pub fn read_model(path: &Path) -> Result<LoadedModel, IoError> {
-    let text = read_to_string(path)?;
+    parse_model(&read_to_string(path)?, path, &read_mesh)
+}
+
+/// Parses definition text; `path` names it in errors and anchors the mesh
+/// path, which `load_mesh` reads (so that a program can embed both files).
+pub fn parse_model(
+    text: &str,
+    path: &Path,
+    load_mesh: &dyn Fn(&Path) -> Result<Mesh, IoError>,
+) -> Result<LoadedModel, IoError> {
     let raw: Raw = toml::from_str(&text).map_err(|e| {
-        let line = e.span().map_or(0, |s| text[..s.start.min(text.len())].lines().count().max(1));
+        let line = e.span().map_or(0, |s| {
+            text[..s.start.min(text.len())].lines().count().max(1)
+        });
         IoError::parse(path, line, e.message().to_string())
     })?;
     let bad = |field: &str, msg: String| IoError::parse(path, 0, format!("{field}: {msg}"));
     if raw.format != "face-model/1" {
-        return Err(bad("format", format!("expected \"face-model/1\", got \"{}\"", raw.format)));
+        return Err(bad(
+            "format",
+            format!("expected \"face-model/1\", got \"{}\"", raw.format),
+        ));
     }
     let units = match raw.units.as_deref() {
         None => Units::Cm,
-        Some(u) => Units::parse(u).ok_or_else(|| bad("units", format!("expected \"mm\", \"cm\" or \"m\", got \"{u}\"")))?,
+        Some(u) => Units::parse(u).ok_or_else(|| {
+            bad(
+                "units",
+                format!("expected \"mm\", \"cm\" or \"m\", got \"{u}\""),
+            )
+        })?,
     };
     let mesh_path = path.parent().unwrap_or(Path::new(".")).join(&raw.mesh);
-    let mesh = read_mesh(&mesh_path)?;
+    let mesh = load_mesh(&mesh_path)?;
     let mut features = Vec::new();
     for (name, f) in &raw.features {
         let side = match f.side.as_str() {
             "mid" => Side::Mid,
             "r" | "right" => Side::Right,
             "l" | "left" => Side::Left,
-            s => return Err(bad(&format!("features.{name}.side"), format!("expected \"mid\", \"r\" or \"l\", got \"{s}\""))),
+            s => {
+                return Err(bad(
+                    &format!("features.{name}.side"),
+                    format!("expected \"mid\", \"r\" or \"l\", got \"{s}\""),
+                ));
+            }
         };
-        features.push(Feature { name: name.clone(), vertex: f.vertex, side });
+        features.push(Feature {
+            name: name.clone(),
+            vertex: f.vertex,
+            side,
+        });
     }
     let mut parts: Vec<PartDef> = Vec::new();
     let mut specs = Vec::new();
@@ -101,38 +129,74 @@ pub fn read_model(path: &Path) -> Result<LoadedModel, IoError> {
                     match *item {
                         Index::One(v) => vertices.push(v),
                         Index::Range([a, b]) if a <= b => vertices.extend(a..=b),
-                        Index::Range([a, b]) => return Err(bad(&format!("parts[{k}] '{}'.vertices", p.name), format!("range [{a}, {b}] runs backwards"))),
+                        Index::Range([a, b]) => {
+                            return Err(bad(
+                                &format!("parts[{k}] '{}'.vertices", p.name),
+                                format!("range [{a}, {b}] runs backwards"),
+                            ));
+                        }
                     }
                 }
-                parts.push(PartDef { name: p.name.clone(), features: p.features.clone(), vertices });
+                parts.push(PartDef {
+                    name: p.name.clone(),
+                    features: p.features.clone(),
+                    vertices,
+                });
             }
-            None => specs.push(PartSpec { name: p.name.clone(), features: p.features.clone() }),
+            None => specs.push(PartSpec {
+                name: p.name.clone(),
+                features: p.features.clone(),
+            }),
         }
     }
     if !specs.is_empty() {
         let layout = match raw.layout.as_ref().map(|l| (l.kind.as_str(), l.radius)) {
             Some(("paper", _)) => Layout::Paper,
             Some(("local", Some(r))) if r > 0.0 && r.is_finite() => Layout::Local { radius: r },
-            None | Some(("local", None)) => crate::synthetic::DEFAULT_LAYOUT_IN_CM.scaled(1.0 / units.metres() / 100.0),
-            Some((kind, _)) => return Err(bad("layout", format!("kind \"{kind}\" with that radius is not \"paper\" or \"local\" with a positive radius"))),
+            None | Some(("local", None)) => {
+                crate::synthetic::DEFAULT_LAYOUT_IN_CM.scaled(1.0 / units.metres() / 100.0)
+            }
+            Some((kind, _)) => {
+                return Err(bad(
+                    "layout",
+                    format!(
+                        "kind \"{kind}\" with that radius is not \"paper\" or \"local\" with a positive radius"
+                    ),
+                ));
+            }
         };
         parts.extend(layout_parts(&mesh, &features, &specs, layout));
     }
-    let model = Model::new(mesh, features, parts).map_err(|e| IoError::parse(path, 0, e.to_string()))?;
-    Ok(LoadedModel { model, units, mesh_path })
+    let model =
+        Model::new(mesh, features, parts).map_err(|e| IoError::parse(path, 0, e.to_string()))?;
+    Ok(LoadedModel {
+        model,
+        units,
+        mesh_path,
+    })
 }
 
 /// Reads a mesh by its extension: `.obj`, `.glb` or `.gltf`.
 pub fn read_mesh(path: &Path) -> Result<Mesh, IoError> {
-    match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
         Some("obj") => super::obj::read_obj(path),
         Some("glb" | "gltf") => read_gltf(path),
-        _ => Err(IoError::parse(path, 0, "unknown mesh format: expected .obj, .glb or .gltf")),
+        _ => Err(IoError::parse(
+            path,
+            0,
+            "unknown mesh format: expected .obj, .glb or .gltf",
+        )),
     }
 }
 
 fn read_gltf(path: &Path) -> Result<Mesh, IoError> {
-    let (doc, buffers, _) = gltf::import(path).map_err(|e| IoError::parse(path, 0, format!("not a readable glTF file: {e}")))?;
+    let (doc, buffers, _) = gltf::import(path)
+        .map_err(|e| IoError::parse(path, 0, format!("not a readable glTF file: {e}")))?;
     let prim = doc
         .meshes()
         .next()
@@ -149,15 +213,33 @@ fn read_gltf(path: &Path) -> Result<Mesh, IoError> {
         None => (0..positions.len() as u32).collect(),
     };
     if indices.len() % 3 != 0 || indices.iter().any(|&i| i as usize >= positions.len()) {
-        return Err(IoError::parse(path, 0, "the indices do not form triangles over the vertices"));
+        return Err(IoError::parse(
+            path,
+            0,
+            "the indices do not form triangles over the vertices",
+        ));
     }
-    let triangles: Vec<[u32; 3]> = indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+    let triangles: Vec<[u32; 3]> = indices
+        .chunks_exact(3)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
     let uvs = reader.read_tex_coords(0).map(|t| {
         let texcoords: Vec<[f32; 2]> = t.into_f32().map(|[u, v]| [u, 1.0 - v]).collect();
-        crate::model::MeshUvs { texcoords, triangles: triangles.clone() }
+        crate::model::MeshUvs {
+            texcoords,
+            triangles: triangles.clone(),
+        }
     });
     if positions.is_empty() || triangles.is_empty() {
-        return Err(IoError::parse(path, 0, "no vertices or no faces: not a mesh"));
+        return Err(IoError::parse(
+            path,
+            0,
+            "no vertices or no faces: not a mesh",
+        ));
     }
-    Ok(Mesh { positions, triangles, uvs })
+    Ok(Mesh {
+        positions,
+        triangles,
+        uvs,
+    })
 }

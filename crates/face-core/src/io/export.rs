@@ -26,7 +26,12 @@ pub fn vertex_normals(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<
 
 /// OBJ text of `positions` with the topology and UVs of `mesh`, and the
 /// matching MTL text. `comment` goes at the top (units, provenance).
-pub fn obj_text(mesh: &Mesh, positions: &[Point3<f64>], comment: &str, mtl_name: &str) -> (String, String) {
+pub fn obj_text(
+    mesh: &Mesh,
+    positions: &[Point3<f64>],
+    comment: &str,
+    mtl_name: &str,
+) -> (String, String) {
     let normals = vertex_normals(positions, &mesh.triangles);
     let mut s = String::with_capacity(positions.len() * 80);
     for line in comment.lines() {
@@ -49,10 +54,31 @@ pub fn obj_text(mesh: &Mesh, positions: &[Point3<f64>], comment: &str, mtl_name:
         match &mesh.uvs {
             Some(uv) => {
                 let u = uv.triangles[k];
-                let _ = writeln!(s, "f {}/{}/{} {}/{}/{} {}/{}/{}", t[0] + 1, u[0] + 1, t[0] + 1, t[1] + 1, u[1] + 1, t[1] + 1, t[2] + 1, u[2] + 1, t[2] + 1);
+                let _ = writeln!(
+                    s,
+                    "f {}/{}/{} {}/{}/{} {}/{}/{}",
+                    t[0] + 1,
+                    u[0] + 1,
+                    t[0] + 1,
+                    t[1] + 1,
+                    u[1] + 1,
+                    t[1] + 1,
+                    t[2] + 1,
+                    u[2] + 1,
+                    t[2] + 1
+                );
             }
             None => {
-                let _ = writeln!(s, "f {}//{} {}//{} {}//{}", t[0] + 1, t[0] + 1, t[1] + 1, t[1] + 1, t[2] + 1, t[2] + 1);
+                let _ = writeln!(
+                    s,
+                    "f {}//{} {}//{} {}//{}",
+                    t[0] + 1,
+                    t[0] + 1,
+                    t[1] + 1,
+                    t[1] + 1,
+                    t[2] + 1,
+                    t[2] + 1
+                );
             }
         }
     }
@@ -129,7 +155,9 @@ pub fn glb_bytes(mesh: &Mesh, positions: &[Point3<f64>], generator: &str) -> Vec
     let mut attributes = serde_json::json!({"POSITION": 0, "NORMAL": 1});
     if mesh.uvs.is_some() {
         views.push(serde_json::json!({"buffer": 0, "byteOffset": uv_offset, "byteLength": n * 8, "target": 34962}));
-        accessors.push(serde_json::json!({"bufferView": 2, "componentType": 5126, "count": n, "type": "VEC2"}));
+        accessors.push(
+            serde_json::json!({"bufferView": 2, "componentType": 5126, "count": n, "type": "VEC2"}),
+        );
         attributes["TEXCOORD_0"] = serde_json::json!(2);
     }
     views.push(serde_json::json!({"buffer": 0, "byteOffset": idx_offset, "byteLength": indices.len() * 4, "target": 34963}));
@@ -170,9 +198,17 @@ mod tests {
 
     fn quad() -> Mesh {
         Mesh {
-            positions: vec![Point3::new(0.0, 0.0, 0.0), Point3::new(1.0, 0.0, 0.0), Point3::new(1.0, 1.0, 0.0), Point3::new(0.0, 1.0, 0.0)],
+            positions: vec![
+                Point3::new(0.0, 0.0, 0.0),
+                Point3::new(1.0, 0.0, 0.0),
+                Point3::new(1.0, 1.0, 0.0),
+                Point3::new(0.0, 1.0, 0.0),
+            ],
             triangles: vec![[0, 1, 2], [0, 2, 3]],
-            uvs: Some(MeshUvs { texcoords: vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.5, 0.5]], triangles: vec![[0, 1, 2], [4, 2, 3]] }),
+            uvs: Some(MeshUvs {
+                texcoords: vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.5, 0.5]],
+                triangles: vec![[0, 1, 2], [4, 2, 3]],
+            }),
         }
     }
 
@@ -187,7 +223,10 @@ mod tests {
         // Vertex 0 has two UVs (a seam), so it is split: five glTF vertices.
         assert_eq!(positions.len(), 5);
         let normals: Vec<[f32; 3]> = reader.read_normals().unwrap().collect();
-        assert!(normals.iter().all(|n| (n[2] - 1.0).abs() < 1e-6), "counter-clockwise faces face +z");
+        assert!(
+            normals.iter().all(|n| (n[2] - 1.0).abs() < 1e-6),
+            "counter-clockwise faces face +z"
+        );
         assert_eq!(reader.read_indices().unwrap().into_u32().count(), 6);
     }
 

@@ -124,9 +124,13 @@ impl<'de> Deserialize<'de> for Points {
             fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Points, A::Error> {
                 let mut out = BTreeMap::new();
                 while let Some(name) = map.next_key::<String>()? {
-                    let value: [f64; 2] = map.next_value().map_err(|e| de::Error::custom(format!("point '{name}': {e}")))?;
+                    let value: [f64; 2] = map
+                        .next_value()
+                        .map_err(|e| de::Error::custom(format!("point '{name}': {e}")))?;
                     if out.insert(name.clone(), value).is_some() {
-                        return Err(de::Error::custom(format!("feature '{name}' is given twice")));
+                        return Err(de::Error::custom(format!(
+                            "feature '{name}' is given twice"
+                        )));
                     }
                 }
                 Ok(Points(out))
@@ -143,19 +147,33 @@ pub fn read_views(path: &Path) -> Result<ViewsFile, IoError> {
 
 /// Parses views text; `path` names the file in errors and anchors image paths.
 pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
-    let raw: Raw = serde_json::from_str(text).map_err(|e| IoError::parse(path, e.line(), e.to_string()))?;
+    let raw: Raw =
+        serde_json::from_str(text).map_err(|e| IoError::parse(path, e.line(), e.to_string()))?;
     let bad = |field: &str, msg: String| IoError::parse(path, 0, format!("{field}: {msg}"));
     if raw.format != "face-views/1" {
-        return Err(bad("format", format!("expected \"face-views/1\", got \"{}\"", raw.format)));
+        return Err(bad(
+            "format",
+            format!("expected \"face-views/1\", got \"{}\"", raw.format),
+        ));
     }
     let units = match raw.camera.units.as_deref() {
         None => Units::Cm,
-        Some(u) => Units::parse(u).ok_or_else(|| bad("camera.units", format!("expected \"mm\", \"cm\" or \"m\", got \"{u}\"")))?,
+        Some(u) => Units::parse(u).ok_or_else(|| {
+            bad(
+                "camera.units",
+                format!("expected \"mm\", \"cm\" or \"m\", got \"{u}\""),
+            )
+        })?,
     };
     let side = match raw.profile.side.as_deref() {
         None | Some("right") => ProfileSide::Right,
         Some("left") => ProfileSide::Left,
-        Some(s) => return Err(bad("profile.side", format!("expected \"right\" or \"left\", got \"{s}\""))),
+        Some(s) => {
+            return Err(bad(
+                "profile.side",
+                format!("expected \"right\" or \"left\", got \"{s}\""),
+            ));
+        }
     };
     let positive = |field: &str, v: Option<f64>| -> Result<f64, IoError> {
         match v {
@@ -166,7 +184,11 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
     };
     let pair = |field: &str, v: Option<[f64; 2]>| -> Result<[f64; 2], IoError> {
         let v = v.ok_or_else(|| bad(field, "missing".into()))?;
-        if v.iter().all(|c| c.is_finite()) { Ok(v) } else { Err(bad(field, "must be two finite numbers".into())) }
+        if v.iter().all(|c| c.is_finite()) {
+            Ok(v)
+        } else {
+            Err(bad(field, "must be two finite numbers".into()))
+        }
     };
     let c = &raw.camera;
     let rig = match c.model.as_str() {
@@ -182,13 +204,24 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
                 let p = p.as_ref().ok_or_else(|| bad(field, "missing".into()))?;
                 pinhole(p).map_err(|m| bad(field, m))
             };
-            Rig { front: cam("camera.front", &c.front)?, profile: cam("camera.profile", &c.profile)? }
+            Rig {
+                front: cam("camera.front", &c.front)?,
+                profile: cam("camera.profile", &c.profile)?,
+            }
         }
-        other => return Err(bad("camera.model", format!("expected \"orthogonal-pair\" or \"calibrated-pair\", got \"{other}\""))),
+        other => {
+            return Err(bad(
+                "camera.model",
+                format!("expected \"orthogonal-pair\" or \"calibrated-pair\", got \"{other}\""),
+            ));
+        }
     };
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut points = [BTreeMap::new(), BTreeMap::new()];
-    for (k, (name, view)) in [("front", &raw.front), ("profile", &raw.profile)].into_iter().enumerate() {
+    for (k, (name, view)) in [("front", &raw.front), ("profile", &raw.profile)]
+        .into_iter()
+        .enumerate()
+    {
         for (feature, px) in &view.points.0 {
             let field = format!("{name}.points.{feature}");
             if !px.iter().all(|c| c.is_finite()) {
@@ -197,7 +230,10 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
             if let Some([w, h]) = view.size_px {
                 let (w, h) = (w as f64, h as f64);
                 if px[0] < -0.5 * w || px[0] > 1.5 * w || px[1] < -0.5 * h || px[1] > 1.5 * h {
-                    return Err(bad(&field, format!("[{}, {}] is far outside the {w} x {h} image", px[0], px[1])));
+                    return Err(bad(
+                        &field,
+                        format!("[{}, {}] is far outside the {w} x {h} image", px[0], px[1]),
+                    ));
                 }
             }
             points[k].insert(feature.clone(), Point2::new(px[0], px[1]));
@@ -205,34 +241,64 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
     }
     let [front, profile] = points;
     Ok(ViewsFile {
-        views: Views { rig, front, profile },
+        views: Views {
+            rig,
+            front,
+            profile,
+        },
         units,
         side,
-        images: [raw.front.image.map(|i| dir.join(i)), raw.profile.image.map(|i| dir.join(i))],
+        images: [
+            raw.front.image.map(|i| dir.join(i)),
+            raw.profile.image.map(|i| dir.join(i)),
+        ],
         sizes: [raw.front.size_px, raw.profile.size_px],
     })
 }
 
 fn pinhole(p: &RawPinhole) -> Result<Camera, String> {
-    let nums = [p.fx, p.fy, p.cx, p.cy].into_iter().chain(p.rotation.iter().flatten().copied()).chain(p.centre);
+    let nums = [p.fx, p.fy, p.cx, p.cy]
+        .into_iter()
+        .chain(p.rotation.iter().flatten().copied())
+        .chain(p.centre);
     if !nums.into_iter().all(f64::is_finite) || p.fx <= 0.0 || p.fy <= 0.0 {
         return Err("fx, fy must be positive and every number finite".into());
     }
     let r = Matrix3::from_fn(|i, j| p.rotation[i][j]);
     if (r * r.transpose() - Matrix3::identity()).norm() > 1e-6 || r.determinant() < 0.0 {
-        return Err("rotation must be a proper rotation matrix (orthonormal rows: right, down, forward)".into());
+        return Err(
+            "rotation must be a proper rotation matrix (orthonormal rows: right, down, forward)"
+                .into(),
+        );
     }
     let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
     let centre = Point3::from(p.centre);
     let t = -(rotation * centre.coords);
-    Ok(Camera { fx: p.fx, fy: p.fy, cx: p.cx, cy: p.cy, camera_from_rig: nalgebra::Isometry3::from_parts(Translation3::from(t), rotation) })
+    Ok(Camera {
+        fx: p.fx,
+        fy: p.fy,
+        cx: p.cx,
+        cy: p.cy,
+        camera_from_rig: nalgebra::Isometry3::from_parts(Translation3::from(t), rotation),
+    })
 }
 
 /// Writes a views file for `views` (the inverse of [`parse_views`] for an
 /// orthogonal pair).
-pub fn views_json(views: &Views, focal_px: f64, baseline: f64, units: Units, side: ProfileSide, size_px: [u32; 2]) -> String {
+pub fn views_json(
+    views: &Views,
+    focal_px: f64,
+    baseline: f64,
+    units: Units,
+    side: ProfileSide,
+    size_px: [u32; 2],
+) -> String {
     let pts = |m: &BTreeMap<String, Point2<f64>>| {
-        serde_json::Value::Object(m.iter().map(|(k, p)| (k.clone(), serde_json::json!([round(p.x), round(p.y)]))).collect())
+        serde_json::Value::Object(
+            m.iter()
+                .map(|(k, p)| (k.clone(), serde_json::json!([round(p.x), round(p.y)])))
+                .collect(),
+        )
     };
     let v = serde_json::json!({
         "format": "face-views/1",
@@ -274,19 +340,45 @@ mod tests {
         assert_eq!(v.units, Units::Cm);
         assert_eq!(v.views.front.len(), 2);
         assert_eq!(v.images[0].as_deref(), Some(Path::new("/data/front.jpg")));
-        assert_eq!(v.views.rig, Rig::orthogonal_pair(2400.0, 100.0, [1000.0, 1500.0], [1000.0, 1500.0], ProfileSide::Right));
+        assert_eq!(
+            v.views.rig,
+            Rig::orthogonal_pair(
+                2400.0,
+                100.0,
+                [1000.0, 1500.0],
+                [1000.0, 1500.0],
+                ProfileSide::Right
+            )
+        );
     }
 
     #[test]
     fn errors_name_the_field() {
         let check = |text: String, want: &str| {
-            let e = parse_views(&text, Path::new("v.json")).unwrap_err().to_string();
-            assert!(e.starts_with("v.json:") && e.contains(want), "{e} (wanted {want})");
+            let e = parse_views(&text, Path::new("v.json"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.starts_with("v.json:") && e.contains(want),
+                "{e} (wanted {want})"
+            );
         };
         check(EXAMPLE.replace("face-views/1", "face-views/9"), "format");
-        check(EXAMPLE.replace("\"chin\": [995.3, 1700.0]", "\"chin\": [995.3, 1700.0], \"chin\": [1.0, 2.0]"), "given twice");
-        check(EXAMPLE.replace("[995.3, 1700.0]", "[NaN, 1700.0]"), "expected value");
-        check(EXAMPLE.replace("[995.3, 1700.0]", "[99500.3, 1700.0]"), "front.points.chin");
+        check(
+            EXAMPLE.replace(
+                "\"chin\": [995.3, 1700.0]",
+                "\"chin\": [995.3, 1700.0], \"chin\": [1.0, 2.0]",
+            ),
+            "given twice",
+        );
+        check(
+            EXAMPLE.replace("[995.3, 1700.0]", "[NaN, 1700.0]"),
+            "expected value",
+        );
+        check(
+            EXAMPLE.replace("[995.3, 1700.0]", "[99500.3, 1700.0]"),
+            "front.points.chin",
+        );
         check(EXAMPLE.replace("2400.0", "-3"), "camera.focal_px");
         check(EXAMPLE.replace("\"right\"", "\"up\""), "profile.side");
         check(EXAMPLE.replace("[995.3, 1700.0]", "\"x\""), "chin");
@@ -296,7 +388,14 @@ mod tests {
     #[test]
     fn written_views_read_back() {
         let v = parse_views(EXAMPLE, Path::new("v.json")).unwrap();
-        let text = views_json(&v.views, 2400.0, 100.0, Units::Cm, ProfileSide::Right, [2000, 3000]);
+        let text = views_json(
+            &v.views,
+            2400.0,
+            100.0,
+            Units::Cm,
+            ProfileSide::Right,
+            [2000, 3000],
+        );
         let back = parse_views(&text, Path::new("v.json")).unwrap();
         assert_eq!(back.views, v.views);
     }

@@ -1,0 +1,208 @@
+//! The JSON report (`--report`), format `face-report/1`.
+use face_core::adapt::{Adaptation, PartOutcome, Placement};
+use face_core::io::definition::LoadedModel;
+use face_core::io::views::ViewsFile;
+use serde::Serialize;
+
+use crate::{FrameArg, StageArg};
+
+#[derive(Serialize)]
+pub(crate) struct Report {
+    format: &'static str,
+    units: &'static str,
+    stage: &'static str,
+    frame: &'static str,
+    rigid: Rigid,
+    points: Vec<Point>,
+    symmetry_plane: Option<Plane>,
+    parts: Vec<Part>,
+    warnings: Vec<String>,
+    timings_ms: Timings,
+}
+
+#[derive(Serialize)]
+struct Rigid {
+    omega_rad: f64,
+    phi_rad: f64,
+    kappa_rad: f64,
+    translation: [f64; 3],
+    scale: f64,
+    rms: f64,
+    evaluations: usize,
+    termination: String,
+}
+
+#[derive(Serialize)]
+struct Point {
+    name: String,
+    rule: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    counterpart: Option<String>,
+    position_rig: [f64; 3],
+    /// Reprojection error of the triangulated point (both-view points).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    triangulation_px: Option<[f64; 2]>,
+    /// 3D distance of the model node from the point after each stage.
+    rigid_distance: f64,
+    final_distance: f64,
+    /// Reprojection error of the final node in each view that saw it.
+    final_px: [Option<f64>; 2],
+}
+
+#[derive(Serialize)]
+struct Plane {
+    normal: [f64; 3],
+    offset: f64,
+}
+
+#[derive(Serialize)]
+struct Part {
+    name: String,
+    status: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    reason: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rotation_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rotation_rule: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    scale: Option<[f64; 3]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    translation_model: Option<[f64; 3]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rms_before: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rms_after: Option<f64>,
+    clamped: Vec<String>,
+}
+
+#[derive(Serialize)]
+struct Timings {
+    load: f64,
+    points: f64,
+    rigid: f64,
+    parts: f64,
+    mesh: f64,
+    write: f64,
+    total: f64,
+}
+
+fn arr(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+impl Report {
+    #[allow(clippy::too_many_arguments)] // a plain constructor of a plain record
+    pub(crate) fn new(
+        model: &LoadedModel,
+        views: &ViewsFile,
+        a: &Adaptation,
+        stage: StageArg,
+        frame: FrameArg,
+        load_s: f64,
+        write_s: f64,
+        total_s: f64,
+    ) -> Report {
+        let m = &model.model;
+        let pose = a.rigid.pose;
+        let points = a
+            .points
+            .iter()
+            .zip(&a.residuals)
+            .map(|(p, r)| {
+                let (rule, counterpart, triangulation_px) = match &p.placement {
+                    Placement::BothViews { residual_px } => {
+                        ("both-views", None, Some(*residual_px))
+                    }
+                    Placement::Mirrored { counterpart } => {
+                        ("mirrored", Some(counterpart.clone()), None)
+                    }
+                    Placement::Midplane => ("midplane", None, None),
+                    Placement::ModelDepth => ("model-depth", None, None),
+                };
+                Point {
+                    name: m.features[p.feature].name.clone(),
+                    rule,
+                    counterpart,
+                    position_rig: arr(&p.point_in_rig.coords),
+                    triangulation_px,
+                    rigid_distance: r.rigid,
+                    final_distance: r.full,
+                    final_px: r.px,
+                }
+            })
+            .collect();
+        let parts = m
+            .parts
+            .iter()
+            .zip(&a.parts)
+            .map(|(part, o)| match o {
+                PartOutcome::Fitted(f) => Part {
+                    name: part.name.clone(),
+                    status: "fitted",
+                    reason: None,
+                    rotation_deg: Some(f.rotation_angle.to_degrees()),
+                    rotation_rule: Some(format!("{:?}", f.rotation_used)),
+                    scale: Some(arr(&f.scale)),
+                    translation_model: Some(arr(&f.translation)),
+                    rms_before: Some(f.rms_before),
+                    rms_after: Some(f.rms_after),
+                    clamped: f.clamped.clone(),
+                },
+                PartOutcome::Rigid(reason) => Part {
+                    name: part.name.clone(),
+                    status: "rigid",
+                    reason: Some(reason.clone()),
+                    rotation_deg: None,
+                    rotation_rule: None,
+                    scale: None,
+                    translation_model: None,
+                    rms_before: None,
+                    rms_after: None,
+                    clamped: vec![],
+                },
+            })
+            .collect();
+        let t = a.timings;
+        Report {
+            format: "face-report/1",
+            units: views.units.name(),
+            stage: if stage == StageArg::Rigid {
+                "rigid"
+            } else {
+                "full"
+            },
+            frame: if frame == FrameArg::Model {
+                "model"
+            } else {
+                "world"
+            },
+            rigid: Rigid {
+                omega_rad: pose.omega,
+                phi_rad: pose.phi,
+                kappa_rad: pose.kappa,
+                translation: arr(&pose.translation),
+                scale: pose.scale,
+                rms: a.rigid.rms,
+                evaluations: a.rigid.evaluations,
+                termination: format!("{:?}", a.rigid.termination),
+            },
+            points,
+            symmetry_plane: a.symmetry_plane.map(|p| Plane {
+                normal: arr(&p.normal),
+                offset: p.offset,
+            }),
+            parts,
+            warnings: a.warnings.clone(),
+            timings_ms: Timings {
+                load: load_s * 1e3,
+                points: t.points_s * 1e3,
+                rigid: t.rigid_s * 1e3,
+                parts: t.parts_s * 1e3,
+                mesh: t.mesh_s * 1e3,
+                write: write_s * 1e3,
+                total: total_s * 1e3,
+            },
+        }
+    }
+}

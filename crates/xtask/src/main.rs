@@ -1,0 +1,242 @@
+//! Derives the shipped assets from the ICT-FaceKit data (MIT licence) in
+//! `../shared/data/ict-facekit`:
+//!
+//! - `assets/ict-head/head.obj`: the neutral head, face and head-and-neck
+//!   surface (vertices 0..=11247), UVs kept, in cm;
+//! - `assets/ict-head/head.toml`: its `face-model/1` definition (feature
+//!   nodes, face parts by vertex ranges from the default layout);
+//! - `assets/ict-head/LICENSE-ICT-FaceKit.txt`: the upstream notice;
+//! - `assets/vocabulary.toml`: the feature vocabulary;
+//! - `assets/examples/person-1/views.json`: a synthetic person photographed
+//!   by the paper's rig (seed 1, f 2400 px, b 100 cm, 0.5 px noise), for the
+//!   README's first command.
+//!
+//! `cargo run -p xtask -- assets` (from the repository root).
+use std::fmt::Write as _;
+use std::path::Path;
+
+use face_core::io::export::obj_text;
+use face_core::io::ict::{IctData, locate};
+use face_core::io::views::{Units, views_json};
+use face_core::io::write::write_atomic;
+use face_core::layout::layout_parts;
+use face_core::model::Side;
+use face_core::synthetic::{
+    DEFAULT_LAYOUT, Rng, SceneParams, front_sees, ict_part_specs, profile_sees, random_scene,
+};
+
+/// What each feature marks, for the vocabulary.
+const MEANING: &[(&str, &str)] = &[
+    ("head_top", "vertex: highest point of the skull"),
+    (
+        "head_back",
+        "most posterior point of the skull (profile only)",
+    ),
+    ("glabella", "between the eyebrows, above the nose bridge"),
+    ("nasion", "deepest point of the nose bridge"),
+    ("nose_tip", "pronasale, the tip of the nose"),
+    ("subnasale", "where the nose meets the upper lip"),
+    ("lip_upper", "middle of the upper lip's outer edge"),
+    ("lip_lower", "middle of the lower lip's outer edge"),
+    ("chin", "menton, the lowest point of the chin"),
+    ("brow_outer", "outer end of the eyebrow"),
+    ("brow_mid", "middle of the eyebrow"),
+    ("brow_inner", "inner end of the eyebrow"),
+    ("eye_outer", "outer eye corner"),
+    ("eye_upper", "upper eyelid, above the pupil"),
+    ("eye_inner", "inner eye corner"),
+    ("eye_lower", "lower eyelid, below the pupil"),
+    ("nose_alar", "outer edge of the nostril wing"),
+    ("mouth", "mouth corner"),
+    ("cheek", "cheek contour at the level of the nose"),
+    ("jaw_angle", "gonion, the angle of the jaw"),
+    ("jaw_mid", "jaw line halfway between the angle and the chin"),
+];
+
+fn meaning(name: &str) -> &'static str {
+    let generic: String = name
+        .split('_')
+        .filter(|t| *t != "r" && *t != "l")
+        .collect::<Vec<_>>()
+        .join("_");
+    MEANING
+        .iter()
+        .find(|(n, _)| *n == name || *n == generic)
+        .map_or("", |(_, m)| m)
+}
+
+fn side_name(side: Side) -> &'static str {
+    match side {
+        Side::Mid => "mid",
+        Side::Right => "r",
+        Side::Left => "l",
+    }
+}
+
+fn ranges(vertices: &[u32]) -> String {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < vertices.len() {
+        let mut j = i;
+        while j + 1 < vertices.len() && vertices[j + 1] == vertices[j] + 1 {
+            j += 1;
+        }
+        out.push(if i == j {
+            vertices[i].to_string()
+        } else {
+            format!("[{}, {}]", vertices[i], vertices[j])
+        });
+        i = j + 1;
+    }
+    out.join(", ")
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("xtask: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn run() -> Result<(), String> {
+    let task = std::env::args().nth(1).unwrap_or_default();
+    if task != "assets" {
+        return Err("usage: cargo run -p xtask -- assets".into());
+    }
+    let dir = locate().ok_or("../shared/data/ict-facekit not found (set FACEADAPT_ICT_DIR)")?;
+    let data = IctData::load(&dir).map_err(|e| e.to_string())?;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let head_dir = root.join("assets/ict-head");
+    std::fs::create_dir_all(&head_dir).map_err(|e| e.to_string())?;
+    let licence = std::fs::read_to_string(dir.join("LICENSE")).map_err(|e| e.to_string())?;
+    let write =
+        |path: &Path, text: &str| write_atomic(path, text.as_bytes()).map_err(|e| e.to_string());
+
+    let notice = format!(
+        "faceadapt generic head, derived by `cargo run -p xtask -- assets` from the ICT-FaceKit\n\
+         light face model (generic_neutral_mesh.obj, vertices 0..=11247: face, head and neck).\n\
+         Units: cm. Axes: x towards the subject's left, y up, z out of the face.\n\n{licence}"
+    );
+    let (obj, mtl) = obj_text(&data.neutral, &data.neutral.positions, &notice, "head.mtl");
+    write(&head_dir.join("head.obj"), &obj)?;
+    write(&head_dir.join("head.mtl"), &mtl)?;
+    write(&head_dir.join("LICENSE-ICT-FaceKit.txt"), &licence)?;
+
+    let features = data.model_features();
+    let specs = ict_part_specs();
+    let parts = layout_parts(&data.neutral, &features, &specs, DEFAULT_LAYOUT);
+    let mut toml = String::new();
+    let _ = writeln!(
+        toml,
+        "# The generic head shipped with faceadapt, format face-model/1 (docs/formats.md)."
+    );
+    let _ = writeln!(
+        toml,
+        "# Made by `cargo run -p xtask -- assets` from ICT-FaceKit (MIT, see LICENSE-ICT-FaceKit.txt)."
+    );
+    let _ = writeln!(
+        toml,
+        "# Parts reach 1 cm (along the mesh) around their feature nodes: measured best"
+    );
+    let _ = writeln!(
+        toml,
+        "# (docs/accuracy.md). Every other vertex is a border node that follows them."
+    );
+    let _ = writeln!(
+        toml,
+        "format = \"face-model/1\"\nmesh = \"head.obj\"\nunits = \"cm\"\n\n[features]"
+    );
+    let _ = writeln!(
+        toml,
+        "# name = {{ vertex = index into head.obj's v lines (0-based), side = mid | r | l (the subject's own) }}"
+    );
+    for f in &features {
+        let _ = writeln!(
+            toml,
+            "{} = {{ vertex = {}, side = \"{}\" }}  # {}",
+            f.name,
+            f.vertex,
+            side_name(f.side),
+            meaning(&f.name)
+        );
+    }
+    for (spec, part) in specs.iter().zip(&parts) {
+        let _ = writeln!(
+            toml,
+            "\n[[parts]]\nname = \"{}\"\nfeatures = [{}]",
+            spec.name,
+            spec.features
+                .iter()
+                .map(|f| format!("\"{f}\""))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        let _ = writeln!(
+            toml,
+            "# {} vertices; [a, b] is the range a..=b",
+            part.vertices.len()
+        );
+        let _ = writeln!(toml, "vertices = [{}]", ranges(&part.vertices));
+    }
+    write(&head_dir.join("head.toml"), &toml)?;
+
+    let mut vocab = String::from(
+        "# The feature vocabulary: the points a user marks on the photos.\n\
+         # side: mid (on the midsagittal plane), r / l (the subject's own right / left).\n\
+         # seen_in: the views in which the point is normally visible (a right profile\n\
+         # shows mid and r points; a left profile mid and l points).\n\
+         # ibug68: 0-based index in the iBUG/Multi-PIE 68-point markup (300-W .pts files\n\
+         # are 1-based: add one), where the feature is exactly one of those points.\n\
+         # Made by `cargo run -p xtask -- assets` from the project's features.json.\n",
+    );
+    for f in &data.features {
+        let feature = &f.feature;
+        let seen: Vec<&str> = [
+            (front_sees(feature), "\"front\""),
+            (
+                profile_sees(feature, face_core::camera::ProfileSide::Right)
+                    || profile_sees(feature, face_core::camera::ProfileSide::Left),
+                "\"profile\"",
+            ),
+        ]
+        .iter()
+        .filter(|(s, _)| *s)
+        .map(|(_, n)| *n)
+        .collect();
+        let _ = writeln!(
+            vocab,
+            "\n[[feature]]\nname = \"{}\"\nmeaning = \"{}\"\nside = \"{}\"\nseen_in = [{}]",
+            feature.name,
+            meaning(&feature.name),
+            side_name(feature.side),
+            seen.join(", ")
+        );
+        if let Some(i) = f.ibug68 {
+            let _ = writeln!(vocab, "ibug68 = {i}");
+        }
+    }
+    write(&root.join("assets/vocabulary.toml"), &vocab)?;
+
+    let example = root.join("assets/examples/person-1");
+    std::fs::create_dir_all(&example).map_err(|e| e.to_string())?;
+    let params = SceneParams {
+        focal_px: (2400.0, 2400.0),
+        baseline_cm: (100.0, 100.0),
+        noise_px: (0.5, 0.5),
+        ..Default::default()
+    };
+    let scene = random_scene(&data, &mut Rng::new(1), &params);
+    write(
+        &example.join("views.json"),
+        &views_json(
+            &scene.views,
+            2400.0,
+            100.0,
+            Units::Cm,
+            params.side,
+            [2000, 3000],
+        ),
+    )?;
+    println!("assets written under {}", root.join("assets").display());
+    Ok(())
+}
