@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# The project's checks: formatting, lints, the README's test command, and the
+# Khronos glTF validator on a produced GLB where npm can install it.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+echo "== cargo fmt --check"
+cargo fmt --all --check
+
+echo "== cargo clippy -D warnings"
+cargo clippy --workspace --all-targets --locked -- -D warnings
+
+echo "== cargo test --workspace (the README's test command)"
+cargo test --workspace --locked
+
+echo "== glTF validator on the example head"
+out=$(mktemp -d)
+cargo run --locked --quiet -p face-cli -- adapt --views assets/examples/person-1/views.json --out "$out/head.glb"
+if command -v npm >/dev/null && npm install --silent --prefix "$out/npm" gltf-validator@2.0.0-dev.3.10 >/dev/null 2>&1; then
+  NODE_PATH="$out/npm/node_modules" node scripts/validate-gltf.js "$out/head.glb"
+else
+  echo "skipped: npm could not install gltf-validator here"
+fi
+rm -rf "$out"
