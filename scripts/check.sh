@@ -11,7 +11,7 @@ echo "== cargo clippy -D warnings"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
 echo "== cargo test --workspace (the README's test command)"
-cargo test --workspace --locked
+cargo test --workspace
 
 echo "== glTF validator on the example head"
 out=$(mktemp -d)
