@@ -1,5 +1,7 @@
 //! The CLI through the built binary: the example person, bad input as a new
 //! user would give it, exit codes and atomic output.
+// Test code: a failed unwrap is a failed test.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -22,7 +24,10 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn run(args: &[&str]) -> Output {
-    Command::new(BIN).args(args).output().expect("the binary runs")
+    Command::new(BIN)
+        .args(args)
+        .output()
+        .expect("the binary runs")
 }
 
 fn stderr(o: &Output) -> String {
@@ -39,7 +44,13 @@ fn expect_bad_views(name: &str, text: &str, want: &str) {
     let views = d.join("views.json");
     std::fs::write(&views, text).unwrap();
     let out = d.join("head.glb");
-    let o = run(&["adapt", "--views", views.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = run(&[
+        "adapt",
+        "--views",
+        views.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let e = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{name}: {e}");
     assert!(e.contains(want), "{name}: wanted '{want}' in: {e}");
@@ -53,44 +64,105 @@ fn the_example_person_becomes_a_valid_metric_glb() {
     let d = scratch("example");
     let glb = d.join("head.glb");
     let report = d.join("report.json");
-    let o = run(&["adapt", "--views", example().to_str().unwrap(), "--out", glb.to_str().unwrap(), "--report", report.to_str().unwrap()]);
+    let o = run(&[
+        "adapt",
+        "--views",
+        example().to_str().unwrap(),
+        "--out",
+        glb.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let (doc, buffers, _) = gltf::import(&glb).expect("a valid glTF");
     let prim = doc.meshes().next().unwrap().primitives().next().unwrap();
     let reader = prim.reader(|b| Some(&buffers[b.index()]));
     let ys: Vec<f32> = reader.read_positions().unwrap().map(|p| p[1]).collect();
-    let height = ys.iter().cloned().fold(f32::MIN, f32::max) - ys.iter().cloned().fold(f32::MAX, f32::min);
+    let height =
+        ys.iter().cloned().fold(f32::MIN, f32::max) - ys.iter().cloned().fold(f32::MAX, f32::min);
     // A head and neck, in metres, upright: 20 to 35 cm tall.
     assert!((0.20..0.35).contains(&height), "height {height} m");
     let nose = reader.read_positions().unwrap().nth(4857).unwrap();
-    let back = reader.read_positions().unwrap().map(|p| p[2]).fold(f32::MAX, f32::min);
-    assert!(nose[2] > back + 0.15, "facing +z: nose {nose:?}, back {back}");
-    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let back = reader
+        .read_positions()
+        .unwrap()
+        .map(|p| p[2])
+        .fold(f32::MAX, f32::min);
+    assert!(
+        nose[2] > back + 0.15,
+        "facing +z: nose {nose:?}, back {back}"
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
     assert_eq!(r["format"], "face-report/1");
     assert_eq!(r["points"].as_array().unwrap().len(), 33);
     assert!(r["rigid"]["rms"].as_f64().unwrap() < 0.6, "rigid rms in cm");
-    let mirrored = r["points"].as_array().unwrap().iter().filter(|p| p["rule"] == "mirrored").count();
+    let mirrored = r["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["rule"] == "mirrored")
+        .count();
     assert_eq!(mirrored, 12, "the far-side points are placed by symmetry");
     let points = r["points"].as_array().unwrap();
-    let mean = |key: &str| points.iter().map(|p| p[key].as_f64().unwrap()).sum::<f64>() / points.len() as f64;
-    assert!(mean("final_distance") < 0.5 * mean("rigid_distance"), "the parts halve the node distances: {} vs {}", mean("final_distance"), mean("rigid_distance"));
-    let worst_final = points.iter().map(|p| p["final_distance"].as_f64().unwrap()).fold(0.0, f64::max);
-    assert!(worst_final < 0.8, "every node within 8 mm of its point: {worst_final}");
-    assert!(r["parts"].as_array().unwrap().iter().all(|p| p["status"] == "fitted"));
+    let mean = |key: &str| {
+        points.iter().map(|p| p[key].as_f64().unwrap()).sum::<f64>() / points.len() as f64
+    };
+    assert!(
+        mean("final_distance") < 0.5 * mean("rigid_distance"),
+        "the parts halve the node distances: {} vs {}",
+        mean("final_distance"),
+        mean("rigid_distance")
+    );
+    let worst_final = points
+        .iter()
+        .map(|p| p["final_distance"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    assert!(
+        worst_final < 0.8,
+        "every node within 8 mm of its point: {worst_final}"
+    );
+    assert!(
+        r["parts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|p| p["status"] == "fitted")
+    );
 }
 
 #[test]
 fn obj_output_is_in_the_views_units_and_says_so() {
     let d = scratch("obj");
     let obj = d.join("head.obj");
-    let o = run(&["adapt", "--views", example().to_str().unwrap(), "--out", obj.to_str().unwrap(), "--frame", "world", "--stage", "rigid"]);
+    let o = run(&[
+        "adapt",
+        "--views",
+        example().to_str().unwrap(),
+        "--out",
+        obj.to_str().unwrap(),
+        "--frame",
+        "world",
+        "--stage",
+        "rigid",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(&obj).unwrap();
     assert!(text.contains("# units: cm"));
     assert!(text.contains("mtllib head.mtl") && d.join("head.mtl").exists());
     // World frame: the head sits about a baseline (100 cm) in front of both cameras.
-    let first: Vec<f64> = text.lines().find(|l| l.starts_with("v ")).unwrap().split_whitespace().skip(1).map(|v| v.parse().unwrap()).collect();
-    assert!((first[0] - 100.0).abs() < 15.0 && (first[2] - 100.0).abs() < 20.0, "{first:?}");
+    let first: Vec<f64> = text
+        .lines()
+        .find(|l| l.starts_with("v "))
+        .unwrap()
+        .split_whitespace()
+        .skip(1)
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert!(
+        (first[0] - 100.0).abs() < 15.0 && (first[2] - 100.0).abs() < 20.0,
+        "{first:?}"
+    );
     assert_eq!(text.lines().filter(|l| l.starts_with("v ")).count(), 11248);
 }
 
@@ -112,12 +184,20 @@ fn malformed_json() {
 
 #[test]
 fn wrong_format() {
-    expect_bad_views("format", &example_text().replace("face-views/1", "face-views/7"), "format: expected \"face-views/1\"");
+    expect_bad_views(
+        "format",
+        &example_text().replace("face-views/1", "face-views/7"),
+        "format: expected \"face-views/1\"",
+    );
 }
 
 #[test]
 fn unknown_feature() {
-    expect_bad_views("unknown", &example_text().replacen("\"nose_tip\"", "\"nose_tipp\"", 1), "unknown feature 'nose_tipp'");
+    expect_bad_views(
+        "unknown",
+        &example_text().replacen("\"nose_tip\"", "\"nose_tipp\"", 1),
+        "unknown feature 'nose_tipp'",
+    );
 }
 
 #[test]
@@ -143,7 +223,11 @@ fn points_far_outside_the_image() {
 #[test]
 fn a_feature_given_twice() {
     let text = example_text();
-    let bad = text.replacen("\"points\": {", "\"points\": {\n      \"chin\": [1000.0, 1700.0],", 1);
+    let bad = text.replacen(
+        "\"points\": {",
+        "\"points\": {\n      \"chin\": [1000.0, 1700.0],",
+        1,
+    );
     expect_bad_views("twice", &bad, "'chin' is given twice");
 }
 
@@ -156,7 +240,11 @@ fn too_few_points() {
         let points = v[view]["points"].as_object_mut().unwrap();
         points.retain(|k, _| keep.contains(&k.as_str()));
     }
-    expect_bad_views("few", &v.to_string(), "only 2 features are marked in both views");
+    expect_bad_views(
+        "few",
+        &v.to_string(),
+        "only 2 features are marked in both views",
+    );
 }
 
 #[test]
@@ -168,12 +256,22 @@ fn a_point_behind_the_camera() {
     v["front"]["size_px"] = serde_json::Value::Null;
     v["front"]["points"]["chin"] = serde_json::json!([1000.0 - 2400.0 * 1.2, 1500.0]);
     v["profile"]["points"]["chin"] = serde_json::json!([1000.0, 1500.0]);
-    expect_bad_views("behind", &v.to_string(), "feature 'chin': the point lies behind the Profile camera");
+    expect_bad_views(
+        "behind",
+        &v.to_string(),
+        "feature 'chin': the point lies behind the profile camera",
+    );
 }
 
 #[test]
 fn missing_output_directory() {
-    let o = run(&["adapt", "--views", example().to_str().unwrap(), "--out", "/nonexistent-dir/head.glb"]);
+    let o = run(&[
+        "adapt",
+        "--views",
+        example().to_str().unwrap(),
+        "--out",
+        "/nonexistent-dir/head.glb",
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("does not exist"), "{}", stderr(&o));
 }
@@ -185,10 +283,20 @@ fn a_failed_run_keeps_the_good_file() {
     std::fs::write(&glb, b"good").unwrap();
     let views = d.join("views.json");
     std::fs::write(&views, "{}").unwrap();
-    let o = run(&["adapt", "--views", views.to_str().unwrap(), "--out", glb.to_str().unwrap()]);
+    let o = run(&[
+        "adapt",
+        "--views",
+        views.to_str().unwrap(),
+        "--out",
+        glb.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert_eq!(std::fs::read(&glb).unwrap(), b"good");
-    assert_eq!(std::fs::read_dir(&d).unwrap().count(), 2, "no temporary file left");
+    assert_eq!(
+        std::fs::read_dir(&d).unwrap().count(),
+        2,
+        "no temporary file left"
+    );
 }
 
 /// Writes a model definition beside a mesh and expects exit 2 naming `want`.
@@ -200,7 +308,15 @@ fn expect_bad_model(name: &str, toml: &str, mesh: Option<(&str, &[u8])>, want: &
     let model = d.join("model.toml");
     std::fs::write(&model, toml).unwrap();
     let out = d.join("head.glb");
-    let o = run(&["adapt", "--views", example().to_str().unwrap(), "--model", model.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = run(&[
+        "adapt",
+        "--views",
+        example().to_str().unwrap(),
+        "--model",
+        model.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let e = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{name}: {e}");
     assert!(e.contains(want), "{name}: wanted '{want}' in: {e}");
@@ -212,7 +328,12 @@ const TETRA: &str = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4
 
 #[test]
 fn malformed_toml() {
-    expect_bad_model("toml", "format = \"face-model/1\"\nmesh = ", None, "model.toml:");
+    expect_bad_model(
+        "toml",
+        "format = \"face-model/1\"\nmesh = ",
+        None,
+        "model.toml:",
+    );
 }
 
 #[test]
@@ -226,19 +347,34 @@ fn truncated_mesh() {
 #[test]
 fn not_a_mesh() {
     let toml = "format = \"face-model/1\"\nmesh = \"head.obj\"\n";
-    expect_bad_model("notmesh", toml, Some(("head.obj", b"hello, I am a text file\n")), "not a mesh");
+    expect_bad_model(
+        "notmesh",
+        toml,
+        Some(("head.obj", b"hello, I am a text file\n")),
+        "not a mesh",
+    );
 }
 
 #[test]
 fn vertex_index_out_of_range() {
     let toml = "format = \"face-model/1\"\nmesh = \"m.obj\"\n[features]\nnose_tip = { vertex = 40, side = \"mid\" }\n";
-    expect_bad_model("range", toml, Some(("m.obj", TETRA.as_bytes())), "vertex 40 is out of range");
+    expect_bad_model(
+        "range",
+        toml,
+        Some(("m.obj", TETRA.as_bytes())),
+        "vertex 40 is out of range",
+    );
 }
 
 #[test]
 fn unknown_feature_in_a_part() {
     let toml = "format = \"face-model/1\"\nmesh = \"m.obj\"\n[features]\nnose_tip = { vertex = 0, side = \"mid\" }\n\n[[parts]]\nname = \"nose\"\nfeatures = [\"nose_tip\", \"nasion\", \"chin\"]\nvertices = [[0, 3]]\n";
-    expect_bad_model("partfeature", toml, Some(("m.obj", TETRA.as_bytes())), "part 'nose': unknown feature 'nasion'");
+    expect_bad_model(
+        "partfeature",
+        toml,
+        Some(("m.obj", TETRA.as_bytes())),
+        "part 'nose': unknown feature 'nasion'",
+    );
 }
 
 #[test]
@@ -252,11 +388,30 @@ fn a_part_without_enough_points_stays_rigid() {
     let views = d.join("views.json");
     std::fs::write(&views, v.to_string()).unwrap();
     let report = d.join("r.json");
-    let o = run(&["adapt", "--views", views.to_str().unwrap(), "--out", d.join("h.glb").to_str().unwrap(), "--report", report.to_str().unwrap()]);
+    let o = run(&[
+        "adapt",
+        "--views",
+        views.to_str().unwrap(),
+        "--out",
+        d.join("h.glb").to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("warning: part 'brow_r' stays rigid"), "{}", stderr(&o));
-    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-    let brow = r["parts"].as_array().unwrap().iter().find(|p| p["name"] == "brow_r").unwrap().clone();
+    assert!(
+        stderr(&o).contains("warning: part 'brow_r' stays rigid"),
+        "{}",
+        stderr(&o)
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let brow = r["parts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "brow_r")
+        .unwrap()
+        .clone();
     assert_eq!(brow["status"], "rigid");
 }
 
@@ -269,9 +424,22 @@ fn batch_keeps_going_and_summarises() {
     std::fs::write(&manifest, format!("{:?}\n{{\"views\": \"bad.json\", \"name\": \"broken\"}}\n{{\"views\": {:?}, \"name\": \"again\"}}\n", good, good)).unwrap();
     let out = d.join("out");
     std::fs::create_dir_all(&out).unwrap();
-    let o = run(&["adapt", "--batch", manifest.to_str().unwrap(), "--out-dir", out.to_str().unwrap()]);
+    let o = run(&[
+        "adapt",
+        "--batch",
+        manifest.to_str().unwrap(),
+        "--out-dir",
+        out.to_str().unwrap(),
+    ]);
     let e = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{e}");
-    assert!(e.contains("2 of 3 adapted") && e.contains("line 2") && e.contains("1 of 3 cases failed"), "{e}");
-    assert!(out.join("person-1.glb").exists() && out.join("again.glb").exists() && !out.join("broken.glb").exists());
+    assert!(
+        e.contains("2 of 3 adapted") && e.contains("line 2") && e.contains("1 of 3 cases failed"),
+        "{e}"
+    );
+    assert!(
+        out.join("person-1.glb").exists()
+            && out.join("again.glb").exists()
+            && !out.join("broken.glb").exists()
+    );
 }

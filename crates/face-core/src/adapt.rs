@@ -235,7 +235,7 @@ impl Adaptation {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum AdaptError {
     /// A view names a feature the model does not have.
-    #[error("{view:?} view: unknown feature '{name}'")]
+    #[error("{view} view: unknown feature '{name}'")]
     UnknownFeature {
         /// The view.
         view: View,
@@ -251,7 +251,7 @@ pub enum AdaptError {
         source: TriangulateError,
     },
     /// A pixel coordinate is NaN or infinite.
-    #[error("{view:?} view: feature '{name}' has a non-finite coordinate")]
+    #[error("{view} view: feature '{name}' has a non-finite coordinate")]
     NonFinite {
         /// The view.
         view: View,

@@ -106,6 +106,15 @@ pub enum View {
     Profile,
 }
 
+impl std::fmt::Display for View {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            View::Front => "front",
+            View::Profile => "profile",
+        })
+    }
+}
+
 impl Rig {
     /// The paper's two-camera rig, eq. (1):
     ///

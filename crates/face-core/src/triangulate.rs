@@ -18,7 +18,7 @@ pub enum TriangulateError {
     #[error("the two viewing rays are parallel, so the point's depth is undetermined")]
     ParallelRays,
     /// The point lands behind one of the cameras.
-    #[error("the point lies behind the {0:?} camera")]
+    #[error("the point lies behind the {0} camera")]
     BehindCamera(View),
 }
 

@@ -1,5 +1,7 @@
 //! Truth-known tests on synthetic people from `../shared/data/ict-facekit`.
 //! Each test skips with a message when that data is absent.
+// Test code: a failed unwrap is a failed test.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 use std::collections::BTreeMap;
 use std::sync::OnceLock;
 

@@ -76,7 +76,7 @@ pub fn parse_model(
     path: &Path,
     load_mesh: &dyn Fn(&Path) -> Result<Mesh, IoError>,
 ) -> Result<LoadedModel, IoError> {
-    let raw: Raw = toml::from_str(&text).map_err(|e| {
+    let raw: Raw = toml::from_str(text).map_err(|e| {
         let line = e.span().map_or(0, |s| {
             text[..s.start.min(text.len())].lines().count().max(1)
         });
@@ -212,7 +212,7 @@ fn read_gltf(path: &Path) -> Result<Mesh, IoError> {
         Some(i) => i.into_u32().collect(),
         None => (0..positions.len() as u32).collect(),
     };
-    if indices.len() % 3 != 0 || indices.iter().any(|&i| i as usize >= positions.len()) {
+    if !indices.len().is_multiple_of(3) || indices.iter().any(|&i| i as usize >= positions.len()) {
         return Err(IoError::parse(
             path,
             0,
@@ -242,4 +242,55 @@ fn read_gltf(path: &Path) -> Result<Mesh, IoError> {
         triangles,
         uvs,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TETRA: &str = "v 0 0 0\nv 4 0 0\nv 0 5 0\nv 0 0 3\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
+
+    fn tetra(_: &Path) -> Result<Mesh, IoError> {
+        super::super::obj::parse_obj(TETRA, Path::new("tetra.obj"))
+    }
+
+    #[test]
+    fn the_documented_example_loads() {
+        let doc = include_str!("../../../../docs/formats.md");
+        let start = doc.find("```toml\n").expect("a toml block") + 8;
+        let end = start + doc[start..].find("```").expect("its end");
+        let loaded = parse_model(&doc[start..end], Path::new("docs/model.toml"), &tetra).unwrap();
+        assert_eq!(loaded.model.features.len(), 4);
+        assert_eq!(loaded.model.parts[0].features.len(), 3);
+        assert!(!loaded.model.parts[0].vertices.is_empty());
+        assert_eq!(loaded.mesh_path, Path::new("docs/tetra.obj"));
+    }
+
+    #[test]
+    fn errors_name_the_file_and_key() {
+        let check = |text: &str, want: &str| {
+            let e = parse_model(text, Path::new("m.toml"), &tetra)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.starts_with("m.toml:") && e.contains(want),
+                "{e} (wanted {want})"
+            );
+        };
+        let head = "format = \"face-model/1\"\nmesh = \"tetra.obj\"\n";
+        check("format = \"face-model/2\"\nmesh = \"x.obj\"\n", "format");
+        check(
+            &format!("{head}[features]\nchin = {{ vertex = 0, side = \"top\" }}\n"),
+            "features.chin.side",
+        );
+        check(
+            &format!("{head}[features]\nchin = {{ vertex = 0, sidee = \"mid\" }}\n"),
+            "sidee",
+        );
+        check(
+            &format!("{head}[[parts]]\nname = \"p\"\nfeatures = [\"a\"]\nvertices = [[3, 1]]\n"),
+            "runs backwards",
+        );
+        check(&format!("{head}units = \"inch\"\n"), "units");
+    }
 }

@@ -97,8 +97,8 @@ pub fn glb_bytes(mesh: &Mesh, positions: &[Point3<f64>], generator: &str) -> Vec
     let mut corners: Vec<(u32, Option<u32>)> = Vec::new();
     let mut indices: Vec<u32> = Vec::with_capacity(mesh.triangles.len() * 3);
     for (k, t) in mesh.triangles.iter().enumerate() {
-        for c in 0..3 {
-            let key = (t[c], mesh.uvs.as_ref().map(|uv| uv.triangles[k][c]));
+        for (c, &v) in t.iter().enumerate() {
+            let key = (v, mesh.uvs.as_ref().map(|uv| uv.triangles[k][c]));
             let next = corners.len() as u32;
             let idx = *key_to_index.entry(key).or_insert_with(|| {
                 corners.push(key);
@@ -140,7 +140,7 @@ pub fn glb_bytes(mesh: &Mesh, positions: &[Point3<f64>], generator: &str) -> Vec
     for i in &indices {
         bin.extend_from_slice(&i.to_le_bytes());
     }
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let n = corners.len();
@@ -174,7 +174,7 @@ pub fn glb_bytes(mesh: &Mesh, positions: &[Point3<f64>], generator: &str) -> Vec
         "buffers": [{"byteLength": bin.len()}],
     });
     let mut json = serde_json::to_vec(&json).unwrap_or_default();
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let total = 12 + 8 + json.len() + 8 + bin.len();
