@@ -5,6 +5,7 @@ pub mod definition;
 pub mod export;
 pub mod ict;
 pub mod obj;
+pub mod pts;
 pub mod views;
 pub mod write;
 

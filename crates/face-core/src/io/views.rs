@@ -104,6 +104,8 @@ struct RawView {
     image: Option<String>,
     size_px: Option<[u32; 2]>,
     side: Option<String>,
+    /// An iBUG-68 `.pts` file (frontal view), relative to the views file.
+    pts: Option<String>,
     #[serde(default)]
     points: Points,
 }
@@ -237,6 +239,30 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
                 }
             }
             points[k].insert(feature.clone(), Point2::new(px[0], px[1]));
+        }
+        if let Some(pts) = &view.pts {
+            let pts_path = dir.join(pts);
+            let text = read_to_string(&pts_path)?;
+            let landmarks = super::pts::parse_pts(&text, &pts_path)?;
+            if landmarks.len() != 68 {
+                return Err(bad(
+                    &format!("{name}.pts"),
+                    format!(
+                        "{} has {} points; the iBUG markup has 68",
+                        pts_path.display(),
+                        landmarks.len()
+                    ),
+                ));
+            }
+            for (index, feature) in super::pts::ibug68_names() {
+                let p = landmarks[index];
+                if points[k].insert(feature.clone(), p).is_some() {
+                    return Err(bad(
+                        &format!("{name}.points.{feature}"),
+                        format!("is given twice (in points and as iBUG point {index} of {pts})"),
+                    ));
+                }
+            }
         }
     }
     let [front, profile] = points;
@@ -383,6 +409,40 @@ mod tests {
         check(EXAMPLE.replace("\"right\"", "\"up\""), "profile.side");
         check(EXAMPLE.replace("[995.3, 1700.0]", "\"x\""), "chin");
         check("{ not json".into(), "line 1");
+    }
+
+    #[test]
+    fn frontal_points_from_a_pts_file() {
+        let dir = std::env::temp_dir().join(format!("face-core-pts-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut pts = String::from("version: 1\nn_points: 68\n{\n");
+        for i in 0..68 {
+            pts.push_str(&format!("{} {}\n", 900 + i, 1400 + i));
+        }
+        pts.push_str("}\n");
+        std::fs::write(dir.join("front.pts"), pts).unwrap();
+        let text = EXAMPLE.replace(
+            "\"points\": { \"nose_tip\": [1002.1, 1517.6], \"chin\": [995.3, 1700.0] }",
+            "\"pts\": \"front.pts\"",
+        );
+        let v = parse_views(&text, &dir.join("views.json")).unwrap();
+        // iBUG point 31 (1-based) is the nose tip: 900 + 30 - 1.
+        assert_eq!(v.views.front["nose_tip"], Point2::new(929.0, 1429.0));
+        assert_eq!(
+            v.views.front.len(),
+            super::super::pts::ibug68_names().len(),
+            "every vocabulary feature with an iBUG index"
+        );
+        assert_eq!(v.views.front.len(), 26);
+        let both = EXAMPLE.replace(
+            "\"size_px\": [2000, 3000],\n                   \"points\"",
+            "\"size_px\": [2000, 3000], \"pts\": \"front.pts\",\n                   \"points\"",
+        );
+        let e = parse_views(&both, &dir.join("views.json"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("given twice"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
