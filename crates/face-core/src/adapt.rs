@@ -78,20 +78,13 @@ pub enum Fill {
 /// of feature nodes: the part's displacement minus this is what the
 /// harmonic interpolation spreads.
 fn part_tangents(model: &Model, spline: &ResidualSpline) -> Vec<Affine> {
-    model
-        .parts
-        .iter()
-        .map(|part| {
-            let c = part
-                .features
-                .iter()
-                .map(|&i| model.node(i).coords)
-                .sum::<Vector3<f64>>()
-                / part.features.len() as f64;
-            let j = spline.jacobian(&Point3::from(c));
+    (0..model.parts.len())
+        .map(|k| {
+            let c = model.part_centre(k);
+            let j = spline.jacobian(&c);
             Affine {
                 linear: j,
-                offset: spline.at(&Point3::from(c)) - j * c,
+                offset: spline.at(&c) - j * c.coords,
             }
         })
         .collect()

@@ -331,6 +331,13 @@ impl Model {
         self.mesh.positions[self.features[feature].vertex as usize]
     }
 
+    /// Centroid of part `k`'s feature nodes (model frame).
+    pub fn part_centre(&self, k: usize) -> Point3<f64> {
+        let part = &self.parts[k];
+        let sum: nalgebra::Vector3<f64> = part.features.iter().map(|&i| self.node(i).coords).sum();
+        Point3::from(sum / part.features.len().max(1) as f64)
+    }
+
     /// Number of border (interpolated) vertices.
     pub fn border_count(&self) -> usize {
         self.owner.iter().filter(|o| o.is_none()).count()

@@ -46,15 +46,16 @@ const FACE: std::ops::Range<usize> = 0..9409;
 /// Head size (cm), for relative tolerances.
 const HEAD_CM: f64 = 25.0;
 
-/// Views in which both cameras see every feature of `model` placed at `in_rig`.
-fn all_seen(model: &Model, rig: Rig, in_rig: impl Fn(&Point3<f64>) -> Point3<f64>) -> Views {
+/// Views in which both cameras see every feature of `model`, the feature on
+/// vertex `v` being at `in_rig(v)`.
+fn all_seen(model: &Model, rig: Rig, in_rig: impl Fn(usize) -> Point3<f64>) -> Views {
     let mut views = Views {
         rig,
         front: BTreeMap::new(),
         profile: BTreeMap::new(),
     };
     for f in &model.features {
-        let p = in_rig(&model.mesh.positions[f.vertex as usize]);
+        let p = in_rig(f.vertex as usize);
         views
             .front
             .insert(f.name.clone(), rig.front.project(&p).expect("in front"));
@@ -110,7 +111,7 @@ fn rigid_pose_of_a_transformed_generic_model_is_exact() {
     let (scale, offset) = (1.07, Vector3::new(111.0, 1.5, 108.0));
     let place =
         |p: &Point3<f64>| Point3::from(turn * rig_from_model_axes() * p.coords * scale + offset);
-    let views = all_seen(model, rig, place);
+    let views = all_seen(model, rig, |v| place(&model.mesh.positions[v]));
     let options = AdaptOptions {
         stage: Stage::Rigid,
         ..Default::default()
@@ -153,13 +154,7 @@ fn recover_part_maps(
     let mut target = model.mesh.positions.clone();
     let mut truth = Vec::new();
     for (k, part) in model.parts.iter().enumerate() {
-        let c = part
-            .features
-            .iter()
-            .map(|&i| model.node(i).coords)
-            .sum::<Vector3<f64>>()
-            / part.features.len() as f64;
-        let map = map_of(k, Point3::from(c));
+        let map = map_of(k, model.part_centre(k));
         for &i in &part.features {
             let v = model.features[i].vertex as usize;
             target[v] = map.apply(&model.mesh.positions[v]);
@@ -167,20 +162,7 @@ fn recover_part_maps(
         truth.push(map);
     }
     // Photograph the moved feature nodes.
-    let mut views = Views {
-        rig,
-        front: BTreeMap::new(),
-        profile: BTreeMap::new(),
-    };
-    for f in &model.features {
-        let p = pose.apply(&target[f.vertex as usize]);
-        views
-            .front
-            .insert(f.name.clone(), rig.front.project(&p).expect("in front"));
-        views
-            .profile
-            .insert(f.name.clone(), rig.profile.project(&p).expect("in front"));
-    }
+    let views = all_seen(model, rig, |v| pose.apply(&target[v]));
     let options = AdaptOptions {
         parts: PartOptions {
             rotation: rule,
@@ -205,14 +187,9 @@ fn recover_part_maps(
             panic!("part {} fitted", part.name)
         };
         assert!(fit.clamped.is_empty(), "{:?}", fit.clamped);
-        let centre = part
-            .features
-            .iter()
-            .map(|&i| model.node(i).coords)
-            .sum::<Vector3<f64>>()
-            / part.features.len() as f64;
-        let moved_centre = pose.apply(&truth[k].apply(&Point3::from(centre)));
-        let fitted_centre = a.rigid.pose.apply(&fit.map.apply(&Point3::from(centre)));
+        let centre = model.part_centre(k);
+        let moved_centre = pose.apply(&truth[k].apply(&centre));
+        let fitted_centre = a.rigid.pose.apply(&fit.map.apply(&centre));
         assert!((moved_centre - fitted_centre).norm() < tolerance_cm);
     }
 }
