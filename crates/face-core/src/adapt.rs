@@ -105,10 +105,6 @@ pub struct AdaptOptions {
     pub spline: bool,
     /// How the border nodes follow the parts.
     pub fill: Fill,
-    /// Before the parts, stretch the whole head along the model's axes
-    /// (the per-part steps 1, 3 and 4 applied to all feature nodes): the
-    /// rigid stage has one scale, heads differ in width, height and depth.
-    pub global_stretch: bool,
 }
 
 impl Default for AdaptOptions {
@@ -120,7 +116,6 @@ impl Default for AdaptOptions {
             one_view: OneViewRule::Symmetric,
             spline: false,
             fill: Fill::SplineGuided,
-            global_stretch: false,
         }
     }
 }
@@ -199,8 +194,6 @@ pub struct Adaptation {
     pub symmetry_plane: Option<Plane>,
     /// The rigid fit over all points.
     pub rigid: RigidFit,
-    /// The whole-head stretch applied before the parts, if any.
-    pub global: Option<PartFit>,
     /// One outcome per model part.
     pub parts: Vec<PartOutcome>,
     /// The rigidly placed mesh, rig frame.
@@ -434,19 +427,6 @@ pub fn adapt_with(
         .collect();
     let mut outcomes = Vec::with_capacity(model.parts.len());
     let mut maps = vec![Affine::IDENTITY; model.parts.len()];
-    let mut global = None;
-    if options.stage == Stage::Full && options.global_stretch {
-        let ids: Vec<usize> = (0..nf).filter(|&i| targets_in_model[i].is_some()).collect();
-        let nodes: Vec<_> = ids.iter().map(|&i| model.node(i)).collect();
-        let targets: Vec<_> = ids.iter().filter_map(|&i| targets_in_model[i]).collect();
-        let whole = PartOptions {
-            rotation: crate::parts::RotationRule::None,
-            stretch_ridge: 0.0,
-            ..options.parts
-        };
-        global = Some(fit_part(&nodes, &targets, &whole));
-    }
-    let global_map = global.as_ref().map_or(Affine::IDENTITY, |g| g.map);
     if options.stage == Stage::Full {
         for (k, part) in model.parts.iter().enumerate() {
             let with_target: Vec<usize> = part
@@ -466,10 +446,7 @@ pub fn adapt_with(
                 outcomes.push(PartOutcome::Rigid(msg));
                 continue;
             }
-            let nodes: Vec<_> = with_target
-                .iter()
-                .map(|&i| global_map.apply(&model.node(i)))
-                .collect();
+            let nodes: Vec<_> = with_target.iter().map(|&i| model.node(i)).collect();
             let targets: Vec<_> = with_target
                 .iter()
                 .filter_map(|&i| targets_in_model[i])
@@ -533,7 +510,6 @@ pub fn adapt_with(
             positions,
             &model.owner,
             &model.border,
-            &global_map,
             &maps,
             guide_ref,
             &then,
@@ -588,7 +564,6 @@ pub fn adapt_with(
         points,
         symmetry_plane,
         rigid,
-        global,
         parts: outcomes,
         rigid_vertices,
         vertices,

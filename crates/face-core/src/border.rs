@@ -231,20 +231,15 @@ impl BorderWeights {
     }
 }
 
-/// Moves every vertex: first all through `global` (the whole-head stretch),
-/// then part nodes by their part's map and border nodes by the harmonic
-/// interpolation of the parts' displacements, then all through `then` (the
-/// rigid pose). Writes `out[v]`; runs in parallel on large meshes.
-///
-/// The parts' displacements relative to `global`, `(M_k - I)(G x + g) + b_k`,
-/// are affine in the original `x`, so the weights precomputed on the
-/// undeformed mesh serve: `A_k = (M_k - I) G`, `a_k = (M_k - I) g + b_k`.
-#[allow(clippy::too_many_arguments)] // one call site; a struct would only rename them
+/// Moves every vertex: part nodes by their part's map, border nodes by the
+/// guide spline (if any) plus the harmonic interpolation of the parts'
+/// displacements (less the guide's tangent map at each part), then all
+/// through `then` (the rigid pose). Writes `out[v]`; runs in parallel on
+/// large meshes.
 pub(crate) fn deform(
     positions: &[Point3<f64>],
     owner: &[Option<u32>],
     border: &BorderWeights,
-    global: &Affine,
     maps: &[Affine],
     guide: Option<&Guide>,
     then: &Affine,
@@ -254,8 +249,7 @@ pub(crate) fn deform(
     // border node's displacement is this matrix times its weight row.
     let mut deltas: [Vec<f32>; 3] = std::array::from_fn(|_| vec![0f32; border.stride]);
     for (k, m) in maps.iter().enumerate().take(border.parts) {
-        let a = m.linear - Matrix3::identity();
-        let (mut a, mut b) = (a * global.linear, a * global.offset + m.offset);
+        let (mut a, mut b) = (m.linear - Matrix3::identity(), m.offset);
         if let Some(guide) = guide {
             a -= guide.tangents[k].linear;
             b -= guide.tangents[k].offset;
@@ -283,12 +277,11 @@ pub(crate) fn deform(
         for (i, o) in out.iter_mut().enumerate() {
             let v = c * chunk + i;
             let x = positions[v];
-            let g = global.apply(&x);
             let moved = match owner[v] {
-                Some(k) => maps[k as usize].apply(&g),
+                Some(k) => maps[k as usize].apply(&x),
                 None => {
                     let base = affine.map_or(Vector3::zeros(), |a| a.linear * x.coords + a.offset);
-                    g + base
+                    x + base
                         + border
                             .displacement(v, &deltas)
                             .unwrap_or_else(Vector3::zeros)
@@ -360,7 +353,6 @@ mod tests {
             &mesh.positions,
             &owner,
             &border,
-            &Affine::IDENTITY,
             &maps,
             None,
             &Affine::IDENTITY,
@@ -405,7 +397,6 @@ mod tests {
             &mesh.positions,
             &owner,
             &border,
-            &Affine::IDENTITY,
             &[shift, shift],
             None,
             &Affine::IDENTITY,
@@ -438,7 +429,6 @@ mod tests {
             &mesh.positions,
             &owner,
             &border,
-            &Affine::IDENTITY,
             &[m],
             None,
             &Affine::IDENTITY,
