@@ -117,6 +117,39 @@ fn stages(c: &mut Criterion) {
     group.bench_function(format!("adapt, rigid stage, {n} vertices"), |b| {
         b.iter(|| black_box(adapt_with(&dense, views, &rigid_only).expect("ok")))
     });
+    // The same dense head bound to the 11k model: adapt the model, then carry
+    // the dense vertices (rigid and final meshes) by their binding.
+    let binding = face_core::binding::Binding::new(&model.mesh, &dense.mesh.positions);
+    let (mut rigid_dense, mut final_dense) = (Vec::new(), Vec::new());
+    let coarse = model.mesh.positions.len();
+    let options = AdaptOptions::default();
+    group.bench_function(
+        format!("bound to the {coarse}-vertex model: full, final mesh of {n} vertices"),
+        |b| {
+            b.iter(|| {
+                let a = adapt_with(&model, views, &options).expect("ok");
+                binding.apply(
+                    &model.mesh,
+                    &a.vertices,
+                    a.rigid.pose.scale,
+                    &mut final_dense,
+                );
+                black_box(&final_dense);
+            })
+        },
+    );
+    group.bench_function(
+        format!("bound to the {coarse}-vertex model: full, rigid and final meshes of {n} vertices"),
+        |b| {
+            b.iter(|| {
+                let a = adapt_with(&model, views, &options).expect("ok");
+                let s = a.rigid.pose.scale;
+                binding.apply(&model.mesh, &a.rigid_vertices, s, &mut rigid_dense);
+                binding.apply(&model.mesh, &a.vertices, s, &mut final_dense);
+                black_box((&rigid_dense, &final_dense));
+            })
+        },
+    );
     group.finish();
 }
 

@@ -39,6 +39,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod adapt;
+pub mod binding;
 pub mod border;
 pub mod camera;
 pub mod io;

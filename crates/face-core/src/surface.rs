@@ -60,35 +60,48 @@ impl SurfaceIndex {
 
     /// Distance from `p` to the closest point of the surface.
     pub fn distance(&self, p: &Point3<f64>) -> f64 {
+        self.closest(p)
+            .map_or(f64::INFINITY, |(_, q)| (q - p).norm())
+    }
+
+    /// The closest point of the surface to `p` and the triangle that holds
+    /// it (`None` for an empty surface).
+    pub fn closest(&self, p: &Point3<f64>) -> Option<(u32, Point3<f64>)> {
         let c = (p - self.origin) / self.cell;
         let centre = [c.x.floor() as i32, c.y.floor() as i32, c.z.floor() as i32];
-        let mut best = f64::INFINITY;
-        for ring in 0..=self.max_ring + centre.iter().map(|c| c.abs()).max().unwrap_or(0) {
+        let mut best: Option<(f64, u32, Point3<f64>)> = None;
+        let far = centre.iter().map(|c| c.abs()).max().unwrap_or(0);
+        for ring in 0..=self.max_ring + far {
             for x in -ring..=ring {
                 for y in -ring..=ring {
                     for z in -ring..=ring {
                         if x.abs().max(y.abs()).max(z.abs()) != ring {
                             continue;
                         }
-                        if let Some(list) =
+                        let Some(list) =
                             self.buckets
                                 .get(&[centre[0] + x, centre[1] + y, centre[2] + z])
-                        {
-                            for &t in list {
-                                let t =
-                                    self.triangles[t as usize].map(|v| self.positions[v as usize]);
-                                best = best.min((closest_on_triangle(p, &t) - p).norm());
+                        else {
+                            continue;
+                        };
+                        for &t in list {
+                            let tri =
+                                self.triangles[t as usize].map(|v| self.positions[v as usize]);
+                            let q = closest_on_triangle(p, &tri);
+                            let d = (q - p).norm();
+                            if best.is_none_or(|b| d < b.0) {
+                                best = Some((d, t, q));
                             }
                         }
                     }
                 }
             }
             // Every triangle not yet seen lies at least `ring` cells away.
-            if best <= ring as f64 * self.cell {
+            if best.is_some_and(|b| b.0 <= ring as f64 * self.cell) {
                 break;
             }
         }
-        best
+        best.map(|(_, t, q)| (t, q))
     }
 }
 
