@@ -464,9 +464,9 @@ pub fn adapt_with(
     // 5. Vertices.
     let t4 = Instant::now();
     let positions = &model.mesh.positions;
-    let mut rigid_vertices = Vec::new();
-    crate::border::transform(positions, &pose_map, &mut rigid_vertices);
+    let mut rigid_vertices = vec![Point3::origin(); positions.len()];
     let vertices = if options.stage == Stage::Rigid {
+        crate::border::transform(positions, &pose_map, &mut rigid_vertices);
         rigid_vertices.clone()
     } else {
         let with_target: Vec<usize> = (0..nf).filter(|&i| targets_in_model[i].is_some()).collect();
@@ -512,8 +512,8 @@ pub fn adapt_with(
             &model.border,
             &maps,
             guide_ref,
-            &then,
-            &mut out,
+            (&then, &mut out),
+            Some((&pose_map, &mut rigid_vertices)),
         );
         if options.spline {
             let centres: Vec<_> = with_target

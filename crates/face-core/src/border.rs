@@ -242,8 +242,8 @@ pub(crate) fn deform(
     border: &BorderWeights,
     maps: &[Affine],
     guide: Option<&Guide>,
-    then: &Affine,
-    out: &mut [Point3<f64>],
+    (then, out): (&Affine, &mut [Point3<f64>]),
+    rigid: Option<(&Affine, &mut [Point3<f64>])>,
 ) {
     // Row a of the 3 x (4 parts) matrix [A_1 a_1 A_2 a_2 ...], so that a
     // border node's displacement is this matrix times its weight row.
@@ -273,7 +273,9 @@ pub(crate) fn deform(
     }
     let affine = guide.map(|g| g.affine);
     let chunk = 2048;
-    let work = |(c, out): (usize, &mut [Point3<f64>])| {
+    let work = |c: usize,
+                out: &mut [Point3<f64>],
+                rigid_out: Option<(&Affine, &mut [Point3<f64>])>| {
         for (i, o) in out.iter_mut().enumerate() {
             let v = c * chunk + i;
             let x = positions[v];
@@ -289,11 +291,33 @@ pub(crate) fn deform(
             };
             *o = then.apply(&moved);
         }
+        // The rigid mesh in the same pass over the (now cached) positions.
+        if let Some((map, r)) = rigid_out {
+            for (i, o) in r.iter_mut().enumerate() {
+                *o = map.apply(&positions[c * chunk + i]);
+            }
+        }
     };
-    if positions.len() > 4 * chunk {
-        out.par_chunks_mut(chunk).enumerate().for_each(work);
-    } else {
-        out.chunks_mut(chunk).enumerate().for_each(work);
+    let parallel = positions.len() > 4 * chunk;
+    match rigid {
+        Some((map, rigid_out)) if parallel => out
+            .par_chunks_mut(chunk)
+            .zip(rigid_out.par_chunks_mut(chunk))
+            .enumerate()
+            .for_each(|(c, (o, r))| work(c, o, Some((map, r)))),
+        Some((map, rigid_out)) => out
+            .chunks_mut(chunk)
+            .zip(rigid_out.chunks_mut(chunk))
+            .enumerate()
+            .for_each(|(c, (o, r))| work(c, o, Some((map, r)))),
+        None if parallel => out
+            .par_chunks_mut(chunk)
+            .enumerate()
+            .for_each(|(c, o)| work(c, o, None)),
+        None => out
+            .chunks_mut(chunk)
+            .enumerate()
+            .for_each(|(c, o)| work(c, o, None)),
     }
 }
 
@@ -355,8 +379,8 @@ mod tests {
             &border,
             &maps,
             None,
-            &Affine::IDENTITY,
-            &mut out,
+            (&Affine::IDENTITY, &mut out),
+            None,
         );
         // Middle row border vertex 10 = (3, 1): neighbours are (2,1), (4,1), (3,0), (3,2), (2,0), (4,2) in this triangulation.
         let (start, nbr) = adjacency(21, &mesh.triangles);
@@ -399,8 +423,8 @@ mod tests {
             &border,
             &[shift, shift],
             None,
-            &Affine::IDENTITY,
-            &mut out,
+            (&Affine::IDENTITY, &mut out),
+            None,
         );
         for (p, o) in mesh.positions.iter().zip(&out) {
             assert!((shift.apply(p) - o).norm() < 1e-5, "{p} -> {o}");
@@ -431,8 +455,8 @@ mod tests {
             &border,
             &[m],
             None,
-            &Affine::IDENTITY,
-            &mut out,
+            (&Affine::IDENTITY, &mut out),
+            None,
         );
         assert_eq!(out[10], mesh.positions[10]);
         assert!(
