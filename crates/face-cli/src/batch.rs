@@ -7,7 +7,7 @@ use face_core::io::views::read_views;
 use rayon::prelude::*;
 use serde::Deserialize;
 
-use crate::job::{adapt_and_write, check_output, load_model};
+use crate::job::{MESH_EXTENSIONS, adapt_and_write, check_output, load_model};
 use crate::{AdaptArgs, Failure};
 
 #[derive(Deserialize)]
@@ -92,7 +92,7 @@ pub(crate) fn run(args: &AdaptArgs, manifest: &Path) -> Result<(), Failure> {
     let failures: Vec<(usize, PathBuf, String)> = cases
         .par_iter()
         .filter_map(|case| {
-            let result = check_output(&case.out)
+            let result = check_output(&case.out, MESH_EXTENSIONS)
                 .and_then(|_| read_views(&case.views).map_err(|e| Failure::Input(anyhow!(e))))
                 .and_then(|views| {
                     adapt_and_write(

@@ -32,9 +32,9 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
         .views
         .as_deref()
         .ok_or_else(|| Failure::Input(anyhow!("--views is required")))?;
-    check_output(&args.out)?;
+    check_output(&args.out, MESH_EXTENSIONS)?;
     if let Some(r) = &args.report {
-        check_output(r)?;
+        check_output(r, &["json"])?;
     }
     let model = load_model(args.model.as_deref())?;
     let views = read_views(views_path).map_err(|e| Failure::Input(anyhow!(e)))?;
@@ -80,8 +80,12 @@ pub(crate) struct Outcome {
     pub(crate) write_s: f64,
 }
 
-/// Fails early, before any work, when an output cannot be written.
-pub(crate) fn check_output(path: &Path) -> Result<(), Failure> {
+/// The mesh outputs, by extension.
+pub(crate) const MESH_EXTENSIONS: &[&str] = &["glb", "obj"];
+
+/// Fails early, before any work, when an output cannot be written or its
+/// extension is not one of `allowed`.
+pub(crate) fn check_output(path: &Path, allowed: &[&str]) -> Result<(), Failure> {
     let dir = path
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
@@ -93,11 +97,12 @@ pub(crate) fn check_output(path: &Path) -> Result<(), Failure> {
             dir.display()
         )));
     }
-    match extension(path).as_deref() {
-        Some("glb" | "obj" | "json") => Ok(()),
+    match extension(path) {
+        Some(e) if allowed.contains(&e.as_str()) => Ok(()),
         _ => Err(Failure::Input(anyhow!(
-            "{}: the output must end in .glb or .obj (or .json for --report)",
-            path.display()
+            "{}: the file must end in .{}",
+            path.display(),
+            allowed.join(" or .")
         ))),
     }
 }

@@ -277,6 +277,23 @@ fn missing_output_directory() {
 }
 
 #[test]
+fn an_unknown_output_extension() {
+    let o = run(&[
+        "adapt",
+        "--views",
+        example().to_str().unwrap(),
+        "--out",
+        "head.json",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("must end in .glb or .obj"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
 fn a_failed_run_keeps_the_good_file() {
     let d = scratch("keep");
     let glb = d.join("head.glb");
