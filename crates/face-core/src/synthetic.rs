@@ -130,13 +130,10 @@ pub fn random_scene(data: &IctData, rng: &mut Rng, params: &SceneParams) -> Scen
         rng.range(-2.0, 2.0),
         rng.range(-2.0, 2.0),
     );
-    let centre_x = match params.side {
-        ProfileSide::Right => b,
-        ProfileSide::Left => b,
-    };
+    // A baseline in front of the frontal camera and of either profile camera.
     let rig_from_model = Affine {
         linear: turn.into_inner() * rig_from_model_axes(),
-        offset: Vector3::new(centre_x, 0.0, b) + offset,
+        offset: Vector3::new(b, 0.0, b) + offset,
     };
     let truth_in_rig: Vec<_> = truth_in_model
         .iter()

@@ -236,6 +236,31 @@ mod tests {
     }
 
     #[test]
+    fn a_second_view_at_70_degrees_is_just_another_pose() {
+        use crate::camera::camera_from_axes;
+        let front = rig().front;
+        // A camera 100 cm from the subject at (100, 0, 100), 70 degrees round from the front.
+        let (s, c) = 70f64.to_radians().sin_cos();
+        let subject = Point3::new(100.0, 0.0, 100.0);
+        let forward = Vector3::new(s, 0.0, c);
+        let centre = subject - forward * 100.0;
+        let right = Vector3::y().cross(&forward);
+        let profile = crate::camera::Camera {
+            camera_from_rig: camera_from_axes(right, Vector3::y(), forward, centre),
+            ..front
+        };
+        let rig = Rig { front, profile };
+        let p = Point3::new(103.0, -5.0, 96.0);
+        let t = triangulate(
+            &rig,
+            rig.front.project(&p).unwrap(),
+            rig.profile.project(&p).unwrap(),
+        )
+        .unwrap();
+        assert!((t.point_in_rig - p).norm() < 25e-6);
+    }
+
+    #[test]
     fn refinement_lowers_the_pixel_error() {
         let rig = rig();
         let p = Point3::new(96.0, 4.0, 103.0);

@@ -446,6 +446,47 @@ mod tests {
     }
 
     #[test]
+    fn a_calibrated_pair_equal_to_the_paper_rig() {
+        // The right-profile camera of eq. (1): axes right = -z, down = y,
+        // forward = x, centre (0, 0, b).
+        let text = EXAMPLE.replace(
+            r#""camera": {"model": "orthogonal-pair", "focal_px": 2400.0, "baseline": 100.0,
+                 "front_principal_px": [1000.0, 1500.0], "profile_principal_px": [1000.0, 1500.0]}"#,
+            r#""camera": {"model": "calibrated-pair", "units": "cm",
+                 "front": {"fx": 2400, "fy": 2400, "cx": 1000, "cy": 1500,
+                           "rotation": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "centre": [100, 0, 0]},
+                 "profile": {"fx": 2400, "fy": 2400, "cx": 1000, "cy": 1500,
+                           "rotation": [[0, 0, -1], [0, 1, 0], [1, 0, 0]], "centre": [0, 0, 100]}}"#,
+        );
+        let v = parse_views(&text, Path::new("v.json")).unwrap();
+        let paper = Rig::orthogonal_pair(
+            2400.0,
+            100.0,
+            [1000.0, 1500.0],
+            [1000.0, 1500.0],
+            ProfileSide::Right,
+        );
+        let p = Point3::new(97.0, -4.0, 103.0);
+        for (a, b) in [
+            (v.views.rig.front, paper.front),
+            (v.views.rig.profile, paper.profile),
+        ] {
+            assert!((a.project(&p).unwrap() - b.project(&p).unwrap()).norm() < 1e-9);
+        }
+        let bad = text.replace(
+            "[[0, 0, -1], [0, 1, 0], [1, 0, 0]]",
+            "[[0, 0, 2], [0, 1, 0], [1, 0, 0]]",
+        );
+        let e = parse_views(&bad, Path::new("v.json"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("camera.profile") && e.contains("rotation"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn written_views_read_back() {
         let v = parse_views(EXAMPLE, Path::new("v.json")).unwrap();
         let text = views_json(
