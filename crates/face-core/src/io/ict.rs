@@ -47,12 +47,13 @@ struct FeatureEntry {
     side: String,
 }
 
-/// Finds `shared/data/ict-facekit` beside the project: `$FACEADAPT_ICT_DIR`,
-/// else the first ancestor of this crate's directory (or of the current
+/// Finds `shared/data/ict-facekit` beside the project: `$FACEADAPT_ICT_DIR`
+/// (if it holds the data), else the first ancestor of this crate's directory (or of the current
 /// directory) that has `shared/data/ict-facekit`.
 pub fn locate() -> Option<PathBuf> {
+    let has_data = |d: &Path| d.join("generic_neutral_mesh.obj").is_file();
     if let Some(dir) = std::env::var_os("FACEADAPT_ICT_DIR") {
-        return Some(PathBuf::from(dir));
+        return Some(PathBuf::from(dir)).filter(|d| has_data(d));
     }
     let starts = [
         Some(PathBuf::from(env!("CARGO_MANIFEST_DIR"))),
@@ -62,7 +63,7 @@ pub fn locate() -> Option<PathBuf> {
         start
             .ancestors()
             .map(|a| a.join("shared/data/ict-facekit"))
-            .find(|d| d.join("generic_neutral_mesh.obj").is_file())
+            .find(|d| has_data(d))
     })
 }
 
