@@ -21,4 +21,11 @@ if command -v npm >/dev/null && npm install --silent --prefix "$out/npm" gltf-va
 else
   echo "skipped: npm could not install gltf-validator here"
 fi
+if command -v blender >/dev/null || { [ "$(id -u)" = 0 ] && timeout 300 apt-get update -qq >/dev/null 2>&1 && DEBIAN_FRONTEND=noninteractive timeout 600 apt-get install -y -qq --no-install-recommends blender python3-numpy >/dev/null 2>&1; }; then
+  echo "== Blender import of the example head"
+  blender -b --python-exit-code 1 --python scripts/blender-check.py -- "$out/head.glb" 2>&1 | grep '^blender:'
+  test "${PIPESTATUS[0]}" -eq 0
+else
+  echo "skipped: Blender could not be installed here"
+fi
 rm -rf "$out"

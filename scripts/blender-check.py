@@ -1,0 +1,23 @@
+# Imports a GLB into Blender (headless) and checks that the head comes in at
+# human size, upright and facing the front view:
+#   blender -b --python scripts/blender-check.py -- head.glb
+import sys
+
+import bpy
+import numpy
+
+numpy.bool = bool  # Debian 12: Blender 3.4's glTF add-on still uses numpy.bool, gone in numpy 1.24
+
+bpy.ops.wm.read_factory_settings(use_empty=True)
+bpy.ops.import_scene.gltf(filepath=sys.argv[-1])
+mesh = [o for o in bpy.context.scene.objects if o.type == 'MESH'][0]
+vs = [mesh.matrix_world @ v.co for v in mesh.data.vertices]
+xs, ys, zs = [v.x for v in vs], [v.y for v in vs], [v.z for v in vs]
+size = (max(xs) - min(xs), max(ys) - min(ys), max(zs) - min(zs))
+nose = min(vs, key=lambda v: v.y)  # Blender's front view looks along +y
+print("blender: %d vertices, %.3f x %.3f x %.3f m (width, depth, height); nose at z %.3f, head z %.3f..%.3f"
+      % (len(vs), size[0], size[1], size[2], nose.z, min(zs), max(zs)))
+ok = 0.12 < size[0] < 0.30 and 0.15 < size[1] < 0.32 and 0.20 < size[2] < 0.40 and size[2] > size[0]
+ok = ok and min(zs) < nose.z < max(zs) and (max(zs) - nose.z) < (nose.z - min(zs)) * 1.5
+print("blender: " + ("size and orientation as expected" if ok else "WRONG size or orientation"))
+sys.exit(0 if ok else 1)
