@@ -156,7 +156,8 @@ pub fn fit_part(nodes: &[Point3<f64>], targets: &[Point3<f64>], options: &PartOp
             } else {
                 1.0
             };
-            let (lo, hi) = (1.0 / options.max_stretch, options.max_stretch);
+            let hi = options.max_stretch.max(1.0); // also turns NaN into 1
+            let lo = 1.0 / hi;
             scale[a] = s.clamp(lo, hi);
             if !(lo..=hi).contains(&s) {
                 clamped.push(format!("scale {} clamped from {s:.3}", ["x", "y", "z"][a]));

@@ -271,7 +271,7 @@ pub fn fit_rigid(
         };
         let (problem, report) = LevenbergMarquardt::new()
             .with_ftol(0.0)
-            .with_patience(options.patience)
+            .with_patience(options.patience.max(1))
             .minimize(problem);
         evaluations += report.number_of_evaluations;
         termination = match report.termination {
