@@ -464,23 +464,28 @@ pub fn adapt_with(
     // 5. Vertices.
     let t4 = Instant::now();
     let positions = &model.mesh.positions;
-    let mut rigid_vertices = vec![Point3::origin(); positions.len()];
-    let vertices = if options.stage == Stage::Rigid {
+    let (rigid_vertices, vertices) = if options.stage == Stage::Rigid {
+        let mut rigid_vertices = Vec::new();
         crate::border::transform(positions, &pose_map, &mut rigid_vertices);
-        rigid_vertices.clone()
+        let vertices = rigid_vertices.clone();
+        (rigid_vertices, vertices)
     } else {
         let with_target: Vec<usize> = (0..nf).filter(|&i| targets_in_model[i].is_some()).collect();
+        // A spline taking the given positions of the marked feature nodes onto their targets.
+        let spline_to_targets = |centres: Vec<Point3<f64>>| {
+            let moves: Vec<Vector3<f64>> = with_target
+                .iter()
+                .zip(&centres)
+                .filter_map(|(&i, c)| targets_in_model[i].map(|t| t - c))
+                .collect();
+            ResidualSpline::fit(&centres, &moves)
+        };
         // The guide: a spline through the feature displacements of the generic model.
         let guide = match options.fill {
             Fill::Harmonic => None,
             Fill::SplineGuided => {
-                let centres: Vec<_> = with_target.iter().map(|&i| model.node(i)).collect();
-                let moves: Vec<Vector3<f64>> = with_target
-                    .iter()
-                    .zip(&centres)
-                    .filter_map(|(&i, c)| targets_in_model[i].map(|t| t - c))
-                    .collect();
-                let spline = ResidualSpline::fit(&centres, &moves);
+                let spline =
+                    spline_to_targets(with_target.iter().map(|&i| model.node(i)).collect());
                 if spline.is_none() {
                     warnings
                         .push("the guide spline could not be fitted: harmonic fill used".into());
@@ -499,34 +504,28 @@ pub fn adapt_with(
                 })
             }
         };
-        let guide_ref = guide.as_ref();
         let then = if options.spline {
             Affine::IDENTITY
         } else {
             pose_map
         };
         let mut out = vec![Point3::origin(); positions.len()];
+        let mut rigid_vertices = vec![Point3::origin(); positions.len()];
         deform(
             positions,
             &model.owner,
             &model.border,
             &maps,
-            guide_ref,
+            guide.as_ref(),
             (&then, &mut out),
             Some((&pose_map, &mut rigid_vertices)),
         );
         if options.spline {
-            let centres: Vec<_> = with_target
+            let centres = with_target
                 .iter()
                 .map(|&i| out[model.features[i].vertex as usize])
                 .collect();
-            let residuals: Vec<Vector3<f64>> = with_target
-                .iter()
-                .zip(&centres)
-                .filter_map(|(&i, c)| targets_in_model[i].map(|t| t - c))
-                .collect();
-            let spline = ResidualSpline::fit(&centres, &residuals)
-                .map(|s| crate::spline::SplineLanes::new(&s));
+            let spline = spline_to_targets(centres).map(|s| crate::spline::SplineLanes::new(&s));
             if spline.is_none() {
                 warnings.push("the residual spline could not be fitted; skipped".into());
             }
@@ -535,7 +534,7 @@ pub fn adapt_with(
                 *p = pose_map.apply(&(*p + d));
             }
         }
-        out
+        (rigid_vertices, out)
     };
     let mesh_s = t4.elapsed().as_secs_f64();
 
