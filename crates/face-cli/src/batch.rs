@@ -7,7 +7,9 @@ use face_core::io::views::read_views;
 use rayon::prelude::*;
 use serde::Deserialize;
 
-use crate::job::{MESH_EXTENSIONS, adapt_and_write, check_output, load_model};
+use face_core::io::output::MESH_EXTENSIONS;
+
+use crate::job::{adapt_and_write, check_output, load_model};
 use crate::{AdaptArgs, Failure};
 
 #[derive(Deserialize)]
@@ -100,8 +102,8 @@ pub(crate) fn run(args: &AdaptArgs, manifest: &Path) -> Result<(), Failure> {
                         &views,
                         &case.views,
                         &case.out,
-                        args.stage,
-                        args.frame,
+                        args.stage.into(),
+                        args.frame.into(),
                     )
                 });
             bar.inc(1);

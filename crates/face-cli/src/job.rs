@@ -1,27 +1,22 @@
 //! One adaptation: load, adapt, write.
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use anyhow::anyhow;
 use face_core::adapt::{AdaptOptions, Adaptation, Stage, adapt_with};
-use face_core::io::definition::{LoadedModel, parse_model, read_model};
-use face_core::io::export::{glb_bytes, obj_text};
+use face_core::io::definition::{LoadedModel, read_model};
+use face_core::io::output::{Frame, MESH_EXTENSIONS, extension, shipped_head, write_mesh};
+use face_core::io::report::Report;
 use face_core::io::views::{ViewsFile, read_views};
 use face_core::io::write::write_atomic;
-use nalgebra::Point3;
 
-use crate::{AdaptArgs, Failure, FrameArg, StageArg};
-
-const HEAD_TOML: &str = include_str!("../../../assets/ict-head/head.toml");
-const HEAD_OBJ: &str = include_str!("../../../assets/ict-head/head.obj");
+use crate::{AdaptArgs, Failure};
 
 /// The model named by `--model`, or the shipped head.
 pub(crate) fn load_model(path: Option<&Path>) -> Result<LoadedModel, Failure> {
     let loaded = match path {
         Some(p) => read_model(p),
-        None => parse_model(HEAD_TOML, Path::new("<shipped head>/head.toml"), &|p| {
-            face_core::io::obj::parse_obj(HEAD_OBJ, p)
-        }),
+        None => shipped_head(),
     };
     loaded.map_err(|e| Failure::Input(anyhow!(e)))
 }
@@ -40,21 +35,24 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
     let views = read_views(views_path).map_err(|e| Failure::Input(anyhow!(e)))?;
     let load_s = t0.elapsed().as_secs_f64();
     let outcome = adapt_and_write(
-        &model, &views, views_path, &args.out, args.stage, args.frame,
+        &model,
+        &views,
+        views_path,
+        &args.out,
+        args.stage.into(),
+        args.frame.into(),
     )?;
     for w in &outcome.adaptation.warnings {
         eprintln!("warning: {w}");
     }
     if let Some(report_path) = &args.report {
-        let report = crate::report::Report::new(
-            &model,
-            &views,
+        let report = Report::new(
+            &model.model,
+            views.units,
             &outcome.adaptation,
-            args.stage,
-            args.frame,
-            load_s,
-            outcome.write_s,
-            t0.elapsed().as_secs_f64(),
+            args.stage.into(),
+            args.frame.into(),
+            [load_s, outcome.write_s, t0.elapsed().as_secs_f64()],
         );
         let text = serde_json::to_string_pretty(&report)
             .map_err(|e| Failure::Internal(anyhow!(e)))?
@@ -80,9 +78,6 @@ pub(crate) struct Outcome {
     pub(crate) write_s: f64,
 }
 
-/// The mesh outputs, by extension.
-pub(crate) const MESH_EXTENSIONS: &[&str] = &["glb", "obj"];
-
 /// Fails early, before any work, when an output cannot be written or its
 /// extension is not one of `allowed`.
 pub(crate) fn check_output(path: &Path, allowed: &[&str]) -> Result<(), Failure> {
@@ -107,76 +102,32 @@ pub(crate) fn check_output(path: &Path, allowed: &[&str]) -> Result<(), Failure>
     }
 }
 
-fn extension(path: &Path) -> Option<String> {
-    path.extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-}
-
 pub(crate) fn adapt_and_write(
     model: &LoadedModel,
     views: &ViewsFile,
     views_path: &Path,
     out: &Path,
-    stage: StageArg,
-    frame: FrameArg,
+    stage: Stage,
+    frame: Frame,
 ) -> Result<Outcome, Failure> {
     let options = AdaptOptions {
-        stage: if stage == StageArg::Rigid {
-            Stage::Rigid
-        } else {
-            Stage::Full
-        },
+        stage,
         ..Default::default()
     };
     let adaptation = adapt_with(&model.model, &views.views, &options)
         .map_err(|e| Failure::Input(anyhow!("{}: {e}", views_path.display())))?;
     let t = Instant::now();
-    let positions: Vec<Point3<f64>> = match frame {
-        FrameArg::Model => adaptation
-            .vertices
-            .iter()
-            .map(|v| adaptation.to_model_frame(v))
-            .collect(),
-        FrameArg::World => adaptation.vertices.clone(),
-    };
-    let mesh = &model.model.mesh;
-    let units = views.units;
-    let write = |path: &Path, bytes: &[u8]| {
-        write_atomic(path, bytes).map_err(|e| Failure::Input(anyhow!(e)))
-    };
-    if extension(out).as_deref() == Some("obj") {
-        let mtl_path: PathBuf = out.with_extension("mtl");
-        let mtl_name = mtl_path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let frame_text = match frame {
-            FrameArg::Model => "model (x to the subject's left, y up, z out of the face)",
-            FrameArg::World => "world: the rig of Sarris & Strintzis eq. (1) (y down)",
-        };
-        let comment = format!(
-            "faceadapt {} adaptation of {}\nunits: {} (OBJ has no units field)\nframe: {frame_text}",
-            version(),
-            views_path.display(),
-            units.name()
-        );
-        let (obj, mtl) = obj_text(mesh, &positions, &comment, &mtl_name);
-        write(&mtl_path, mtl.as_bytes())?;
-        write(out, obj.as_bytes())?;
-    } else {
-        let metres: Vec<Point3<f64>> = positions.iter().map(|p| p * units.metres()).collect();
-        write(
-            out,
-            &glb_bytes(mesh, &metres, &format!("faceadapt {}", version())),
-        )?;
-    }
+    write_mesh(
+        &model.model.mesh,
+        &adaptation,
+        views.units,
+        frame,
+        &views_path.display().to_string(),
+        out,
+    )
+    .map_err(|e| Failure::Input(anyhow!(e)))?;
     Ok(Outcome {
         adaptation,
         write_s: t.elapsed().as_secs_f64(),
     })
-}
-
-fn version() -> &'static str {
-    env!("CARGO_PKG_VERSION")
 }

@@ -3,7 +3,6 @@
 //! Exit codes: 0 success, 2 bad input or usage, 1 internal failure.
 mod batch;
 mod job;
-mod report;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -76,6 +75,24 @@ pub(crate) enum FrameArg {
     Model,
     /// The rig frame of eq. (1), where the 3D points live.
     World,
+}
+
+impl From<StageArg> for face_core::adapt::Stage {
+    fn from(s: StageArg) -> Self {
+        match s {
+            StageArg::Rigid => Self::Rigid,
+            StageArg::Full => Self::Full,
+        }
+    }
+}
+
+impl From<FrameArg> for face_core::io::output::Frame {
+    fn from(f: FrameArg) -> Self {
+        match f {
+            FrameArg::Model => Self::Model,
+            FrameArg::World => Self::World,
+        }
+    }
 }
 
 /// A failure: bad input (exit 2) or an internal error (exit 1).

@@ -5,7 +5,9 @@ pub mod definition;
 pub mod export;
 pub mod ict;
 pub mod obj;
+pub mod output;
 pub mod pts;
+pub mod report;
 pub mod views;
 pub mod write;
 

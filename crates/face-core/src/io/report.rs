@@ -1,13 +1,16 @@
-//! The JSON report (`--report`), format `face-report/1`.
-use face_core::adapt::{Adaptation, PartOutcome, Placement};
-use face_core::io::definition::LoadedModel;
-use face_core::io::views::ViewsFile;
+//! The JSON report of one adaptation, format `face-report/1` (docs/formats.md):
+//! what `face-cli adapt --report` and the app's export write.
 use serde::Serialize;
 
-use crate::{FrameArg, StageArg};
+use super::output::Frame;
+use crate::adapt::{Adaptation, PartOutcome, Placement, Stage};
+use crate::model::Model;
+
+use super::views::Units;
 
 #[derive(Serialize)]
-pub(crate) struct Report {
+/// The report (serialise it with `serde_json`).
+pub struct Report {
     format: &'static str,
     units: &'static str,
     stage: &'static str,
@@ -92,18 +95,17 @@ fn arr(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
 }
 
 impl Report {
-    #[allow(clippy::too_many_arguments)] // a plain constructor of a plain record
-    pub(crate) fn new(
-        model: &LoadedModel,
-        views: &ViewsFile,
+    /// The report of `a`, an adaptation of `m` at `stage`, written in
+    /// `frame`; `seconds` = (load, write, total) of the run around it.
+    pub fn new(
+        m: &Model,
+        units: Units,
         a: &Adaptation,
-        stage: StageArg,
-        frame: FrameArg,
-        load_s: f64,
-        write_s: f64,
-        total_s: f64,
+        stage: Stage,
+        frame: Frame,
+        seconds: [f64; 3],
     ) -> Report {
-        let m = &model.model;
+        let [load_s, write_s, total_s] = seconds;
         let pose = a.rigid.pose;
         let points = a
             .points
@@ -166,13 +168,13 @@ impl Report {
         let t = a.timings;
         Report {
             format: "face-report/1",
-            units: views.units.name(),
-            stage: if stage == StageArg::Rigid {
+            units: units.name(),
+            stage: if stage == Stage::Rigid {
                 "rigid"
             } else {
                 "full"
             },
-            frame: if frame == FrameArg::Model {
+            frame: if frame == Frame::Model {
                 "model"
             } else {
                 "world"

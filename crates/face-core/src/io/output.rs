@@ -1,0 +1,100 @@
+//! What an adaptation writes: the mesh (GLB in metres, or OBJ + MTL in the
+//! views' units) in the model or the rig frame, and the shipped head it
+//! starts from. `face-cli` and the app share this, so the same input gives
+//! the same bytes.
+use std::path::{Path, PathBuf};
+
+use nalgebra::Point3;
+
+use super::IoError;
+use super::definition::{LoadedModel, parse_model};
+use super::export::{glb_bytes, obj_text};
+use super::views::Units;
+use super::write::write_atomic;
+use crate::adapt::Adaptation;
+use crate::model::Mesh;
+
+const HEAD_TOML: &str = include_str!("../../../../assets/ict-head/head.toml");
+const HEAD_OBJ: &str = include_str!("../../../../assets/ict-head/head.obj");
+
+/// The generic head shipped with faceadapt (ICT-FaceKit, `assets/ict-head`).
+pub fn shipped_head() -> Result<LoadedModel, IoError> {
+    parse_model(HEAD_TOML, Path::new("<shipped head>/head.toml"), &|p| {
+        super::obj::parse_obj(HEAD_OBJ, p)
+    })
+}
+
+/// The frame of written vertices.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Frame {
+    /// The generic model's orientation and origin, at the measured size.
+    #[default]
+    Model,
+    /// The rig frame of eq. (1), where the 3D points live.
+    World,
+}
+
+/// The mesh extensions [`write_mesh`] knows.
+pub const MESH_EXTENSIONS: &[&str] = &["glb", "obj"];
+
+/// `path`'s extension, lower case.
+pub fn extension(path: &Path) -> Option<String> {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+}
+
+/// The files of `a`'s final mesh for `out` (`.obj` gives the OBJ and its
+/// MTL, anything else a GLB), `source` naming the views in the OBJ header.
+pub fn mesh_files(
+    mesh: &Mesh,
+    a: &Adaptation,
+    units: Units,
+    frame: Frame,
+    source: &str,
+    out: &Path,
+) -> Vec<(PathBuf, Vec<u8>)> {
+    let positions: Vec<Point3<f64>> = match frame {
+        Frame::Model => a.vertices.iter().map(|v| a.to_model_frame(v)).collect(),
+        Frame::World => a.vertices.clone(),
+    };
+    let generator = format!("faceadapt {}", env!("CARGO_PKG_VERSION"));
+    if extension(out).as_deref() == Some("obj") {
+        let mtl_path = out.with_extension("mtl");
+        let mtl_name = mtl_path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let frame_text = match frame {
+            Frame::Model => "model (x to the subject's left, y up, z out of the face)",
+            Frame::World => "world: the rig of Sarris & Strintzis eq. (1) (y down)",
+        };
+        let comment = format!(
+            "{generator} adaptation of {source}\nunits: {} (OBJ has no units field)\nframe: {frame_text}",
+            units.name()
+        );
+        let (obj, mtl) = obj_text(mesh, &positions, &comment, &mtl_name);
+        vec![
+            (mtl_path, mtl.into_bytes()),
+            (out.to_path_buf(), obj.into_bytes()),
+        ]
+    } else {
+        let metres: Vec<Point3<f64>> = positions.iter().map(|p| p * units.metres()).collect();
+        vec![(out.to_path_buf(), glb_bytes(mesh, &metres, &generator))]
+    }
+}
+
+/// Writes [`mesh_files`] atomically, each file whole or not at all.
+pub fn write_mesh(
+    mesh: &Mesh,
+    a: &Adaptation,
+    units: Units,
+    frame: Frame,
+    source: &str,
+    out: &Path,
+) -> Result<(), IoError> {
+    for (path, bytes) in mesh_files(mesh, a, units, frame, source, out) {
+        write_atomic(&path, &bytes)?;
+    }
+    Ok(())
+}
