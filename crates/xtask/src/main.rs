@@ -9,15 +9,18 @@
 //! - `assets/vocabulary.toml`: the feature vocabulary;
 //! - `assets/examples/person-1/views.json`: a synthetic person photographed
 //!   by the paper's rig (seed 1, f 2400 px, b 100 cm, 0.5 px noise), for the
-//!   README's first command.
+//!   README's first command, with `front.jpg` and `profile.jpg`: renders of
+//!   that person's true head through the two cameras (for the app).
 //!
 //! `cargo run -p xtask -- assets` (from the repository root).
 use std::fmt::Write as _;
 use std::path::Path;
 
+mod photo;
+
 use face_core::io::export::obj_text;
 use face_core::io::ict::{IctData, locate};
-use face_core::io::views::{Units, views_json};
+use face_core::io::views::{PairCamera, Units, views_json};
 use face_core::io::write::write_atomic;
 use face_core::layout::layout_parts;
 use face_core::model::Side;
@@ -226,17 +229,38 @@ fn run() -> Result<(), String> {
         ..Default::default()
     };
     let scene = random_scene(&data, &mut Rng::new(1), &params);
-    write(
-        &example.join("views.json"),
-        &views_json(
-            &scene.views,
-            2400.0,
-            100.0,
-            Units::Cm,
-            params.side,
-            [2000, 3000],
-        ),
-    )?;
+    let size = [2000, 3000];
+    let camera = PairCamera {
+        focal_px: 2400.0,
+        baseline: 100.0,
+        units: Units::Cm,
+        side: params.side,
+        principal_px: [[1000.0, 1500.0]; 2],
+    };
+    assert_eq!(camera.rig(), scene.views.rig, "the example's camera");
+    let rounded = |m: &std::collections::BTreeMap<String, nalgebra::Point2<f64>>| {
+        m.iter()
+            .map(|(k, p)| (k.clone(), p.map(|c| (c * 1000.0).round() / 1000.0)))
+            .collect()
+    };
+    let views = views_json(
+        &camera,
+        [&rounded(&scene.views.front), &rounded(&scene.views.profile)],
+        [Some(size); 2],
+        [Some("front.jpg"), Some("profile.jpg")],
+    );
+    write(&example.join("views.json"), &views)?;
+    for (name, cam) in [
+        ("front.jpg", &scene.views.rig.front),
+        ("profile.jpg", &scene.views.rig.profile),
+    ] {
+        let img = photo::render(cam, &scene.truth_in_rig, &data.neutral.triangles, size);
+        let mut jpeg = Vec::new();
+        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 85)
+            .encode_image(&img)
+            .map_err(|e| e.to_string())?;
+        write_atomic(&example.join(name), &jpeg).map_err(|e| e.to_string())?;
+    }
     println!("assets written under {}", root.join("assets").display());
     Ok(())
 }

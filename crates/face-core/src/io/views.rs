@@ -65,6 +65,37 @@ pub struct ViewsFile {
     pub images: [Option<PathBuf>; 2],
     /// Image sizes in pixels, if given.
     pub sizes: [Option<[u32; 2]>; 2],
+    /// The camera as written, for an `orthogonal-pair` file.
+    pub pair: Option<PairCamera>,
+}
+
+/// The camera of an `orthogonal-pair` views file: eq. (1)'s focal length,
+/// baseline and principal points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairCamera {
+    /// `f` in pixels.
+    pub focal_px: f64,
+    /// `b`, in `units`.
+    pub baseline: f64,
+    /// Unit of the baseline and of everything measured.
+    pub units: Units,
+    /// Which side the profile shows.
+    pub side: ProfileSide,
+    /// `(X_F0, Y_F0)` and `(X_P0, Y_P0)`.
+    pub principal_px: [[f64; 2]; 2],
+}
+
+impl PairCamera {
+    /// The rig of eq. (1).
+    pub fn rig(&self) -> Rig {
+        Rig::orthogonal_pair(
+            self.focal_px,
+            self.baseline,
+            self.principal_px[0],
+            self.principal_px[1],
+            self.side,
+        )
+    }
 }
 
 #[derive(Deserialize)]
@@ -193,14 +224,22 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
         }
     };
     let c = &raw.camera;
+    let mut orthogonal = None;
     let rig = match c.model.as_str() {
-        "orthogonal-pair" => Rig::orthogonal_pair(
-            positive("camera.focal_px", c.focal_px)?,
-            positive("camera.baseline", c.baseline)?,
-            pair("camera.front_principal_px", c.front_principal_px)?,
-            pair("camera.profile_principal_px", c.profile_principal_px)?,
-            side,
-        ),
+        "orthogonal-pair" => {
+            let camera = PairCamera {
+                focal_px: positive("camera.focal_px", c.focal_px)?,
+                baseline: positive("camera.baseline", c.baseline)?,
+                units,
+                side,
+                principal_px: [
+                    pair("camera.front_principal_px", c.front_principal_px)?,
+                    pair("camera.profile_principal_px", c.profile_principal_px)?,
+                ],
+            };
+            orthogonal = Some(camera);
+            camera.rig()
+        }
         "calibrated-pair" => {
             let cam = |field: &str, p: &Option<RawPinhole>| -> Result<Camera, IoError> {
                 let p = p.as_ref().ok_or_else(|| bad(field, "missing".into()))?;
@@ -279,6 +318,7 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
             raw.profile.image.map(|i| dir.join(i)),
         ],
         sizes: [raw.front.size_px, raw.profile.size_px],
+        pair: orthogonal,
     })
 }
 
@@ -309,41 +349,51 @@ fn pinhole(p: &RawPinhole) -> Result<Camera, String> {
     })
 }
 
-/// Writes a views file for `views` (the inverse of [`parse_views`] for an
-/// orthogonal pair).
+/// A views file for an orthogonal pair (the inverse of [`parse_views`]):
+/// the marks of the front and profile photos, image sizes and names
+/// (relative to the file) where known. Coordinates are written exactly.
 pub fn views_json(
-    views: &Views,
-    focal_px: f64,
-    baseline: f64,
-    units: Units,
-    side: ProfileSide,
-    size_px: [u32; 2],
+    camera: &PairCamera,
+    points: [&BTreeMap<String, Point2<f64>>; 2],
+    sizes: [Option<[u32; 2]>; 2],
+    images: [Option<&str>; 2],
 ) -> String {
-    let pts = |m: &BTreeMap<String, Point2<f64>>| {
-        serde_json::Value::Object(
-            m.iter()
-                .map(|(k, p)| (k.clone(), serde_json::json!([round(p.x), round(p.y)])))
-                .collect(),
-        )
+    let view = |k: usize| {
+        let mut v = serde_json::Map::new();
+        if let Some(image) = images[k] {
+            v.insert("image".into(), image.into());
+        }
+        if let Some(size) = sizes[k] {
+            v.insert("size_px".into(), serde_json::json!(size));
+        }
+        if k == 1 {
+            let side = match camera.side {
+                ProfileSide::Right => "right",
+                ProfileSide::Left => "left",
+            };
+            v.insert("side".into(), side.into());
+        }
+        let marks = points[k]
+            .iter()
+            .map(|(name, p)| (name.clone(), serde_json::json!([p.x, p.y])))
+            .collect();
+        v.insert("points".into(), serde_json::Value::Object(marks));
+        serde_json::Value::Object(v)
     };
     let v = serde_json::json!({
         "format": "face-views/1",
         "camera": {
             "model": "orthogonal-pair",
-            "focal_px": focal_px,
-            "baseline": baseline,
-            "units": units.name(),
-            "front_principal_px": [views.rig.front.cx, views.rig.front.cy],
-            "profile_principal_px": [views.rig.profile.cx, views.rig.profile.cy],
+            "focal_px": camera.focal_px,
+            "baseline": camera.baseline,
+            "units": camera.units.name(),
+            "front_principal_px": camera.principal_px[0],
+            "profile_principal_px": camera.principal_px[1],
         },
-        "front": {"size_px": size_px, "points": pts(&views.front)},
-        "profile": {"size_px": size_px, "side": match side { ProfileSide::Right => "right", ProfileSide::Left => "left" }, "points": pts(&views.profile)},
+        "front": view(0),
+        "profile": view(1),
     });
     serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"
-}
-
-fn round(v: f64) -> f64 {
-    (v * 1000.0).round() / 1000.0
 }
 
 #[cfg(test)]
@@ -489,15 +539,18 @@ mod tests {
     #[test]
     fn written_views_read_back() {
         let v = parse_views(EXAMPLE, Path::new("v.json")).unwrap();
+        let pair = v.pair.unwrap();
+        assert_eq!(pair.rig(), v.views.rig);
         let text = views_json(
-            &v.views,
-            2400.0,
-            100.0,
-            Units::Cm,
-            ProfileSide::Right,
-            [2000, 3000],
+            &pair,
+            [&v.views.front, &v.views.profile],
+            v.sizes,
+            [Some("front.jpg"), Some("profile.jpg")],
         );
         let back = parse_views(&text, Path::new("v.json")).unwrap();
         assert_eq!(back.views, v.views);
+        assert_eq!(back.pair, v.pair);
+        assert_eq!(back.sizes, v.sizes);
+        assert_eq!(back.images, v.images);
     }
 }

@@ -1,0 +1,108 @@
+//! The persisted state of a session: the photos, the camera and the marks.
+//! Everything the user can undo lives here, and nothing else does.
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use face_core::adapt::Views;
+use face_core::camera::{ProfileSide, View};
+use face_core::io::views::{PairCamera, Units};
+use nalgebra::Point2;
+
+/// What the user said of one feature in one photo. A feature with no mark
+/// is not placed yet.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Mark {
+    /// Placed at this pixel.
+    At(Point2<f64>),
+    /// Not visible in this photo (occluded, out of frame).
+    Hidden,
+}
+
+/// The document.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Document {
+    /// The front and profile photos.
+    pub photos: [Option<PathBuf>; 2],
+    /// Their sizes in pixels (from the photo, or from the views file).
+    pub sizes: [Option<[u32; 2]>; 2],
+    /// The rig of eq. (1).
+    pub camera: PairCamera,
+    /// Per view, feature name -> mark.
+    pub marks: [BTreeMap<String, Mark>; 2],
+}
+
+/// The index of a view in the per-view arrays.
+pub fn slot(view: View) -> usize {
+    match view {
+        View::Front => 0,
+        View::Profile => 1,
+    }
+}
+
+/// Both views, in slot order.
+pub const VIEWS: [View; 2] = [View::Front, View::Profile];
+
+impl Default for Document {
+    fn default() -> Self {
+        Document {
+            photos: [None, None],
+            sizes: [None, None],
+            camera: default_camera([None, None]),
+            marks: [BTreeMap::new(), BTreeMap::new()],
+        }
+    }
+}
+
+/// A sensible rig for photos of these sizes: principal points at the image
+/// centres, a focal length of 1.2 times the longer side (a normal portrait
+/// lens), a subject one metre from each camera.
+pub fn default_camera(sizes: [Option<[u32; 2]>; 2]) -> PairCamera {
+    let centre =
+        |s: Option<[u32; 2]>| s.map_or([1000.0, 1500.0], |[w, h]| [w as f64 / 2.0, h as f64 / 2.0]);
+    let longer = sizes
+        .iter()
+        .flatten()
+        .map(|[w, h]| (*w).max(*h) as f64)
+        .fold(0.0, f64::max);
+    PairCamera {
+        focal_px: if longer > 0.0 { 1.2 * longer } else { 2400.0 },
+        baseline: 100.0,
+        units: Units::Cm,
+        side: ProfileSide::Right,
+        principal_px: [centre(sizes[0]), centre(sizes[1])],
+    }
+}
+
+impl Document {
+    /// The placed marks of one view.
+    pub fn placed(&self, view: View) -> BTreeMap<String, Point2<f64>> {
+        self.marks[slot(view)]
+            .iter()
+            .filter_map(|(name, m)| match m {
+                Mark::At(p) => Some((name.clone(), *p)),
+                Mark::Hidden => None,
+            })
+            .collect()
+    }
+
+    /// What the core adapts to.
+    pub fn views(&self) -> Views {
+        Views {
+            rig: self.camera.rig(),
+            front: self.placed(View::Front),
+            profile: self.placed(View::Profile),
+        }
+    }
+
+    /// The size of a view's image: the photo's, else twice the principal point.
+    pub fn size(&self, view: View) -> [u32; 2] {
+        let k = slot(view);
+        self.sizes[k].unwrap_or_else(|| {
+            let [cx, cy] = self.camera.principal_px[k];
+            [
+                (2.0 * cx).round().max(1.0) as u32,
+                (2.0 * cy).round().max(1.0) as u32,
+            ]
+        })
+    }
+}

@@ -1,0 +1,524 @@
+//! The panels around the photos. Each returns the commands it wants run;
+//! none changes the app itself.
+use egui::{Color32, Key, KeyboardShortcut, Modifiers, RichText, Sense};
+use face_core::adapt::PartOutcome;
+use face_core::camera::{ProfileSide, View};
+use face_core::io::views::Units;
+
+use crate::app::{CloseChoice, Command, FaceApp, Pick};
+use crate::document::{Mark, VIEWS, slot};
+use crate::edit::Edit;
+use crate::layout::expected;
+use crate::photo_view::residual_colour;
+use crate::project::Shown;
+use crate::viewport::{Callback, Orbit};
+
+/// Keyboard shortcuts: undo / redo, save, open, and the selected point.
+pub fn shortcuts(ctx: &egui::Context, selected: bool) -> Vec<Command> {
+    let mut out = Vec::new();
+    let redo = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+    let redo_y = KeyboardShortcut::new(Modifiers::COMMAND, Key::Y);
+    let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
+    let save = KeyboardShortcut::new(Modifiers::COMMAND, Key::S);
+    let open = KeyboardShortcut::new(Modifiers::COMMAND, Key::O);
+    let typing = ctx.memory(|m| m.focused().is_some());
+    ctx.input_mut(|i| {
+        if i.consume_shortcut(&redo) || i.consume_shortcut(&redo_y) {
+            out.push(Command::Redo);
+        }
+        if i.consume_shortcut(&undo) {
+            out.push(Command::Undo);
+        }
+        if i.consume_shortcut(&save) {
+            out.push(Command::Save);
+        }
+        if i.consume_shortcut(&open) {
+            out.push(Command::Pick(Pick::Open));
+        }
+        if selected && !typing {
+            let step = if i.modifiers.shift { 10.0 } else { 1.0 };
+            for (key, dx, dy) in [
+                (Key::ArrowLeft, -step, 0.0),
+                (Key::ArrowRight, step, 0.0),
+                (Key::ArrowUp, 0.0, -step),
+                (Key::ArrowDown, 0.0, step),
+            ] {
+                if i.key_pressed(key) {
+                    out.push(Command::Nudge(dx, dy));
+                }
+            }
+            if i.key_pressed(Key::Delete) || i.key_pressed(Key::Backspace) {
+                out.push(Command::RemoveSelected);
+            }
+            if i.key_pressed(Key::H) {
+                out.push(Command::HideSelected);
+            }
+            if i.key_pressed(Key::Escape) {
+                out.push(Command::Select(None));
+            }
+        }
+    });
+    out
+}
+
+/// The menu bar, and the recovery banner under it.
+pub fn top_bar(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
+    let mut out = Vec::new();
+    egui::Panel::top("menu").show(ui, |ui| {
+        egui::MenuBar::new().ui(ui, |ui| {
+            ui.menu_button("File", |ui| {
+                let mut item = |ui: &mut egui::Ui, text: &str, c: Command| {
+                    if ui.button(text).clicked() {
+                        out.push(c);
+                    }
+                };
+                item(ui, "Open project or views…", Command::Pick(Pick::Open));
+                item(
+                    ui,
+                    "Open front photo…",
+                    Command::Pick(Pick::Photo(View::Front)),
+                );
+                item(
+                    ui,
+                    "Open profile photo…",
+                    Command::Pick(Pick::Photo(View::Profile)),
+                );
+                ui.separator();
+                item(ui, "Save", Command::Save);
+                item(ui, "Save as…", Command::Pick(Pick::SaveAs));
+                ui.separator();
+                item(
+                    ui,
+                    "Export head (GLB / OBJ)…",
+                    Command::Pick(Pick::ExportMesh),
+                );
+                item(ui, "Export report…", Command::Pick(Pick::ExportReport));
+                item(
+                    ui,
+                    "Export views for face-cli…",
+                    Command::Pick(Pick::ExportViews),
+                );
+            });
+            ui.menu_button("Edit", |ui| {
+                if ui
+                    .add_enabled(app.history.can_undo(), egui::Button::new("Undo  (Ctrl+Z)"))
+                    .clicked()
+                {
+                    out.push(Command::Undo);
+                }
+                if ui
+                    .add_enabled(
+                        app.history.can_redo(),
+                        egui::Button::new("Redo  (Ctrl+Shift+Z)"),
+                    )
+                    .clicked()
+                {
+                    out.push(Command::Redo);
+                }
+            });
+            ui.separator();
+            let mut s = app.settings;
+            ui.selectable_value(&mut s.stage, Shown::Rigid, "Rigid");
+            ui.selectable_value(&mut s.stage, Shown::Full, "Non-rigid");
+            ui.checkbox(&mut s.wireframe, "Wireframe");
+            ui.checkbox(&mut s.names, "Names");
+            if s != app.settings {
+                out.push(Command::Settings(s));
+            }
+            ui.separator();
+            let title = app
+                .project_path()
+                .and_then(|p| p.file_name())
+                .map_or("untitled".to_string(), |n| n.to_string_lossy().into_owned());
+            ui.label(format!("{title}{}", if app.dirty() { " •" } else { "" }));
+        });
+    });
+    if app.has_recovery() {
+        egui::Panel::top("recovery").show(ui, |ui| {
+            ui.horizontal(|ui| {
+                ui.label(
+                    RichText::new("Unsaved work from an earlier session was kept.")
+                        .color(Color32::YELLOW),
+                );
+                if ui.button("Restore").clicked() {
+                    out.push(Command::Restore);
+                }
+                if ui.button("Discard").clicked() {
+                    out.push(Command::DiscardRecovery);
+                }
+            });
+        });
+    }
+    out
+}
+
+/// The status line: the adaptation's state and the last message.
+pub fn status_bar(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
+    egui::Panel::bottom("status").show(ui, |ui| {
+        ui.horizontal(|ui| {
+            match &app.derived.result {
+                Some(Ok(a)) => {
+                    ui.label(format!(
+                        "adapted in {:.1} ms · {} points · rigid rms {:.2} {}",
+                        app.derived.adapt_ms,
+                        a.points.len(),
+                        a.rigid.rms,
+                        app.document().camera.units.name()
+                    ));
+                }
+                Some(Err(e)) => {
+                    ui.label(RichText::new(format!("not adapted: {e}")).color(Color32::LIGHT_RED));
+                }
+                None => {}
+            }
+            if let Some(m) = app.messages.last() {
+                ui.separator();
+                let colour = if m.error {
+                    Color32::LIGHT_RED
+                } else {
+                    ui.visuals().text_color()
+                };
+                ui.label(RichText::new(&m.text).color(colour));
+            }
+        });
+    });
+    Vec::new()
+}
+
+/// Features per view, and the camera.
+pub fn left_panel(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
+    let mut out = Vec::new();
+    egui::Panel::left("features")
+        .default_size(230.0)
+        .show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                let doc = app.document();
+                let model = &app.model().model;
+                for view in VIEWS {
+                    let k = slot(view);
+                    let wanted: Vec<usize> = (0..model.features.len())
+                        .filter(|&i| expected(model, i, view, doc.camera.side))
+                        .collect();
+                    let placed = wanted
+                        .iter()
+                        .filter(|&&i| {
+                            matches!(doc.marks[k].get(&model.features[i].name), Some(Mark::At(_)))
+                        })
+                        .count();
+                    egui::CollapsingHeader::new(format!(
+                        "{view}: {placed} of {} placed",
+                        wanted.len()
+                    ))
+                    .id_salt(k)
+                    .default_open(true)
+                    .show(ui, |ui| {
+                        for &i in &wanted {
+                            let name = &model.features[i].name;
+                            let mark = doc.marks[k].get(name);
+                            let residual = app.derived.residual_px[k].get(name).copied();
+                            let (filled, tip) = match mark {
+                                Some(Mark::At(_)) => (true, "placed"),
+                                Some(Mark::Hidden) => (false, "not visible in this photo"),
+                                None => (false, "not placed: select, then click on the photo"),
+                            };
+                            let colour = if mark.is_some_and(|m| matches!(m, Mark::At(_))) {
+                                residual_colour(residual)
+                            } else {
+                                Color32::GRAY
+                            };
+                            let is_selected =
+                                app.ui.selected.as_ref() == Some(&(view, name.clone()));
+                            ui.horizontal(|ui| {
+                                let (r, painter) =
+                                    ui.allocate_painter(egui::vec2(10.0, 10.0), Sense::hover());
+                                if filled {
+                                    painter.circle_filled(r.rect.center(), 4.0, colour);
+                                } else if mark.is_some() {
+                                    painter.line_segment(
+                                        [r.rect.left_center(), r.rect.right_center()],
+                                        egui::Stroke::new(1.5, colour),
+                                    );
+                                } else {
+                                    painter.circle_stroke(
+                                        r.rect.center(),
+                                        4.0,
+                                        egui::Stroke::new(1.0, colour),
+                                    );
+                                }
+                                let r = ui.selectable_label(is_selected, name).on_hover_text(tip);
+                                if r.clicked() {
+                                    out.push(Command::Select(Some((view, name.clone()))));
+                                }
+                            });
+                        }
+                        ui.horizontal(|ui| {
+                            if ui
+                                .button("Place missing")
+                                .on_hover_text("from the head's projection")
+                                .clicked()
+                            {
+                                out.push(Command::LayoutMissing(view));
+                            }
+                        });
+                    });
+                }
+                if let Some((view, name)) = &app.ui.selected {
+                    ui.separator();
+                    ui.label(format!("selected: {name} ({view})"));
+                    ui.horizontal(|ui| {
+                        if ui.button("Not visible").on_hover_text("H").clicked() {
+                            out.push(Command::HideSelected);
+                        }
+                        if ui.button("Remove").on_hover_text("Delete").clicked() {
+                            out.push(Command::RemoveSelected);
+                        }
+                    });
+                    ui.small("Arrow keys nudge by 1 px (Shift: 10 px).");
+                }
+                ui.separator();
+                out.extend(camera_panel(ui, app));
+            });
+        });
+    out
+}
+
+fn camera_panel(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
+    let old = app.document().camera;
+    let mut c = old;
+    ui.heading("Camera");
+    egui::Grid::new("camera").num_columns(2).show(ui, |ui| {
+        ui.label("focal length (px)");
+        ui.add(
+            egui::DragValue::new(&mut c.focal_px)
+                .range(1.0..=1e6)
+                .speed(5.0),
+        );
+        ui.end_row();
+        ui.label(format!("baseline ({})", c.units.name()));
+        ui.add(
+            egui::DragValue::new(&mut c.baseline)
+                .range(1e-3..=1e6)
+                .speed(0.5),
+        );
+        ui.end_row();
+        ui.label("units");
+        egui::ComboBox::from_id_salt("units")
+            .selected_text(c.units.name())
+            .show_ui(ui, |ui| {
+                for u in [Units::Mm, Units::Cm, Units::M] {
+                    ui.selectable_value(&mut c.units, u, u.name());
+                }
+            });
+        ui.end_row();
+        for (k, view) in VIEWS.into_iter().enumerate() {
+            ui.label(format!("{view} centre (px)"));
+            ui.horizontal(|ui| {
+                ui.add(egui::DragValue::new(&mut c.principal_px[k][0]).speed(1.0));
+                ui.add(egui::DragValue::new(&mut c.principal_px[k][1]).speed(1.0));
+            });
+            ui.end_row();
+        }
+        ui.label("profile shows");
+        ui.horizontal(|ui| {
+            ui.selectable_value(&mut c.side, ProfileSide::Right, "right side");
+            ui.selectable_value(&mut c.side, ProfileSide::Left, "left side");
+        });
+        ui.end_row();
+    });
+    if ui.button("Defaults from the photos").clicked() {
+        c = crate::document::default_camera(app.document().sizes);
+    }
+    if c != old {
+        vec![Command::Edit(Edit::Camera(c))]
+    } else {
+        Vec::new()
+    }
+}
+
+/// The 3D view, the residual table and the parts.
+pub fn right_panel(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
+    let mut out = Vec::new();
+    egui::Panel::right("result")
+        .default_size(360.0)
+        .show(ui, |ui| {
+            out.extend(view_3d(ui, app, gpu));
+            ui.separator();
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                residual_table(ui, app);
+                ui.separator();
+                parts_table(ui, app);
+            });
+        });
+    out
+}
+
+fn view_3d(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
+    let mut orbit = app.ui.orbit;
+    let side = match app.document().camera.side {
+        ProfileSide::Right => -std::f32::consts::FRAC_PI_2,
+        ProfileSide::Left => std::f32::consts::FRAC_PI_2,
+    };
+    ui.horizontal(|ui| {
+        ui.label("3D view:");
+        if ui.button("Front").clicked() {
+            orbit = Orbit {
+                yaw: 0.0,
+                pitch: 0.0,
+                ..orbit
+            };
+        }
+        if ui.button("Side").clicked() {
+            orbit = Orbit {
+                yaw: side,
+                pitch: 0.0,
+                ..orbit
+            };
+        }
+        ui.label(RichText::new("drag: orbit · wheel: zoom").small());
+    });
+    let w = ui.available_width();
+    let (rect, response) = ui.allocate_exact_size(egui::vec2(w, w * 1.1), Sense::drag());
+    if response.dragged() {
+        let d = response.drag_delta();
+        orbit.yaw -= d.x * 0.01;
+        orbit.pitch = (orbit.pitch + d.y * 0.01).clamp(-1.5, 1.5);
+    }
+    if response.hovered() {
+        let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+        orbit.distance = (orbit.distance * (-scroll * 0.002).exp()).clamp(1.2, 20.0);
+    }
+    match (&app.derived.frame, gpu) {
+        (Some((frame, centre, radius)), true) => {
+            let ppp = ui.ctx().pixels_per_point();
+            let callback = Callback {
+                frame: frame.clone(),
+                view_proj: orbit.view_proj(*centre, *radius, rect.width() / rect.height()),
+                light: glam::Vec3::new(orbit.yaw.sin() - 0.4, 0.8, orbit.yaw.cos()),
+                size_px: [
+                    (rect.width() * ppp).round() as u32,
+                    (rect.height() * ppp).round() as u32,
+                ],
+            };
+            ui.painter()
+                .add(egui_wgpu::Callback::new_paint_callback(rect, callback));
+        }
+        (_, gpu) => {
+            ui.painter().rect_filled(rect, 0.0, Color32::from_gray(30));
+            let text = if gpu {
+                "no adapted head yet"
+            } else {
+                "the 3D view needs the wgpu renderer"
+            };
+            ui.painter().text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                text,
+                egui::FontId::proportional(14.0),
+                Color32::GRAY,
+            );
+        }
+    }
+    // The orbit is transient view state: set directly, not through the history.
+    if orbit != app.ui.orbit {
+        return vec![Command::Orbit(orbit)];
+    }
+    Vec::new()
+}
+
+fn residual_table(ui: &mut egui::Ui, app: &FaceApp) {
+    ui.heading("Residuals");
+    let Some(a) = app.adaptation() else {
+        ui.label("no adapted head yet");
+        return;
+    };
+    let model = &app.model().model;
+    let units = app.document().camera.units.name();
+    let full = app.settings.stage == Shown::Full;
+    egui::Grid::new("residuals")
+        .striped(true)
+        .num_columns(4)
+        .show(ui, |ui| {
+            ui.strong("feature");
+            ui.strong("front px");
+            ui.strong("profile px");
+            ui.strong(format!("3D {units}"));
+            ui.end_row();
+            for r in &a.residuals {
+                let name = &model.features[r.feature].name;
+                ui.label(name);
+                for k in 0..2 {
+                    match app.derived.residual_px[k].get(name) {
+                        Some(&e) => ui.label(
+                            RichText::new(format!("{e:.2}")).color(residual_colour(Some(e))),
+                        ),
+                        None => ui.label("–"),
+                    };
+                }
+                ui.label(format!("{:.3}", if full { r.full } else { r.rigid }));
+                ui.end_row();
+            }
+        });
+}
+
+fn parts_table(ui: &mut egui::Ui, app: &FaceApp) {
+    ui.heading("Parts");
+    let Some(a) = app.adaptation() else {
+        return;
+    };
+    let model = &app.model().model;
+    egui::Grid::new("parts")
+        .striped(true)
+        .num_columns(4)
+        .show(ui, |ui| {
+            ui.strong("part");
+            ui.strong("rotation °");
+            ui.strong("stretch x y z");
+            ui.strong("rms before → after");
+            ui.end_row();
+            for (part, o) in model.parts.iter().zip(&a.parts) {
+                ui.label(&part.name);
+                match o {
+                    PartOutcome::Fitted(f) => {
+                        ui.label(format!("{:.1}", f.rotation_angle.to_degrees()));
+                        ui.label(format!(
+                            "{:.2} {:.2} {:.2}",
+                            f.scale.x, f.scale.y, f.scale.z
+                        ));
+                        let clamped = if f.clamped.is_empty() {
+                            String::new()
+                        } else {
+                            " (clamped)".into()
+                        };
+                        ui.label(format!("{:.3} → {:.3}{clamped}", f.rms_before, f.rms_after));
+                    }
+                    PartOutcome::Rigid(why) => {
+                        ui.label("–");
+                        ui.label("–");
+                        ui.label(RichText::new(format!("rigid: {why}")).color(Color32::YELLOW));
+                    }
+                }
+                ui.end_row();
+            }
+        });
+}
+
+/// "Save changes before closing?"
+pub fn close_dialog(ctx: &egui::Context) -> Vec<Command> {
+    let mut out = Vec::new();
+    egui::Modal::new(egui::Id::unique("close")).show(ctx, |ui| {
+        ui.heading("Save changes before closing?");
+        ui.label("Your marks have changes that are not in the project file.");
+        ui.horizontal(|ui| {
+            if ui.button("Save").clicked() {
+                out.push(Command::Close(CloseChoice::Save));
+            }
+            if ui.button("Don't save").clicked() {
+                out.push(Command::Close(CloseChoice::Discard));
+            }
+            if ui.button("Cancel").clicked() {
+                out.push(Command::Close(CloseChoice::Cancel));
+            }
+        });
+    });
+    out
+}

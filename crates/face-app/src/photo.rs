@@ -1,0 +1,96 @@
+//! Reading a photo: JPEG or PNG, turned upright by its EXIF orientation.
+use std::path::Path;
+
+use image::{DynamicImage, RgbaImage};
+
+/// Reads `path` and applies its EXIF orientation; the error names the file.
+pub fn read_photo(path: &Path) -> Result<RgbaImage, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    decode_photo(&bytes).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Decodes photo bytes (see [`read_photo`]).
+pub fn decode_photo(bytes: &[u8]) -> Result<RgbaImage, String> {
+    let format = image::guess_format(bytes).map_err(|_| "not a JPEG or PNG image".to_string())?;
+    if !matches!(format, image::ImageFormat::Jpeg | image::ImageFormat::Png) {
+        return Err(format!("{format:?} images are not supported (JPEG or PNG)"));
+    }
+    let img = image::load_from_memory_with_format(bytes, format)
+        .map_err(|e| format!("cannot decode the {format:?} image: {e}"))?;
+    Ok(upright(img, orientation(bytes)).to_rgba8())
+}
+
+/// The EXIF orientation tag (1 to 8; 1 where there is none).
+fn orientation(bytes: &[u8]) -> u32 {
+    let mut cursor = std::io::Cursor::new(bytes);
+    exif::Reader::new()
+        .read_from_container(&mut cursor)
+        .ok()
+        .and_then(|e| {
+            e.get_field(exif::Tag::Orientation, exif::In::PRIMARY)
+                .and_then(|f| f.value.get_uint(0))
+        })
+        .unwrap_or(1)
+}
+
+/// Turns an image stored with EXIF `orientation` upright.
+pub fn upright(img: DynamicImage, orientation: u32) -> DynamicImage {
+    match orientation {
+        2 => img.fliph(),
+        3 => img.rotate180(),
+        4 => img.flipv(),
+        5 => img.rotate90().fliph(),
+        6 => img.rotate90(),
+        7 => img.rotate270().fliph(),
+        8 => img.rotate270(),
+        _ => img,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 3 x 2 image whose top-left pixel is marked.
+    fn marked() -> DynamicImage {
+        let mut img = RgbaImage::new(3, 2);
+        img.put_pixel(0, 0, image::Rgba([255, 0, 0, 255]));
+        DynamicImage::ImageRgba8(img)
+    }
+
+    #[test]
+    fn every_exif_orientation_ends_upright() {
+        // Where the stored top-left pixel shows once upright (EXIF 2.3, Orientation).
+        let expected = [
+            (1, (0, 0), (3, 2)),
+            (2, (2, 0), (3, 2)),
+            (3, (2, 1), (3, 2)),
+            (4, (0, 1), (3, 2)),
+            (5, (0, 0), (2, 3)),
+            (6, (1, 0), (2, 3)),
+            (7, (1, 2), (2, 3)),
+            (8, (0, 2), (2, 3)),
+        ];
+        for (o, (x, y), (w, h)) in expected {
+            let img = upright(marked(), o).to_rgba8();
+            assert_eq!(img.dimensions(), (w, h), "orientation {o}");
+            assert_eq!(img.get_pixel(x, y)[0], 255, "orientation {o}");
+        }
+    }
+
+    #[test]
+    fn bad_bytes_are_refused_with_a_reason() {
+        assert!(
+            decode_photo(b"hello")
+                .unwrap_err()
+                .contains("not a JPEG or PNG")
+        );
+        let mut png = Vec::new();
+        marked()
+            .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+            .unwrap();
+        assert!(decode_photo(&png).is_ok());
+        let e = decode_photo(&png[..png.len() / 2]).unwrap_err();
+        assert!(e.contains("cannot decode"), "{e}");
+    }
+}

@@ -1,0 +1,288 @@
+//! One photo with its marks: zoom (wheel), pan (right or middle drag, or
+//! a left drag off the points), drag a point, click to select or to place
+//! the selected unplaced point. Draws the wireframe and the residuals.
+use std::collections::BTreeMap;
+
+use egui::{Color32, Pos2, Rect, Sense, Shape, Stroke, Vec2, epaint::Mesh as EguiMesh};
+use face_core::camera::View;
+use nalgebra::Point2;
+
+use crate::app::Command;
+use crate::document::Mark;
+
+/// Zoom and pan of one photo (transient UI state).
+#[derive(Clone, Debug)]
+pub struct PhotoState {
+    /// 1 = the whole image fits.
+    pub zoom: f32,
+    /// The image pixel shown at the middle of the view.
+    pub centre: Option<Pos2>,
+    /// Image pixel -> screen of the last frame: origin and scale.
+    pub mapping: Option<(Pos2, f32)>,
+    /// The rectangle of the last frame.
+    pub rect: Rect,
+    /// The point being dragged and its grab offset (screen).
+    drag: Option<(String, Vec2)>,
+}
+
+impl Default for PhotoState {
+    fn default() -> Self {
+        PhotoState {
+            zoom: 1.0,
+            centre: None,
+            mapping: None,
+            rect: Rect::NOTHING,
+            drag: None,
+        }
+    }
+}
+
+impl PhotoState {
+    /// Image pixel -> screen, as last drawn.
+    pub fn to_screen(&self, p: Point2<f64>) -> Option<Pos2> {
+        let (o, s) = self.mapping?;
+        Some(o + Vec2::new(p.x as f32, p.y as f32) * s)
+    }
+
+    fn to_image(&self, q: Pos2) -> Option<Point2<f64>> {
+        let (o, s) = self.mapping?;
+        let p = (q - o) / s;
+        Some(Point2::new(p.x as f64, p.y as f64))
+    }
+}
+
+/// What the photo shows besides the marks.
+pub struct Overlay<'a> {
+    /// The photo's texture, if one is loaded.
+    pub texture: Option<&'a egui::TextureHandle>,
+    /// The image size in pixels.
+    pub size: [u32; 2],
+    /// The wireframe, in screen coordinates of `mapping` (built by the caller).
+    pub wireframe: Option<EguiMesh>,
+    /// Reprojection error per feature in this view (pixels).
+    pub residual_px: &'a BTreeMap<String, f64>,
+    /// Where the adapted mesh puts each feature in this photo.
+    pub node_px: &'a BTreeMap<String, Point2<f64>>,
+    /// The selected feature, if it is in this view.
+    pub selected: Option<&'a str>,
+    /// Write every name.
+    pub names: bool,
+}
+
+const PICK_RADIUS: f32 = 10.0;
+
+/// The colour of a residual: green below 2 px, amber below 5, red above.
+pub fn residual_colour(px: Option<f64>) -> Color32 {
+    match px {
+        None => Color32::from_gray(170),
+        Some(e) if e < 2.0 => Color32::from_rgb(70, 210, 90),
+        Some(e) if e < 5.0 => Color32::from_rgb(240, 190, 40),
+        Some(_) => Color32::from_rgb(235, 70, 60),
+    }
+}
+
+/// Where the image maps for `state` in `rect`: (origin, scale).
+pub fn mapping(state: &PhotoState, rect: Rect, [w, h]: [u32; 2]) -> (Pos2, f32) {
+    let fit = (rect.width() / w.max(1) as f32).min(rect.height() / h.max(1) as f32);
+    let scale = fit * state.zoom;
+    let centre = state
+        .centre
+        .unwrap_or(Pos2::new(w as f32 / 2.0, h as f32 / 2.0));
+    (rect.center() - centre.to_vec2() * scale, scale)
+}
+
+/// Frames the marks (the face) when the view has no pan yet: a new photo
+/// opens on the face, not on the whole frame.
+pub fn frame_marks(
+    state: &mut PhotoState,
+    rect: Rect,
+    size: [u32; 2],
+    marks: &BTreeMap<String, Mark>,
+) {
+    if state.centre.is_some() || rect.width() <= 0.0 {
+        return;
+    }
+    let points: Vec<Pos2> = marks
+        .values()
+        .filter_map(|m| match m {
+            Mark::At(p) => Some(Pos2::new(p.x as f32, p.y as f32)),
+            Mark::Hidden => None,
+        })
+        .collect();
+    if points.len() < 2 {
+        return;
+    }
+    let bbox = Rect::from_points(&points);
+    let fit = (rect.width() / size[0].max(1) as f32).min(rect.height() / size[1].max(1) as f32);
+    let want = (rect.width() / (2.2 * bbox.width().max(1.0)))
+        .min(rect.height() / (1.9 * bbox.height().max(1.0)));
+    state.zoom = (want / fit).clamp(1.0, 40.0);
+    state.centre = Some(bbox.center());
+}
+
+/// Shows one photo; returns what the user asked for.
+pub fn photo_view(
+    ui: &mut egui::Ui,
+    view: View,
+    marks: &BTreeMap<String, Mark>,
+    overlay: Overlay<'_>,
+    state: &mut PhotoState,
+) -> Vec<Command> {
+    let mut out = Vec::new();
+    let (response, painter) = ui.allocate_painter(ui.available_size(), Sense::click_and_drag());
+    let rect = response.rect;
+    state.rect = rect;
+    let [w, h] = overlay.size;
+    let (origin, scale) = mapping(state, rect, overlay.size);
+    state.mapping = Some((origin, scale));
+
+    // Zoom about the pointer.
+    if response.hovered() {
+        let (scroll, pointer) = ui.input(|i| (i.smooth_scroll_delta.y, i.pointer.hover_pos()));
+        if scroll != 0.0
+            && let Some(q) = pointer
+            && let Some(p) = state.to_image(q)
+        {
+            let zoom = (state.zoom * (scroll * 0.003).exp()).clamp(0.2, 40.0);
+            let fit = scale / state.zoom;
+            let new_scale = fit * zoom;
+            let centre = Pos2::new(p.x as f32, p.y as f32) - (q - rect.center()) / new_scale;
+            state.zoom = zoom;
+            state.centre = Some(centre);
+        }
+    }
+    let placed: Vec<(&String, Pos2)> = marks
+        .iter()
+        .filter_map(|(n, m)| match m {
+            Mark::At(p) => Some((n, state.to_screen(*p)?)),
+            Mark::Hidden => None,
+        })
+        .collect();
+    let nearest = |q: Pos2| {
+        placed
+            .iter()
+            .map(|(n, p)| (*n, *p, p.distance(q)))
+            .filter(|(_, _, d)| *d <= PICK_RADIUS)
+            .min_by(|a, b| a.2.total_cmp(&b.2))
+    };
+    let pointer = response.interact_pointer_pos().or(response.hover_pos());
+
+    if response.drag_started_by(egui::PointerButton::Primary)
+        && let Some(q) = pointer
+        && let Some((name, p, _)) = nearest(q)
+    {
+        state.drag = Some((name.clone(), p - q));
+        out.push(Command::Select(Some((view, name.clone()))));
+    }
+    if response.dragged() {
+        match (&state.drag, pointer) {
+            (Some((name, offset)), Some(q))
+                if response.dragged_by(egui::PointerButton::Primary) =>
+            {
+                if let Some(to) = state.to_image(q + *offset) {
+                    out.push(Command::DragTo {
+                        view,
+                        name: name.clone(),
+                        to,
+                    });
+                }
+            }
+            _ => {
+                let d = response.drag_delta() / scale;
+                let c = state
+                    .centre
+                    .unwrap_or(Pos2::new(w as f32 / 2.0, h as f32 / 2.0));
+                state.centre = Some(c - d);
+            }
+        }
+    }
+    if response.drag_stopped() && state.drag.take().is_some() {
+        out.push(Command::EndDrag);
+    }
+    if response.clicked()
+        && let Some(q) = pointer
+    {
+        match nearest(q) {
+            Some((name, _, _)) => out.push(Command::Select(Some((view, name.clone())))),
+            None => match overlay.selected {
+                Some(name) if !matches!(marks.get(name), Some(Mark::At(_))) => {
+                    if let Some(to) = state.to_image(q) {
+                        out.push(Command::Place {
+                            view,
+                            name: name.to_string(),
+                            to,
+                        });
+                    }
+                }
+                _ => out.push(Command::Select(None)),
+            },
+        }
+    }
+    if response.double_clicked() {
+        state.zoom = 1.0;
+        state.centre = None;
+    }
+
+    // Drawing.
+    let painter = painter.with_clip_rect(rect);
+    painter.rect_filled(rect, 0.0, Color32::from_gray(24));
+    let image_rect = Rect::from_min_size(origin, Vec2::new(w as f32, h as f32) * scale);
+    match overlay.texture {
+        Some(t) => {
+            let uv = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
+            painter.image(t.id(), image_rect, uv, Color32::WHITE);
+        }
+        None => {
+            painter.rect_filled(image_rect, 0.0, Color32::from_gray(48));
+            painter.text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                format!("Drop a {view} photo here\nor use File > Open {view} photo…"),
+                egui::FontId::proportional(15.0),
+                Color32::from_gray(190),
+            );
+        }
+    }
+    if let Some(mesh) = overlay.wireframe {
+        painter.add(Shape::mesh(mesh));
+    }
+    let hovered = response
+        .hover_pos()
+        .and_then(nearest)
+        .map(|(n, _, _)| n.clone());
+    for (name, p) in &placed {
+        let residual = overlay.residual_px.get(*name).copied();
+        let colour = residual_colour(residual);
+        if let Some(node) = overlay.node_px.get(*name).and_then(|n| state.to_screen(*n)) {
+            painter.line_segment([*p, node], Stroke::new(1.5, colour));
+        }
+        let selected = overlay.selected == Some(name.as_str());
+        if selected {
+            painter.circle_stroke(*p, 9.0, Stroke::new(2.0, Color32::WHITE));
+        }
+        painter.circle(*p, 4.5, colour, Stroke::new(1.0, Color32::BLACK));
+        if overlay.names || selected || hovered.as_deref() == Some(name.as_str()) {
+            let text = match residual {
+                Some(e) => format!("{name}  {e:.1} px"),
+                None => name.to_string(),
+            };
+            let galley =
+                painter.layout_no_wrap(text, egui::FontId::proportional(13.0), Color32::WHITE);
+            let at = *p + Vec2::new(8.0, -8.0 - galley.size().y);
+            painter.rect_filled(
+                Rect::from_min_size(at, galley.size()).expand(2.0),
+                3.0,
+                Color32::from_black_alpha(170),
+            );
+            painter.galley(at, galley, Color32::WHITE);
+        }
+    }
+    painter.text(
+        rect.left_top() + Vec2::new(8.0, 6.0),
+        egui::Align2::LEFT_TOP,
+        view.to_string(),
+        egui::FontId::proportional(14.0),
+        Color32::from_gray(220),
+    );
+    out
+}

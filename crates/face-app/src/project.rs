@@ -1,0 +1,225 @@
+//! The project file, format `face-project/1` (JSON): a `face-views/1` views
+//! object (photo paths relative to the project file) plus what the views
+//! format has no field for: features marked as not visible, and app
+//! settings. The app also opens plain views files.
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use face_core::io::views::{parse_views, views_json};
+use serde::{Deserialize, Serialize};
+
+use crate::document::{Document, Mark, VIEWS, slot};
+
+/// App settings saved with a project.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Settings {
+    /// Which mesh is drawn over the photos and in the 3D view.
+    pub stage: Shown,
+    /// Draw the wireframe over the photos.
+    pub wireframe: bool,
+    /// Write every feature's name beside it (not only on hover).
+    pub names: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            stage: Shown::Full,
+            wireframe: true,
+            names: false,
+        }
+    }
+}
+
+/// The mesh shown: after the rigid step, or after the parts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Shown {
+    /// Rigid adaptation only (the paper's Figure 4a).
+    Rigid,
+    /// Rigid and non-rigid (Figure 4b).
+    Full,
+}
+
+/// A read project.
+#[derive(Debug)]
+pub struct Project {
+    /// The document.
+    pub doc: Document,
+    /// Its settings (the defaults for a views file).
+    pub settings: Settings,
+}
+
+#[derive(Deserialize)]
+struct Raw {
+    format: String,
+    views: serde_json::Value,
+    #[serde(default)]
+    hidden: BTreeMap<String, Vec<String>>,
+    #[serde(default)]
+    settings: Option<Settings>,
+}
+
+/// Reads a project or a views file (told apart by their `format`).
+pub fn read_project(path: &Path) -> Result<Project, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    parse_project(&text, path)
+}
+
+/// Parses a project or views file's text; `path` anchors the photo paths.
+pub fn parse_project(text: &str, path: &Path) -> Result<Project, String> {
+    let value: serde_json::Value =
+        serde_json::from_str(text).map_err(|e| format!("{}:{}: {e}", path.display(), e.line()))?;
+    let format = value.get("format").and_then(|f| f.as_str()).unwrap_or("");
+    let (views, hidden, settings) = match format {
+        "face-views/1" => (text.to_string(), BTreeMap::new(), Settings::default()),
+        "face-project/1" => {
+            let raw: Raw =
+                serde_json::from_value(value).map_err(|e| format!("{}: {e}", path.display()))?;
+            debug_assert_eq!(raw.format, "face-project/1");
+            (
+                raw.views.to_string(),
+                raw.hidden,
+                raw.settings.unwrap_or_default(),
+            )
+        }
+        other => {
+            return Err(format!(
+                "{}: format: expected \"face-project/1\" or \"face-views/1\", got \"{other}\"",
+                path.display()
+            ));
+        }
+    };
+    let file = parse_views(&views, path).map_err(|e| e.to_string())?;
+    let camera = file.pair.ok_or_else(|| {
+        format!(
+            "{}: camera.model: the app edits \"orthogonal-pair\" rigs; adapt \"calibrated-pair\" views with face-cli",
+            path.display()
+        )
+    })?;
+    let mut doc = Document {
+        photos: file.images.clone(),
+        sizes: file.sizes,
+        camera,
+        ..Document::default()
+    };
+    for view in VIEWS {
+        let marks = &mut doc.marks[slot(view)];
+        for (name, p) in file.views.points(view) {
+            marks.insert(name.clone(), Mark::At(*p));
+        }
+        for name in hidden.get(&view.to_string()).into_iter().flatten() {
+            if marks.insert(name.clone(), Mark::Hidden).is_some() {
+                return Err(format!(
+                    "{}: hidden.{view}: \"{name}\" is also placed",
+                    path.display()
+                ));
+            }
+        }
+    }
+    Ok(Project { doc, settings })
+}
+
+/// The project file text for `doc`, to be written at `path`.
+pub fn project_json(doc: &Document, settings: &Settings, path: &Path) -> String {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let names: Vec<Option<String>> = doc
+        .photos
+        .iter()
+        .map(|p| p.as_deref().map(|p| relative(p, dir)))
+        .collect();
+    let views = views_json(
+        &doc.camera,
+        [&doc.placed(VIEWS[0]), &doc.placed(VIEWS[1])],
+        doc.sizes,
+        [names[0].as_deref(), names[1].as_deref()],
+    );
+    let views: serde_json::Value = serde_json::from_str(&views).unwrap_or_default();
+    let hidden: BTreeMap<String, Vec<&String>> = VIEWS
+        .iter()
+        .map(|&v| {
+            let names = doc.marks[slot(v)]
+                .iter()
+                .filter(|(_, m)| **m == Mark::Hidden)
+                .map(|(n, _)| n)
+                .collect();
+            (v.to_string(), names)
+        })
+        .collect();
+    let v = serde_json::json!({
+        "format": "face-project/1",
+        "views": views,
+        "hidden": hidden,
+        "settings": settings,
+    });
+    serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"
+}
+
+/// `path` relative to `dir` where it lies inside it, else absolute.
+fn relative(path: &Path, dir: &Path) -> String {
+    let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let (p, d) = (abs(path), abs(dir));
+    let shown: PathBuf = p.strip_prefix(&d).map_or(p.clone(), Path::to_path_buf);
+    shown.to_string_lossy().replace('\\', "/")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use face_core::camera::View;
+    use nalgebra::Point2;
+
+    #[test]
+    fn a_project_reads_back_as_written() {
+        let dir = std::env::temp_dir().join(format!("faceadapt-project-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("photos")).unwrap();
+        let mut doc = Document::default();
+        doc.photos[0] = Some(dir.join("photos/front.jpg"));
+        doc.sizes[0] = Some([800, 1200]);
+        doc.marks[0].insert(
+            "nose_tip".into(),
+            Mark::At(Point2::new(401.123456789, 600.5)),
+        );
+        doc.marks[1].insert("ear_r".into(), Mark::Hidden);
+        let settings = Settings {
+            names: true,
+            ..Settings::default()
+        };
+        let path = dir.join("p.faceproj.json");
+        let text = project_json(&doc, &settings, &path);
+        assert!(text.contains("\"image\": \"photos/front.jpg\""), "{text}");
+        let back = parse_project(&text, &path).unwrap();
+        assert_eq!(back.settings, settings);
+        assert_eq!(back.doc.marks, doc.marks);
+        assert_eq!(back.doc.sizes, doc.sizes);
+        assert_eq!(back.doc.camera, doc.camera);
+        assert_eq!(
+            back.doc.photos[0]
+                .as_deref()
+                .map(std::path::absolute)
+                .map(Result::unwrap),
+            Some(dir.join("photos/front.jpg"))
+        );
+        assert_eq!(back.doc.views().front.len(), 1);
+        assert!(back.doc.views().points(View::Profile).is_empty());
+    }
+
+    #[test]
+    fn broken_files_name_the_file_and_the_field() {
+        let p = Path::new("x.json");
+        let e = parse_project("{\"format\": \"face-project/1\",", p).unwrap_err();
+        assert!(e.starts_with("x.json:1:"), "{e}");
+        let e = parse_project("{\"format\": \"other\"}", p).unwrap_err();
+        assert!(e.contains("format"), "{e}");
+        let e = parse_project(
+            r#"{"format": "face-project/1", "views": {"format": "face-views/1",
+            "camera": {"model": "orthogonal-pair", "focal_px": -1, "baseline": 1,
+            "front_principal_px": [1, 1], "profile_principal_px": [1, 1]},
+            "front": {}, "profile": {}}}"#,
+            p,
+        )
+        .unwrap_err();
+        assert!(e.contains("camera.focal_px"), "{e}");
+    }
+}
