@@ -801,7 +801,8 @@ impl eframe::App for FaceApp {
         commands.extend(crate::panels::status_bar(ui, self));
         commands.extend(crate::panels::left_panel(ui, self));
         commands.extend(crate::panels::right_panel(ui, self, self.gpu));
-        egui::CentralPanel::no_frame().show(ui, |ui| {
+        let frame = egui::Frame::NONE.fill(Color32::from_gray(12));
+        egui::CentralPanel::no_frame().frame(frame).show(ui, |ui| {
             commands.extend(self.photos_ui(ui));
         });
         if self.ui.confirm_close {

@@ -287,34 +287,39 @@ fn camera_panel(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
     let mut c = old;
     ui.heading("Camera");
     egui::Grid::new("camera").num_columns(2).show(ui, |ui| {
-        ui.label("focal length (px)");
+        let l = ui.label("focal length (px)");
         ui.add(
             egui::DragValue::new(&mut c.focal_px)
                 .range(1.0..=1e6)
                 .speed(5.0),
-        );
+        )
+        .labelled_by(l.id);
         ui.end_row();
-        ui.label(format!("baseline ({})", c.units.name()));
+        let l = ui.label(format!("baseline ({})", c.units.name()));
         ui.add(
             egui::DragValue::new(&mut c.baseline)
                 .range(1e-3..=1e6)
                 .speed(0.5),
-        );
+        )
+        .labelled_by(l.id);
         ui.end_row();
-        ui.label("units");
+        let l = ui.label("units");
         egui::ComboBox::from_id_salt("units")
             .selected_text(c.units.name())
             .show_ui(ui, |ui| {
                 for u in [Units::Mm, Units::Cm, Units::M] {
                     ui.selectable_value(&mut c.units, u, u.name());
                 }
-            });
+            })
+            .response
+            .labelled_by(l.id);
         ui.end_row();
         for (k, view) in VIEWS.into_iter().enumerate() {
-            ui.label(format!("{view} centre (px)"));
+            let l = ui.label(format!("{view} centre (px)"));
             ui.horizontal(|ui| {
-                ui.add(egui::DragValue::new(&mut c.principal_px[k][0]).speed(1.0));
-                ui.add(egui::DragValue::new(&mut c.principal_px[k][1]).speed(1.0));
+                for v in &mut c.principal_px[k] {
+                    ui.add(egui::DragValue::new(v).speed(1.0)).labelled_by(l.id);
+                }
             });
             ui.end_row();
         }
@@ -352,6 +357,15 @@ pub fn right_panel(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> 
     out
 }
 
+fn view_3d_id() -> egui::Id {
+    egui::Id::unique("faceadapt 3D view")
+}
+
+/// Where the 3D view was drawn in the last frame.
+pub fn view_3d_rect(ctx: &egui::Context) -> Option<egui::Rect> {
+    ctx.data(|d| d.get_temp(view_3d_id()))
+}
+
 fn view_3d(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
     let mut orbit = app.ui.orbit;
     let side = match app.document().camera.side {
@@ -378,6 +392,7 @@ fn view_3d(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
     });
     let w = ui.available_width();
     let (rect, response) = ui.allocate_exact_size(egui::vec2(w, w * 1.1), Sense::drag());
+    ui.ctx().data_mut(|d| d.insert_temp(view_3d_id(), rect));
     if response.dragged() {
         let d = response.drag_delta();
         orbit.yaw -= d.x * 0.01;
@@ -473,7 +488,7 @@ fn parts_table(ui: &mut egui::Ui, app: &FaceApp) {
             ui.strong("part");
             ui.strong("rotation °");
             ui.strong("stretch x y z");
-            ui.strong("rms before → after");
+            ui.strong("rms before, after");
             ui.end_row();
             for (part, o) in model.parts.iter().zip(&a.parts) {
                 ui.label(&part.name);
@@ -489,7 +504,7 @@ fn parts_table(ui: &mut egui::Ui, app: &FaceApp) {
                         } else {
                             " (clamped)".into()
                         };
-                        ui.label(format!("{:.3} → {:.3}{clamped}", f.rms_before, f.rms_after));
+                        ui.label(format!("{:.3}, {:.3}{clamped}", f.rms_before, f.rms_after));
                     }
                     PartOutcome::Rigid(why) => {
                         ui.label("–");

@@ -15,6 +15,12 @@ pub fn decode_photo(bytes: &[u8]) -> Result<RgbaImage, String> {
     if !matches!(format, image::ImageFormat::Jpeg | image::ImageFormat::Png) {
         return Err(format!("{format:?} images are not supported (JPEG or PNG)"));
     }
+    // The JPEG decoder fills a truncated file with grey without a word:
+    // a whole JPEG ends with the end-of-image marker.
+    let end = bytes.iter().rposition(|&b| b != 0).map_or(0, |i| i + 1);
+    if format == image::ImageFormat::Jpeg && !bytes[..end].ends_with(&[0xFF, 0xD9]) {
+        return Err("the JPEG is truncated (it has no end-of-image marker)".into());
+    }
     let img = image::load_from_memory_with_format(bytes, format)
         .map_err(|e| format!("cannot decode the {format:?} image: {e}"))?;
     Ok(upright(img, orientation(bytes)).to_rgba8())
@@ -92,5 +98,16 @@ mod tests {
         assert!(decode_photo(&png).is_ok());
         let e = decode_photo(&png[..png.len() / 2]).unwrap_err();
         assert!(e.contains("cannot decode"), "{e}");
+        let mut jpeg = Vec::new();
+        marked()
+            .to_rgb8()
+            .write_to(
+                &mut std::io::Cursor::new(&mut jpeg),
+                image::ImageFormat::Jpeg,
+            )
+            .unwrap();
+        assert!(decode_photo(&jpeg).is_ok());
+        let e = decode_photo(&jpeg[..jpeg.len() - 10]).unwrap_err();
+        assert!(e.contains("truncated"), "{e}");
     }
 }

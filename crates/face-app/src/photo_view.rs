@@ -167,8 +167,9 @@ pub fn photo_view(
     };
     let pointer = response.interact_pointer_pos().or(response.hover_pos());
 
+    let pressed_at = ui.input(|i| i.pointer.press_origin()).or(pointer);
     if response.drag_started_by(egui::PointerButton::Primary)
-        && let Some(q) = pointer
+        && let Some(q) = pressed_at
         && let Some((name, p, _)) = nearest(q)
     {
         state.drag = Some((name.clone(), p - q));

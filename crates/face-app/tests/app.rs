@@ -1,0 +1,356 @@
+//! The real app in egui_kittest, rendered with wgpu (lavapipe or Mesa GL
+//! where there is no GPU): open the example person, drag a point, undo,
+//! drop bad files, recover unsaved work, export as `face-cli` does, and
+//! snapshots of the main screen and of the 3D view.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use egui::{Pos2, vec2};
+use egui_kittest::Harness;
+use face_app::app::Command;
+use face_app::document::Mark;
+use face_app::{FaceApp, Options};
+use face_core::adapt::{AdaptOptions, adapt_with};
+use face_core::camera::View;
+use face_core::io::output::{Frame, mesh_files};
+use face_core::io::views::read_views;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn example() -> PathBuf {
+    root().join("assets/examples/person-1/views.json")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("faceadapt-app-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn app(open: Option<PathBuf>, dir: &Path) -> Harness<'static, FaceApp> {
+    let recovery = dir.join("recovery.faceproj.json");
+    let mut h = Harness::builder()
+        .with_size(vec2(1280.0, 800.0))
+        .wgpu()
+        .build_eframe(move |cc| {
+            FaceApp::new(
+                cc,
+                Options {
+                    open,
+                    recovery: Some(recovery),
+                },
+            )
+        });
+    h.run_steps(3);
+    h
+}
+
+#[derive(Debug)]
+struct Dropped(PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &Path {
+        &self.0
+    }
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
+fn drop_file(h: &mut Harness<'_, FaceApp>, path: &Path, at: Pos2) {
+    h.hover_at(at);
+    h.input_mut()
+        .dropped_files
+        .push(Arc::new(Dropped(path.to_path_buf())));
+    h.run_steps(2);
+}
+
+fn mark(h: &Harness<'_, FaceApp>, view: View, name: &str) -> Option<Mark> {
+    h.state().document().marks[face_app::document::slot(view)]
+        .get(name)
+        .copied()
+}
+
+fn drag(h: &mut Harness<'_, FaceApp>, from: Pos2, by: egui::Vec2) {
+    h.hover_at(from);
+    h.step();
+    h.drag_at(from);
+    h.step();
+    for i in 1..=8 {
+        h.hover_at(from + by * (i as f32 / 8.0));
+        h.step();
+    }
+    h.drop_at(from + by);
+    h.run_steps(2);
+}
+
+#[test]
+fn dragging_a_point_moves_it_the_mesh_and_its_residual_and_undo_brings_all_back() {
+    let dir = scratch("drag");
+    let mut h = app(Some(example()), &dir);
+    let app = h.state();
+    assert!(app.last_error().is_none(), "{:?}", app.messages);
+    let model = &app.model().model;
+    let nose = model.features[model.feature_index("nose_tip").unwrap()].vertex as usize;
+    let before_mark = mark(&h, View::Front, "nose_tip").unwrap();
+    let before_vertex = h.state().adaptation().unwrap().vertices[nose];
+    let before_residual = h.state().derived.residual_px[0]["nose_tip"];
+    let at = h.state().mark_on_screen(View::Front, "nose_tip").unwrap();
+    let scale = h.state().ui.photos[0].mapping.unwrap().1;
+
+    drag(&mut h, at, vec2(24.0, 12.0));
+
+    let Some(Mark::At(after)) = mark(&h, View::Front, "nose_tip") else {
+        panic!("the nose tip is no longer placed");
+    };
+    let Mark::At(before) = before_mark else {
+        panic!("the example places the nose tip")
+    };
+    let moved = after - before;
+    assert!(
+        (moved.x - 24.0 / scale as f64).abs() < 0.5 && (moved.y - 12.0 / scale as f64).abs() < 0.5,
+        "the mark moved by {moved:?} image px, the pointer by (24, 12) screen px at scale {scale}"
+    );
+    let after_vertex = h.state().adaptation().unwrap().vertices[nose];
+    assert!(
+        (after_vertex - before_vertex).norm() > 0.05,
+        "the mesh did not follow: {before_vertex} -> {after_vertex}"
+    );
+    let after_residual = h.state().derived.residual_px[0]["nose_tip"];
+    assert!(
+        (after_residual - before_residual).abs() > 0.5,
+        "residual {before_residual} -> {after_residual}"
+    );
+    assert!(h.state().dirty());
+
+    // The whole drag is one undo step; redo replays it.
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run_steps(2);
+    assert_eq!(mark(&h, View::Front, "nose_tip"), Some(before_mark));
+    assert_eq!(
+        h.state().adaptation().unwrap().vertices[nose],
+        before_vertex
+    );
+    h.key_press_modifiers(
+        egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+        egui::Key::Z,
+    );
+    h.run_steps(2);
+    assert_eq!(mark(&h, View::Front, "nose_tip"), Some(Mark::At(after)));
+
+    // Select, nudge with the keyboard, hide, remove.
+    h.key_press(egui::Key::ArrowRight);
+    h.run_steps(2);
+    assert_eq!(
+        mark(&h, View::Front, "nose_tip"),
+        Some(Mark::At(after + nalgebra::Vector2::new(1.0, 0.0)))
+    );
+    h.key_press(egui::Key::H);
+    h.run_steps(2);
+    assert_eq!(mark(&h, View::Front, "nose_tip"), Some(Mark::Hidden));
+    h.key_press(egui::Key::Delete);
+    h.run_steps(2);
+    assert_eq!(mark(&h, View::Front, "nose_tip"), None);
+}
+
+#[test]
+fn the_adaptation_after_a_drag_fits_in_a_frame_at_60_hz() {
+    let dir = scratch("speed");
+    let mut h = app(Some(example()), &dir);
+    let at = h.state().mark_on_screen(View::Front, "chin").unwrap();
+    drag(&mut h, at, vec2(0.0, 10.0));
+    let ms = h.state().derived.adapt_ms;
+    assert!(ms < 16.7, "adapting after a drag took {ms:.1} ms");
+}
+
+#[test]
+fn bad_files_show_an_error_and_change_nothing() {
+    let dir = scratch("bad");
+    let mut h = app(Some(example()), &dir);
+    let front = std::fs::read(root().join("assets/examples/person-1/front.jpg")).unwrap();
+    let cases = [
+        ("notes.jpg", b"this is not a photo".to_vec()),
+        ("truncated.jpg", front[..front.len() / 3].to_vec()),
+        (
+            "broken.faceproj.json",
+            b"{\"format\": \"face-project/1\", \"views\": ".to_vec(),
+        ),
+        (
+            "wrong.faceproj.json",
+            b"{\"format\": \"face-project/1\", \"views\": {\"format\": \"face-views/1\"}}".to_vec(),
+        ),
+    ];
+    let centre = h.state().ui.photos[0].rect.center();
+    for (name, bytes) in cases {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        let doc = h.state().document().clone();
+        let version = h.state().history.version;
+        drop_file(&mut h, &path, centre);
+        let e = h
+            .state()
+            .last_error()
+            .unwrap_or_else(|| panic!("{name}: no error shown"))
+            .to_string();
+        assert!(
+            e.contains(name),
+            "{name}: the error does not name the file: {e}"
+        );
+        assert_eq!(h.state().document(), &doc, "{name} changed the document");
+        assert_eq!(h.state().history.version, version, "{name}");
+    }
+}
+
+#[test]
+fn a_photo_dropped_on_a_view_starts_with_the_points_laid_out_and_undo_removes_it() {
+    let dir = scratch("photo");
+    let mut h = app(None, &dir);
+    assert!(h.state().document().photos[0].is_none());
+    let photo = root().join("assets/examples/person-1/front.jpg");
+    let centre = h.state().ui.photos[0].rect.center();
+    drop_file(&mut h, &photo, centre);
+    let doc = h.state().document();
+    assert_eq!(doc.photos[0].as_deref(), Some(photo.as_path()));
+    assert_eq!(doc.sizes[0], Some([2000, 3000]));
+    assert_eq!(doc.camera.principal_px[0], [1000.0, 1500.0]);
+    assert_eq!(doc.camera.focal_px, 3600.0, "1.2 x the longer side");
+    let placed = doc.placed(View::Front);
+    assert_eq!(placed.len(), 32, "every feature but the back of the head");
+    assert!(
+        placed
+            .values()
+            .all(|p| p.x > 0.0 && p.x < 2000.0 && p.y > 0.0 && p.y < 3000.0)
+    );
+    // One undo step takes the photo, its marks and the camera back.
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run_steps(2);
+    assert_eq!(
+        h.state().document(),
+        &face_app::document::Document::default()
+    );
+}
+
+#[test]
+fn unsaved_work_is_recovered_after_a_crash() {
+    let dir = scratch("recover");
+    let mut h = app(Some(example()), &dir);
+    let at = h.state().mark_on_screen(View::Profile, "chin").unwrap();
+    drag(&mut h, at, vec2(-15.0, 0.0));
+    h.state_mut().autosave_now();
+    let edited = h.state().document().clone();
+    drop(h); // a crash: nothing saved but the recovery file
+    let mut h = app(None, &dir);
+    assert!(h.state().has_recovery());
+    let ctx = h.ctx.clone();
+    h.state_mut().run(&ctx, Command::Restore);
+    h.run_steps(2);
+    assert_eq!(h.state().document().marks, edited.marks);
+    assert_eq!(h.state().document().camera, edited.camera);
+}
+
+#[test]
+fn a_saved_project_opens_as_it_was_and_closing_unsaved_asks_first() {
+    let dir = scratch("save");
+    let mut h = app(Some(example()), &dir);
+    let at = h.state().mark_on_screen(View::Front, "chin").unwrap();
+    drag(&mut h, at, vec2(5.0, 5.0));
+    let project = dir.join("person.faceproj.json");
+    let ctx = h.ctx.clone();
+    h.state_mut().run(&ctx, Command::SaveAs(project.clone()));
+    assert!(!h.state().dirty());
+    let saved = h.state().document().clone();
+    let text = std::fs::read_to_string(&project).unwrap();
+    assert!(text.contains("\"face-project/1\""), "{text}");
+    let h2 = app(Some(project.clone()), &dir);
+    assert_eq!(h2.state().document().marks, saved.marks);
+    assert_eq!(h2.state().project_path(), Some(project.as_path()));
+    let a = h2.state().document().photos[0].clone().unwrap();
+    assert!(
+        a.exists(),
+        "the photo path resolves relative to the project: {a:?}"
+    );
+
+    // Closing with changes opens the dialog and cancels the close.
+    let at = h.state().mark_on_screen(View::Front, "chin").unwrap();
+    drag(&mut h, at, vec2(5.0, 5.0));
+    h.input_mut()
+        .viewports
+        .entry(egui::ViewportId::ROOT)
+        .or_default()
+        .events
+        .push(egui::ViewportEvent::Close);
+    h.run_steps(2);
+    assert!(h.state().ui.confirm_close);
+}
+
+#[test]
+fn the_exported_head_has_the_bytes_face_cli_writes() {
+    let dir = scratch("export");
+    let mut h = app(Some(example()), &dir);
+    let at = h.state().mark_on_screen(View::Front, "mouth_l").unwrap();
+    drag(&mut h, at, vec2(3.0, -4.0));
+    let ctx = h.ctx.clone();
+    let (views, glb, report) = (
+        dir.join("views.json"),
+        dir.join("head.glb"),
+        dir.join("report.json"),
+    );
+    h.state_mut().run(&ctx, Command::ExportViews(views.clone()));
+    h.state_mut().run(&ctx, Command::ExportMesh(glb.clone()));
+    h.state_mut()
+        .run(&ctx, Command::ExportReport(report.clone()));
+    assert!(h.state().last_error().is_none(), "{:?}", h.state().messages);
+    // What face-cli adapt --views views.json --out head.glb does.
+    let file = read_views(&views).unwrap();
+    let model = face_core::io::output::shipped_head().unwrap();
+    let a = adapt_with(&model.model, &file.views, &AdaptOptions::default()).unwrap();
+    let cli = mesh_files(&model.model.mesh, &a, file.units, Frame::Model, "", &glb);
+    assert_eq!(cli.len(), 1);
+    assert!(
+        std::fs::read(&glb).unwrap() == cli[0].1,
+        "the app's GLB differs from face-cli's"
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(r["format"], "face-report/1");
+    // An unknown extension is refused without writing.
+    h.state_mut()
+        .run(&ctx, Command::ExportMesh(dir.join("head.stl")));
+    assert!(h.state().last_error().unwrap().contains(".glb or .obj"));
+    assert!(!dir.join("head.stl").exists());
+}
+
+#[test]
+fn snapshots_of_the_main_screen_and_the_3d_view() {
+    let dir = scratch("snap");
+    let mut h = app(Some(example()), &dir);
+    h.run_steps(2);
+    // The status bar shows a timing and the example's absolute path.
+    h.mask(egui::Rect::from_min_max(
+        egui::pos2(0.0, 770.0),
+        egui::pos2(1280.0, 800.0),
+    ));
+    h.snapshot("main_screen");
+    let image = h.render().unwrap();
+    let rect = face_app::panels::view_3d_rect(&h.ctx).unwrap();
+    let ppp = h.ctx.pixels_per_point();
+    let (x, y) = ((rect.min.x * ppp) as u32, (rect.min.y * ppp) as u32);
+    let (w, hh) = ((rect.width() * ppp) as u32, (rect.height() * ppp) as u32);
+    let view = image::imageops::crop_imm(&image, x, y, w, hh).to_image();
+    // Not blank: the head covers a good part of the view, lit unevenly.
+    let lum: Vec<u32> = view
+        .pixels()
+        .map(|p| p[0] as u32 + p[1] as u32 + p[2] as u32)
+        .collect();
+    let bright = lum.iter().filter(|&&l| l > 300).count() as f64 / lum.len() as f64;
+    assert!(
+        bright > 0.2,
+        "the head covers only {:.0}% of the 3D view",
+        bright * 100.0
+    );
+    egui_kittest::image_snapshot(&view, "view_3d");
+}
