@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The project's checks: formatting, lints, the README's test command, and the
-# Khronos glTF validator on a produced GLB where npm can install it.
+# The project's checks: formatting, lints, the README's test command, the
+# app in a real X window, the Khronos glTF validator on a produced GLB where
+# npm can install it, and Blender's import of it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -12,6 +13,14 @@ cargo clippy --workspace --all-targets --locked -- -D warnings
 
 echo "== cargo test --workspace (the README's test command)"
 cargo test --workspace
+
+echo "== face-app in a real window (Xvfb, xdotool)"
+if command -v Xvfb >/dev/null && command -v xdotool >/dev/null && command -v import >/dev/null; then
+  cargo build --locked --quiet -p face-app
+  bash scripts/app-smoke.sh "$(mktemp -d)"
+else
+  echo "skipped: Xvfb, xdotool or ImageMagick is missing (.ci/run installs them)"
+fi
 
 echo "== glTF validator on the example head"
 out=$(mktemp -d)

@@ -1,0 +1,64 @@
+//! What one frame of a drag costs on the shipped head: the adaptation the
+//! drag triggers, and the whole CPU frame (adaptation, residuals, the 3D
+//! view's vertices and normals, both wireframes, layout and tessellation).
+//! GPU time is not included (the headless harness does not render).
+//!
+//! `cargo bench -p face-app --bench frame`
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use egui_kittest::Harness;
+use face_app::app::Command;
+use face_app::document::Mark;
+use face_app::{FaceApp, Options};
+use face_core::camera::View;
+use nalgebra::Vector2;
+
+fn drag(c: &mut Criterion) {
+    let example =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/examples/person-1/views.json");
+    let recovery =
+        std::env::temp_dir().join(format!("faceadapt-bench-{}.json", std::process::id()));
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .build_eframe(|cc| {
+            FaceApp::new(
+                cc,
+                Options {
+                    open: Some(example),
+                    recovery: Some(recovery),
+                },
+            )
+        });
+    h.run_steps(2);
+    let ctx = h.ctx.clone();
+    let Some(Mark::At(start)) = h.state().document().marks[0].get("nose_tip").copied() else {
+        panic!("the example places the nose tip");
+    };
+    let mut k = 0u32;
+    let mut next = move || {
+        k += 1;
+        Command::DragTo {
+            view: View::Front,
+            name: "nose_tip".into(),
+            to: start + Vector2::new((k % 20) as f64 * 0.5, 0.0),
+        }
+    };
+    c.bench_function("app: adapt after a drag step", |b| {
+        b.iter(|| {
+            h.state_mut().run(&ctx, next());
+            h.state_mut().refresh();
+            black_box(h.state().adaptation().map(|a| a.vertices.len()));
+        })
+    });
+    c.bench_function("app: whole CPU frame of a drag step", |b| {
+        b.iter(|| {
+            h.state_mut().run(&ctx, next());
+            h.step();
+        })
+    });
+}
+
+criterion_group!(benches, drag);
+criterion_main!(benches);

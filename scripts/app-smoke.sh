@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# The app in a real X window: start it under Xvfb on the example person,
+# drag the front photo's nose tip with xdotool, take a screenshot, and
+# check that the screenshot is not blank, that the window changed, and that
+# the drag reached the document (the autosaved recovery file holds the
+# moved point). Usage: scripts/app-smoke.sh [OUT_DIR]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out=${1:-$(mktemp -d)}
+mkdir -p "$out"
+state=$(mktemp -d)
+export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp/xdg-$UID}
+mkdir -p -m 700 "$XDG_RUNTIME_DIR"
+export DISPLAY=:97
+Xvfb "$DISPLAY" -screen 0 1280x800x24 -nolisten tcp >"$out/xvfb.log" 2>&1 &
+xvfb=$!
+app=
+cleanup() { [ -n "$app" ] && kill "$app" 2>/dev/null; kill "$xvfb" 2>/dev/null; rm -rf "$state"; }
+trap cleanup EXIT
+sleep 1
+XDG_STATE_HOME="$state" target/debug/face-app assets/examples/person-1/views.json >"$out/app.log" 2>&1 &
+app=$!
+for _ in $(seq 60); do
+  xdotool search --name '^faceadapt$' >/dev/null 2>&1 && break
+  kill -0 "$app" 2>/dev/null || { echo "app-smoke: the app exited"; cat "$out/app.log"; exit 1; }
+  sleep 1
+done
+# Wait for the first frame (the photos upload, the software renderer starts).
+spread() { convert "$1" -colorspace gray -format '%[fx:standard_deviation]' info:; }
+for _ in $(seq 60); do
+  import -window root "$out/before.png"
+  awk -v s="$(spread "$out/before.png")" 'BEGIN { exit !(s > 0.05) }' && break
+  sleep 1
+done
+sleep 1
+import -window root "$out/before.png"
+# The nose tip of the example, where the app frames the marks in a
+# 1280 x 800 window (the same layout as the kittest snapshot).
+xdotool mousemove 428 424 sleep 0.3 mousedown 1 sleep 0.2
+for dx in 4 8 12 16 20 24 28 32; do xdotool mousemove $((428 + dx)) $((424 + dx / 2)) sleep 0.05; done
+xdotool mouseup 1
+sleep 4 # the autosave waits 2 s between writes
+import -window root "$out/app-window.png"
+kill -0 "$app" 2>/dev/null || { echo "app-smoke: the app died during the drag"; cat "$out/app.log"; exit 1; }
+spread=$(spread "$out/app-window.png")
+changed=$(compare -metric AE "$out/before.png" "$out/app-window.png" null: 2>&1 || true)
+recovery="$state/faceadapt/recovery.faceproj.json"
+echo "app-smoke: screenshot grey spread $spread, $changed pixels changed by the drag"
+awk -v s="$spread" 'BEGIN { exit !(s > 0.05) }' || { echo "app-smoke: the screenshot is blank"; exit 1; }
+awk -v c="${changed%% *}" 'BEGIN { exit !(c + 0 > 500) }' || { echo "app-smoke: the drag changed nothing on screen"; exit 1; }
+[ -f "$recovery" ] || { echo "app-smoke: no autosave after the drag"; exit 1; }
+python3 - "$recovery" <<'PY'
+import json, sys
+rec = json.load(open(sys.argv[1]))["views"]["front"]["points"]["nose_tip"]
+ex = json.load(open("assets/examples/person-1/views.json"))["front"]["points"]["nose_tip"]
+dx, dy = rec[0] - ex[0], rec[1] - ex[1]
+print(f"app-smoke: nose tip moved by ({dx:.1f}, {dy:.1f}) image px")
+sys.exit(0 if dx > 5 and dy > 2 else 1)
+PY
+echo "app-smoke: ok ($out/app-window.png)"
