@@ -20,7 +20,7 @@ use crate::document::{Document, Mark, VIEWS, default_camera, slot};
 use crate::edit::{Edit, History};
 use crate::layout::initial_marks;
 use crate::photo::read_photo;
-use crate::photo_view::{Overlay, PhotoState, photo_view};
+use crate::photo_view::{Overlay, PhotoState, photo_ui};
 use crate::project::{Settings, Shown, project_json, read_project};
 use crate::viewport::{self, Orbit};
 use crate::wireframe::{Edges, wireframe};
@@ -36,6 +36,7 @@ pub struct Options {
 
 /// What the UI asks for. Only [`FaceApp::run`] changes the app's state.
 #[derive(Clone, Debug)]
+#[must_use]
 pub enum Command {
     /// An edit of the document (one undo step).
     Edit(Edit),
@@ -797,10 +798,10 @@ impl eframe::App for FaceApp {
 
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let mut commands = crate::panels::shortcuts(ui.ctx(), self.ui.selected.is_some());
-        commands.extend(crate::panels::top_bar(ui, self));
-        commands.extend(crate::panels::status_bar(ui, self));
-        commands.extend(crate::panels::left_panel(ui, self));
-        commands.extend(crate::panels::right_panel(ui, self, self.gpu));
+        commands.extend(crate::panels::menu_ui(ui, self));
+        crate::panels::status_ui(ui, self);
+        commands.extend(crate::panels::marks_ui(ui, self));
+        commands.extend(crate::panels::result_ui(ui, self, self.gpu));
         let frame = egui::Frame::NONE.fill(Color32::from_gray(12));
         egui::CentralPanel::no_frame().frame(frame).show(ui, |ui| {
             commands.extend(self.photos_ui(ui));
@@ -882,7 +883,7 @@ impl FaceApp {
                         selected,
                         names: self.settings.names,
                     };
-                    out.extend(photo_view(
+                    out.extend(photo_ui(
                         ui,
                         view,
                         &self.history.doc.marks[k],

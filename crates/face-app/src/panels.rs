@@ -62,7 +62,7 @@ pub fn shortcuts(ctx: &egui::Context, selected: bool) -> Vec<Command> {
 }
 
 /// The menu bar, and the recovery banner under it.
-pub fn top_bar(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
+pub fn menu_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
     let mut out = Vec::new();
     egui::Panel::top("menu").show(ui, |ui| {
         egui::MenuBar::new().ui(ui, |ui| {
@@ -153,7 +153,7 @@ pub fn top_bar(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
 }
 
 /// The status line: the adaptation's state and the last message.
-pub fn status_bar(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
+pub fn status_ui(ui: &mut egui::Ui, app: &FaceApp) {
     egui::Panel::bottom("status").show(ui, |ui| {
         ui.horizontal(|ui| {
             match &app.derived.result {
@@ -182,11 +182,10 @@ pub fn status_bar(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
             }
         });
     });
-    Vec::new()
 }
 
 /// Features per view, and the camera.
-pub fn left_panel(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
+pub fn marks_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
     let mut out = Vec::new();
     egui::Panel::left("features")
         .default_size(230.0)
@@ -276,13 +275,13 @@ pub fn left_panel(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
                     ui.small("Arrow keys nudge by 1 px (Shift: 10 px).");
                 }
                 ui.separator();
-                out.extend(camera_panel(ui, app));
+                out.extend(camera_ui(ui, app));
             });
         });
     out
 }
 
-fn camera_panel(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
+fn camera_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
     let old = app.document().camera;
     let mut c = old;
     ui.heading("Camera");
@@ -341,17 +340,17 @@ fn camera_panel(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
 }
 
 /// The 3D view, the residual table and the parts.
-pub fn right_panel(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
+pub fn result_ui(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
     let mut out = Vec::new();
     egui::Panel::right("result")
         .default_size(360.0)
         .show(ui, |ui| {
-            out.extend(view_3d(ui, app, gpu));
+            out.extend(view_3d_ui(ui, app, gpu));
             ui.separator();
             egui::ScrollArea::vertical().show(ui, |ui| {
-                residual_table(ui, app);
+                residuals_ui(ui, app);
                 ui.separator();
-                parts_table(ui, app);
+                parts_ui(ui, app);
             });
         });
     out
@@ -366,7 +365,7 @@ pub fn view_3d_rect(ctx: &egui::Context) -> Option<egui::Rect> {
     ctx.data(|d| d.get_temp(view_3d_id()))
 }
 
-fn view_3d(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
+fn view_3d_ui(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
     let mut orbit = app.ui.orbit;
     let side = match app.document().camera.side {
         ProfileSide::Right => -std::f32::consts::FRAC_PI_2,
@@ -440,7 +439,7 @@ fn view_3d(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
     Vec::new()
 }
 
-fn residual_table(ui: &mut egui::Ui, app: &FaceApp) {
+fn residuals_ui(ui: &mut egui::Ui, app: &FaceApp) {
     ui.heading("Residuals");
     let Some(a) = app.adaptation() else {
         ui.label("no adapted head yet");
@@ -475,7 +474,7 @@ fn residual_table(ui: &mut egui::Ui, app: &FaceApp) {
         });
 }
 
-fn parts_table(ui: &mut egui::Ui, app: &FaceApp) {
+fn parts_ui(ui: &mut egui::Ui, app: &FaceApp) {
     ui.heading("Parts");
     let Some(a) = app.adaptation() else {
         return;

@@ -85,6 +85,54 @@ mod tests {
     }
 
     #[test]
+    fn a_jpeg_with_exif_orientation_6_is_turned_upright() {
+        // 30 x 20 stored, red top-left block; "rotate 90 degrees clockwise to view".
+        let stored = image::RgbImage::from_fn(30, 20, |x, y| {
+            if x < 10 && y < 10 {
+                image::Rgb([255, 0, 0])
+            } else {
+                image::Rgb([0, 0, 255])
+            }
+        });
+        let mut jpeg = Vec::new();
+        stored
+            .write_to(
+                &mut std::io::Cursor::new(&mut jpeg),
+                image::ImageFormat::Jpeg,
+            )
+            .unwrap();
+        let field = exif::Field {
+            tag: exif::Tag::Orientation,
+            ifd_num: exif::In::PRIMARY,
+            value: exif::Value::Short(vec![6]),
+        };
+        let mut writer = exif::experimental::Writer::new();
+        writer.push_field(&field);
+        let mut tiff = std::io::Cursor::new(Vec::new());
+        writer.write(&mut tiff, false).unwrap();
+        let tiff = tiff.into_inner();
+        let mut app1 = vec![0xFF, 0xE1];
+        app1.extend_from_slice(&((tiff.len() + 8) as u16).to_be_bytes());
+        app1.extend_from_slice(b"Exif\0\0");
+        app1.extend_from_slice(&tiff);
+        let with_exif: Vec<u8> = jpeg[..2]
+            .iter()
+            .chain(&app1)
+            .chain(&jpeg[2..])
+            .copied()
+            .collect();
+        assert_eq!(orientation(&with_exif), 6);
+        let img = decode_photo(&with_exif).unwrap();
+        assert_eq!(img.dimensions(), (20, 30));
+        let p = img.get_pixel(15, 5);
+        assert!(
+            p[0] > 200 && p[2] < 80,
+            "the red block is not top-right: {p:?}"
+        );
+        assert_eq!(orientation(&jpeg), 1, "no EXIF: as stored");
+    }
+
+    #[test]
     fn bad_bytes_are_refused_with_a_reason() {
         assert!(
             decode_photo(b"hello")

@@ -121,7 +121,7 @@ pub fn frame_marks(
 }
 
 /// Shows one photo; returns what the user asked for.
-pub fn photo_view(
+pub fn photo_ui(
     ui: &mut egui::Ui,
     view: View,
     marks: &BTreeMap<String, Mark>,

@@ -80,39 +80,10 @@ struct Uniforms {
     light: [f32; 4],
 }
 
-const MESH_SHADER: &str = r"
-struct Uniforms { view_proj: mat4x4<f32>, light: vec4<f32> };
-@group(0) @binding(0) var<uniform> u: Uniforms;
-struct Out { @builtin(position) position: vec4<f32>, @location(0) normal: vec3<f32> };
-@vertex fn vs(@location(0) p: vec3<f32>, @location(1) n: vec3<f32>) -> Out {
-    var o: Out;
-    o.position = u.view_proj * vec4<f32>(p, 1.0);
-    o.normal = n;
-    return o;
-}
-@fragment fn fs(i: Out, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    var n = normalize(i.normal);
-    if (!front) { n = -n; }
-    let key = max(dot(n, normalize(u.light.xyz)), 0.0);
-    let fill = max(dot(n, vec3<f32>(0.0, 0.3, 1.0)), 0.0);
-    let skin = vec3<f32>(0.86, 0.72, 0.63);
-    return vec4<f32>(skin * (0.22 + 0.6 * key + 0.18 * fill), 1.0);
-}
-";
-
-const BLIT_SHADER: &str = r"
-@group(0) @binding(0) var image: texture_2d<f32>;
-@group(0) @binding(1) var linear: sampler;
-struct Out { @builtin(position) position: vec4<f32>, @location(0) uv: vec2<f32> };
-@vertex fn vs(@builtin(vertex_index) i: u32) -> Out {
-    let uv = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u));
-    var o: Out;
-    o.position = vec4<f32>(uv.x * 2.0 - 1.0, 1.0 - uv.y * 2.0, 0.0, 1.0);
-    o.uv = uv;
-    return o;
-}
-@fragment fn fs(i: Out) -> @location(0) vec4<f32> { return textureSample(image, linear, i.uv); }
-";
+/// Both pipelines' shaders: `vs_mesh` / `fs_mesh` draw the lit mesh with
+/// [`Uniforms`] and [`Vertex`]; `vs_blit` / `fs_blit` copy the target into
+/// egui's pass.
+const SHADER: &str = include_str!("viewport.wgsl");
 
 /// The GPU side, kept in egui-wgpu's callback resources.
 pub struct Renderer {
@@ -152,14 +123,10 @@ impl Renderer {
         target_format: wgpu::TextureFormat,
         triangles: &[[u32; 3]],
     ) -> Renderer {
-        let shader = |label, text: &str| {
-            device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(label),
-                source: wgpu::ShaderSource::Wgsl(text.into()),
-            })
-        };
-        let mesh_shader = shader("faceadapt mesh", MESH_SHADER);
-        let blit_shader = shader("faceadapt blit", BLIT_SHADER);
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("faceadapt 3D view"),
+            source: wgpu::ShaderSource::Wgsl(SHADER.into()),
+        });
         let uniform_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("faceadapt uniforms"),
             entries: &[wgpu::BindGroupLayoutEntry {
@@ -210,8 +177,8 @@ impl Renderer {
             label: Some("faceadapt mesh"),
             layout: Some(&layout(&uniform_layout)),
             vertex: wgpu::VertexState {
-                module: &mesh_shader,
-                entry_point: Some("vs"),
+                module: &module,
+                entry_point: Some("vs_mesh"),
                 compilation_options: Default::default(),
                 buffers: &[Some(vertex_layout)],
             },
@@ -225,8 +192,8 @@ impl Renderer {
             }),
             multisample: Default::default(),
             fragment: Some(wgpu::FragmentState {
-                module: &mesh_shader,
-                entry_point: Some("fs"),
+                module: &module,
+                entry_point: Some("fs_mesh"),
                 compilation_options: Default::default(),
                 targets: &[Some(COLOUR_FORMAT.into())],
             }),
@@ -237,8 +204,8 @@ impl Renderer {
             label: Some("faceadapt blit"),
             layout: Some(&layout(&blit_layout)),
             vertex: wgpu::VertexState {
-                module: &blit_shader,
-                entry_point: Some("vs"),
+                module: &module,
+                entry_point: Some("vs_blit"),
                 compilation_options: Default::default(),
                 buffers: &[],
             },
@@ -246,8 +213,8 @@ impl Renderer {
             depth_stencil: None,
             multisample: Default::default(),
             fragment: Some(wgpu::FragmentState {
-                module: &blit_shader,
-                entry_point: Some("fs"),
+                module: &module,
+                entry_point: Some("fs_blit"),
                 compilation_options: Default::default(),
                 targets: &[Some(target_format.into())],
             }),
