@@ -51,6 +51,8 @@ pub enum Command {
     },
     /// The drag ended.
     EndDrag,
+    /// New camera settings (changes in one drag of a number are one undo step).
+    Camera(face_core::io::views::PairCamera),
     /// Place a feature that was not placed.
     Place {
         /// The photo.
@@ -195,6 +197,9 @@ pub struct FaceApp {
     next_group: u64,
 }
 
+/// The undo group of camera edits (see [`Command::Camera`]).
+const CAMERA_GROUP: u64 = u64::MAX - 2;
+
 /// Unsaved work is written this often at most.
 const AUTOSAVE_EVERY: Duration = Duration::from_secs(2);
 
@@ -321,6 +326,7 @@ impl FaceApp {
                 self.history
                     .apply(Edit::Move { view, name, to }, Some(group));
             }
+            Command::Camera(c) => self.history.apply(Edit::Camera(c), Some(CAMERA_GROUP)),
             Command::EndDrag => {
                 self.history.end_group();
                 self.next_group += 1;
@@ -399,7 +405,7 @@ impl FaceApp {
             Command::Orbit(o) => self.ui.orbit = o,
             Command::Restore => {
                 if let Some(p) = self.recovered.take() {
-                    self.history.apply(Edit::Replace(Box::new(p.doc)), None);
+                    self.reset(p.doc, true);
                     self.settings = p.settings;
                     self.say("Restored the unsaved work.", false);
                 }
@@ -441,12 +447,9 @@ impl FaceApp {
             }
             _ => match read_project(path) {
                 Ok(p) => {
-                    let is_project = std::fs::read_to_string(path)
-                        .is_ok_and(|t| t.contains("\"face-project/1\""));
-                    self.history.apply(Edit::Replace(Box::new(p.doc)), None);
+                    self.reset(p.doc, false);
                     self.settings = p.settings;
-                    self.project = is_project.then(|| path.to_path_buf());
-                    self.saved_version = self.history.version;
+                    self.project = p.is_project.then(|| path.to_path_buf());
                     self.ui.selected = None;
                     self.ui.photos = Default::default();
                     self.say(format!("Opened {}.", path.display()), false);
@@ -461,6 +464,15 @@ impl FaceApp {
                 Err(e) => self.say(format!("Not opened: {e}"), true),
             },
         }
+    }
+
+    /// A new history at `doc` (opening a file is not an undoable edit);
+    /// `dirty`: it is not what the project file holds.
+    fn reset(&mut self, doc: Document, dirty: bool) {
+        self.history = History::new(doc);
+        self.derived = Derived::default();
+        self.saved_version = if dirty { u64::MAX } else { 0 };
+        self.autosaved = (0, Instant::now());
     }
 
     fn open_photo(&mut self, ctx: &egui::Context, view: View, path: &Path) {
@@ -893,6 +905,19 @@ impl FaceApp {
                 });
             }
         });
+        // Files dragged over the window: say what a drop does.
+        if ui.ctx().input(|i| !i.raw.hovered_files.is_empty()) {
+            let rect = ui.min_rect();
+            let painter = ui.painter();
+            painter.rect_filled(rect, 0.0, Color32::from_black_alpha(150));
+            painter.text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                "Drop a photo on the front or the profile view,\nor a project or views file anywhere",
+                egui::FontId::proportional(18.0),
+                Color32::WHITE,
+            );
+        }
         out
     }
 }

@@ -53,8 +53,6 @@ pub enum Edit {
         /// Feature -> pixel.
         marks: Vec<(String, Point2<f64>)>,
     },
-    /// Replace the whole document (open a project or views file).
-    Replace(Box<Document>),
 }
 
 impl Edit {
@@ -83,7 +81,6 @@ impl Edit {
                 place(doc, view, layout);
             }
             Edit::Layout { view, marks } => place(doc, view, marks),
-            Edit::Replace(new) => *doc = *new,
         }
     }
 }

@@ -7,7 +7,6 @@ use face_core::io::views::Units;
 
 use crate::app::{CloseChoice, Command, FaceApp, Pick};
 use crate::document::{Mark, VIEWS, slot};
-use crate::edit::Edit;
 use crate::layout::expected;
 use crate::photo_view::residual_colour;
 use crate::project::Shown;
@@ -284,23 +283,25 @@ pub fn marks_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
 fn camera_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
     let old = app.document().camera;
     let mut c = old;
+    // A drag of a number is one undo step: it ends when the drag stops.
+    let mut ended = false;
     ui.heading("Camera");
     egui::Grid::new("camera").num_columns(2).show(ui, |ui| {
         let l = ui.label("focal length (px)");
-        ui.add(
+        let r = ui.add(
             egui::DragValue::new(&mut c.focal_px)
                 .range(1.0..=1e6)
                 .speed(5.0),
-        )
-        .labelled_by(l.id);
+        );
+        ended |= r.labelled_by(l.id).drag_stopped();
         ui.end_row();
         let l = ui.label(format!("baseline ({})", c.units.name()));
-        ui.add(
+        let r = ui.add(
             egui::DragValue::new(&mut c.baseline)
                 .range(1e-3..=1e6)
                 .speed(0.5),
-        )
-        .labelled_by(l.id);
+        );
+        ended |= r.labelled_by(l.id).drag_stopped();
         ui.end_row();
         let l = ui.label("units");
         egui::ComboBox::from_id_salt("units")
@@ -317,7 +318,8 @@ fn camera_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
             let l = ui.label(format!("{view} centre (px)"));
             ui.horizontal(|ui| {
                 for v in &mut c.principal_px[k] {
-                    ui.add(egui::DragValue::new(v).speed(1.0)).labelled_by(l.id);
+                    let r = ui.add(egui::DragValue::new(v).speed(1.0));
+                    ended |= r.labelled_by(l.id).drag_stopped();
                 }
             });
             ui.end_row();
@@ -332,11 +334,14 @@ fn camera_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
     if ui.button("Defaults from the photos").clicked() {
         c = crate::document::default_camera(app.document().sizes);
     }
+    let mut out = Vec::new();
     if c != old {
-        vec![Command::Edit(Edit::Camera(c))]
-    } else {
-        Vec::new()
+        out.push(Command::Camera(c));
     }
+    if ended {
+        out.push(Command::EndDrag);
+    }
+    out
 }
 
 /// The 3D view, the residual table and the parts.

@@ -49,6 +49,8 @@ pub struct Project {
     pub doc: Document,
     /// Its settings (the defaults for a views file).
     pub settings: Settings,
+    /// A project file (else a plain views file, which saving does not overwrite).
+    pub is_project: bool,
 }
 
 #[derive(Deserialize)]
@@ -72,6 +74,7 @@ pub fn parse_project(text: &str, path: &Path) -> Result<Project, String> {
     let value: serde_json::Value =
         serde_json::from_str(text).map_err(|e| format!("{}:{}: {e}", path.display(), e.line()))?;
     let format = value.get("format").and_then(|f| f.as_str()).unwrap_or("");
+    let is_project = format == "face-project/1";
     let (views, hidden, settings) = match format {
         "face-views/1" => (text.to_string(), BTreeMap::new(), Settings::default()),
         "face-project/1" => {
@@ -118,7 +121,11 @@ pub fn parse_project(text: &str, path: &Path) -> Result<Project, String> {
             }
         }
     }
-    Ok(Project { doc, settings })
+    Ok(Project {
+        doc,
+        settings,
+        is_project,
+    })
 }
 
 /// The project file text for `doc`, to be written at `path`.

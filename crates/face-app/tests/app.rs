@@ -354,3 +354,34 @@ fn snapshots_of_the_main_screen_and_the_3d_view() {
     );
     egui_kittest::image_snapshot(&view, "view_3d");
 }
+
+#[test]
+fn a_camera_drag_is_one_undo_step_and_moves_the_head() {
+    let dir = scratch("camera");
+    let mut h = app(Some(example()), &dir);
+    let ctx = h.ctx.clone();
+    let start = h.state().document().camera;
+    let scale = h.state().adaptation().unwrap().rigid.pose.scale;
+    for f in [2450.0, 2500.0, 2550.0] {
+        let c = face_core::io::views::PairCamera {
+            focal_px: f,
+            ..start
+        };
+        h.state_mut().run(&ctx, Command::Camera(c));
+    }
+    h.state_mut().run(&ctx, Command::EndDrag);
+    h.run_steps(2);
+    assert_eq!(h.state().document().camera.focal_px, 2550.0);
+    // The same pixels through a longer lens, with the cameras where they were: a smaller head.
+    let ratio = h.state().adaptation().unwrap().rigid.pose.scale / scale;
+    assert!(
+        ratio < 0.97,
+        "head scale x{ratio} for a 6% longer focal length"
+    );
+    h.state_mut().run(&ctx, Command::Undo);
+    assert_eq!(h.state().document().camera, start);
+    assert!(
+        !h.state().history.can_undo(),
+        "the three changes were one step"
+    );
+}
