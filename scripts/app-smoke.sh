@@ -21,7 +21,7 @@ sleep 1
 XDG_STATE_HOME="$state" target/debug/face-app assets/examples/person-1/views.json >"$out/app.log" 2>&1 &
 app=$!
 for _ in $(seq 60); do
-  xdotool search --name '^faceadapt$' >/dev/null 2>&1 && break
+  xdotool search --name 'faceadapt$' >/dev/null 2>&1 && break
   kill -0 "$app" 2>/dev/null || { echo "app-smoke: the app exited"; cat "$out/app.log"; exit 1; }
   sleep 1
 done

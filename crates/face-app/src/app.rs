@@ -171,6 +171,8 @@ pub struct UiState {
     pub confirm_close: bool,
     /// Closing was confirmed.
     pub close_ok: bool,
+    /// The window title last sent.
+    pub title: String,
 }
 
 /// The faceadapt desktop app.
@@ -292,6 +294,17 @@ impl FaceApp {
         self.project.as_deref()
     }
 
+    /// "name *" of the project (untitled where there is no project file; the
+    /// star marks unsaved changes).
+    pub fn title(&self) -> String {
+        let name = self
+            .project
+            .as_ref()
+            .and_then(|p| p.file_name())
+            .map_or("untitled".to_string(), |n| n.to_string_lossy().into_owned());
+        format!("{name}{}", if self.dirty() { " *" } else { "" })
+    }
+
     /// Whether unsaved work from an earlier session waits to be restored.
     pub fn has_recovery(&self) -> bool {
         self.recovered.is_some()
@@ -406,6 +419,7 @@ impl FaceApp {
             Command::Restore => {
                 if let Some(p) = self.recovered.take() {
                     self.reset(p.doc, true);
+                    self.project = p.recovers;
                     self.settings = p.settings;
                     self.say("Restored the unsaved work.", false);
                 }
@@ -565,7 +579,7 @@ impl FaceApp {
     }
 
     fn save(&mut self, path: &Path) {
-        let text = project_json(&self.history.doc, &self.settings, path);
+        let text = project_json(&self.history.doc, &self.settings, path, None);
         if self.write(path, text.as_bytes(), "project") {
             self.project = Some(path.to_path_buf());
             self.saved_version = self.history.version;
@@ -688,7 +702,12 @@ impl FaceApp {
         if !self.dirty() || v == self.autosaved.0 || self.autosaved.1.elapsed() < AUTOSAVE_EVERY {
             return;
         }
-        let text = project_json(&self.history.doc, &self.settings, &self.recovery);
+        let text = project_json(
+            &self.history.doc,
+            &self.settings,
+            &self.recovery,
+            self.project.as_deref(),
+        );
         if let Some(dir) = self.recovery.parent() {
             let _ = std::fs::create_dir_all(dir);
         }
@@ -806,6 +825,11 @@ impl eframe::App for FaceApp {
         }
         self.refresh();
         self.autosave();
+        let title = format!("{} - faceadapt", self.title());
+        if title != self.ui.title {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Title(title.clone()));
+            self.ui.title = title;
+        }
     }
 
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {

@@ -125,11 +125,7 @@ pub fn menu_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
                 out.push(Command::Settings(s));
             }
             ui.separator();
-            let title = app
-                .project_path()
-                .and_then(|p| p.file_name())
-                .map_or("untitled".to_string(), |n| n.to_string_lossy().into_owned());
-            ui.label(format!("{title}{}", if app.dirty() { " •" } else { "" }));
+            ui.label(app.title());
         });
     });
     if app.has_recovery() {

@@ -51,6 +51,8 @@ pub struct Project {
     pub settings: Settings,
     /// A project file (else a plain views file, which saving does not overwrite).
     pub is_project: bool,
+    /// For a recovery file: the project file the unsaved work belongs to.
+    pub recovers: Option<PathBuf>,
 }
 
 #[derive(Deserialize)]
@@ -61,6 +63,8 @@ struct Raw {
     hidden: BTreeMap<String, Vec<String>>,
     #[serde(default)]
     settings: Option<Settings>,
+    #[serde(default)]
+    recovers: Option<PathBuf>,
 }
 
 /// Reads a project or a views file (told apart by their `format`).
@@ -75,8 +79,8 @@ pub fn parse_project(text: &str, path: &Path) -> Result<Project, String> {
         serde_json::from_str(text).map_err(|e| format!("{}:{}: {e}", path.display(), e.line()))?;
     let format = value.get("format").and_then(|f| f.as_str()).unwrap_or("");
     let is_project = format == "face-project/1";
-    let (views, hidden, settings) = match format {
-        "face-views/1" => (text.to_string(), BTreeMap::new(), Settings::default()),
+    let (views, hidden, settings, recovers) = match format {
+        "face-views/1" => (text.to_string(), BTreeMap::new(), Settings::default(), None),
         "face-project/1" => {
             let raw: Raw =
                 serde_json::from_value(value).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -85,6 +89,7 @@ pub fn parse_project(text: &str, path: &Path) -> Result<Project, String> {
                 raw.views.to_string(),
                 raw.hidden,
                 raw.settings.unwrap_or_default(),
+                raw.recovers,
             )
         }
         other => {
@@ -125,11 +130,18 @@ pub fn parse_project(text: &str, path: &Path) -> Result<Project, String> {
         doc,
         settings,
         is_project,
+        recovers,
     })
 }
 
-/// The project file text for `doc`, to be written at `path`.
-pub fn project_json(doc: &Document, settings: &Settings, path: &Path) -> String {
+/// The project file text for `doc`, to be written at `path`; a recovery
+/// file names the project it `recovers`.
+pub fn project_json(
+    doc: &Document,
+    settings: &Settings,
+    path: &Path,
+    recovers: Option<&Path>,
+) -> String {
     let dir = path.parent().unwrap_or(Path::new("."));
     let names: Vec<Option<String>> = doc
         .photos
@@ -154,12 +166,15 @@ pub fn project_json(doc: &Document, settings: &Settings, path: &Path) -> String 
             (v.to_string(), names)
         })
         .collect();
-    let v = serde_json::json!({
+    let mut v = serde_json::json!({
         "format": "face-project/1",
         "views": views,
         "hidden": hidden,
         "settings": settings,
     });
+    if let Some(p) = recovers {
+        v["recovers"] = p.to_string_lossy().into();
+    }
     serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"
 }
 
@@ -194,7 +209,7 @@ mod tests {
             ..Settings::default()
         };
         let path = dir.join("p.faceproj.json");
-        let text = project_json(&doc, &settings, &path);
+        let text = project_json(&doc, &settings, &path, None);
         assert!(text.contains("\"image\": \"photos/front.jpg\""), "{text}");
         let back = parse_project(&text, &path).unwrap();
         assert_eq!(back.settings, settings);

@@ -238,6 +238,9 @@ fn a_photo_dropped_on_a_view_starts_with_the_points_laid_out_and_undo_removes_it
 fn unsaved_work_is_recovered_after_a_crash() {
     let dir = scratch("recover");
     let mut h = app(Some(example()), &dir);
+    let project = dir.join("p.faceproj.json");
+    let ctx = h.ctx.clone();
+    h.state_mut().run(&ctx, Command::SaveAs(project.clone()));
     let at = h.state().mark_on_screen(View::Profile, "chin").unwrap();
     drag(&mut h, at, vec2(-15.0, 0.0));
     h.state_mut().autosave_now();
@@ -250,6 +253,11 @@ fn unsaved_work_is_recovered_after_a_crash() {
     h.run_steps(2);
     assert_eq!(h.state().document().marks, edited.marks);
     assert_eq!(h.state().document().camera, edited.camera);
+    assert_eq!(h.state().project_path(), Some(project.as_path()));
+    assert!(
+        h.state().dirty(),
+        "restored work is not in the project file yet"
+    );
 }
 
 #[test]
