@@ -5,6 +5,24 @@
 //! (photos, camera, marks; undone and saved), what is derived from it (the
 //! adaptation), and transient UI state (zoom, selection). UI functions
 //! return [`app::Command`]s, which [`app::FaceApp::run`] applies in one place.
+//!
+//! The document and its history work without a window:
+//!
+//! ```
+//! use face_app::document::{Document, Mark, slot};
+//! use face_app::edit::{Edit, History};
+//! use face_core::camera::View;
+//! use nalgebra::Point2;
+//!
+//! let mut history = History::new(Document::default());
+//! let to = Point2::new(1002.0, 1517.5);
+//! history.apply(Edit::Move { view: View::Front, name: "nose_tip".into(), to }, None);
+//! assert_eq!(history.doc.marks[slot(View::Front)]["nose_tip"], Mark::At(to));
+//! let views = history.doc.views(); // what face_core::adapt::adapt takes
+//! assert_eq!(views.front.len(), 1);
+//! assert!(history.undo());
+//! assert!(history.doc.marks[slot(View::Front)].is_empty());
+//! ```
 pub mod app;
 pub mod document;
 pub mod edit;
