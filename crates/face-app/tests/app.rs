@@ -393,3 +393,39 @@ fn a_camera_drag_is_one_undo_step_and_moves_the_head() {
         "the three changes were one step"
     );
 }
+
+#[test]
+fn an_unplaced_point_is_listed_and_placed_by_a_click_on_the_photo() {
+    use egui_kittest::kittest::Queryable as _;
+    let dir = scratch("place");
+    let mut h = app(Some(example()), &dir);
+    let ctx = h.ctx.clone();
+    h.state_mut()
+        .run(&ctx, Command::Select(Some((View::Front, "chin".into()))));
+    h.state_mut().run(&ctx, Command::RemoveSelected);
+    h.state_mut().run(&ctx, Command::Select(None));
+    h.run_steps(2);
+    assert_eq!(mark(&h, View::Front, "chin"), None);
+    // The front list comes first; its "chin" row selects the unplaced point.
+    h.get_all_by_label("chin").next().unwrap().click();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().ui.selected,
+        Some((View::Front, "chin".to_string()))
+    );
+    let target = h.state().ui.photos[0].rect.left_top() + vec2(40.0, 120.0);
+    h.hover_at(target);
+    h.step();
+    h.drag_at(target);
+    h.step();
+    h.drop_at(target);
+    h.run_steps(2);
+    let Some(Mark::At(p)) = mark(&h, View::Front, "chin") else {
+        panic!("the click did not place the chin (selected: {:?})", h.state().ui.selected);
+    };
+    let back = h.state().ui.photos[0].to_screen(p).unwrap();
+    assert!(
+        back.distance(target) < 2.0,
+        "placed at {back:?}, clicked at {target:?}"
+    );
+}
