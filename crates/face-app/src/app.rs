@@ -199,8 +199,9 @@ pub struct FaceApp {
     next_group: u64,
 }
 
-/// The undo group of camera edits (see [`Command::Camera`]).
-const CAMERA_GROUP: u64 = u64::MAX - 2;
+/// The undo group of camera edits (see [`Command::Camera`]); drags count
+/// up from 1, nudges have the top bit set.
+const CAMERA_GROUP: u64 = (1 << 63) - 1;
 
 /// Unsaved work is written this often at most.
 const AUTOSAVE_EVERY: Duration = Duration::from_secs(2);
@@ -360,7 +361,13 @@ impl FaceApp {
                     && let Some(Mark::At(p)) = self.history.doc.marks[slot(view)].get(&name)
                 {
                     let to = p + nalgebra::Vector2::new(dx, dy);
-                    let group = u64::MAX - slot(view) as u64;
+                    // A run of nudges of one point is one undo step.
+                    let group = {
+                        use std::hash::{Hash, Hasher};
+                        let mut h = std::hash::DefaultHasher::new();
+                        (slot(view), &name).hash(&mut h);
+                        h.finish() | 1 << 63
+                    };
                     self.history
                         .apply(Edit::Move { view, name, to }, Some(group));
                 }

@@ -421,11 +421,36 @@ fn an_unplaced_point_is_listed_and_placed_by_a_click_on_the_photo() {
     h.drop_at(target);
     h.run_steps(2);
     let Some(Mark::At(p)) = mark(&h, View::Front, "chin") else {
-        panic!("the click did not place the chin (selected: {:?})", h.state().ui.selected);
+        panic!(
+            "the click did not place the chin (selected: {:?})",
+            h.state().ui.selected
+        );
     };
     let back = h.state().ui.photos[0].to_screen(p).unwrap();
     assert!(
         back.distance(target) < 2.0,
         "placed at {back:?}, clicked at {target:?}"
+    );
+}
+
+#[test]
+fn closing_after_discard_closes_and_forgets_the_recovery_file() {
+    let dir = scratch("close");
+    let mut h = app(Some(example()), &dir);
+    let at = h.state().mark_on_screen(View::Front, "chin").unwrap();
+    drag(&mut h, at, vec2(5.0, 5.0));
+    h.state_mut().autosave_now();
+    let recovery = dir.join("recovery.faceproj.json");
+    assert!(recovery.exists());
+    let ctx = h.ctx.clone();
+    h.state_mut()
+        .run(&ctx, Command::Close(face_app::app::CloseChoice::Cancel));
+    assert!(!h.state().ui.close_ok, "cancel stays");
+    h.state_mut()
+        .run(&ctx, Command::Close(face_app::app::CloseChoice::Discard));
+    assert!(h.state().ui.close_ok);
+    assert!(
+        !recovery.exists(),
+        "a deliberate close leaves no recovery file"
     );
 }
