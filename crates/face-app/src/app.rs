@@ -38,8 +38,6 @@ pub struct Options {
 #[derive(Clone, Debug)]
 #[must_use]
 pub enum Command {
-    /// An edit of the document (one undo step).
-    Edit(Edit),
     /// Move a point during a drag (the whole drag is one undo step).
     DragTo {
         /// The photo.
@@ -334,7 +332,6 @@ impl FaceApp {
     /// Applies one command: the only place the app's state changes.
     pub fn run(&mut self, ctx: &egui::Context, command: Command) {
         match command {
-            Command::Edit(edit) => self.history.apply(edit, None),
             Command::DragTo { view, name, to } => {
                 let group = self.next_group;
                 self.history
