@@ -454,3 +454,39 @@ fn closing_after_discard_closes_and_forgets_the_recovery_file() {
         "a deliberate close leaves no recovery file"
     );
 }
+
+#[test]
+fn a_real_portrait_opens_with_the_points_laid_out_on_it() {
+    let photo = root().join("../shared/data/photos/astronaut.png");
+    if !photo.exists() {
+        eprintln!("skipped: {} not found", photo.display());
+        return;
+    }
+    let dir = scratch("portrait");
+    let mut h = app(None, &dir);
+    let ctx = h.ctx.clone();
+    h.state_mut()
+        .run(&ctx, Command::OpenPhoto(View::Front, photo));
+    h.run_steps(2);
+    assert!(h.state().last_error().is_none(), "{:?}", h.state().messages);
+    let doc = h.state().document();
+    assert_eq!(doc.sizes[0], Some([512, 512]));
+    assert_eq!(doc.camera.principal_px[0], [256.0, 256.0]);
+    let placed = doc.placed(View::Front);
+    assert_eq!(placed.len(), 32);
+    assert!(
+        placed
+            .values()
+            .all(|p| p.x > 0.0 && p.x < 512.0 && p.y > 0.0 && p.y < 512.0)
+    );
+    // One photo is not enough to adapt: the app says why instead of a mesh.
+    match &h.state().derived.result {
+        Some(Err(e)) => assert!(!e.is_empty()),
+        other => panic!(
+            "expected no adaptation from one view, got {}",
+            other
+                .as_ref()
+                .map_or("nothing", |r| if r.is_ok() { "a mesh" } else { "?" })
+        ),
+    }
+}
