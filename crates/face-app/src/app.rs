@@ -47,6 +47,16 @@ pub enum Command {
         /// Where, in image pixels.
         to: Point2<f64>,
     },
+    /// Move several points of a view at once (Shift+drag moves, Shift+wheel
+    /// scales); a drag, or a run of scalings, is one undo step.
+    MoveMarks {
+        /// The photo.
+        view: View,
+        /// Feature -> new pixel.
+        marks: Vec<(String, Point2<f64>)>,
+        /// From the wheel (else a drag).
+        scaling: bool,
+    },
     /// The drag ended.
     EndDrag,
     /// New camera settings (changes in one drag of a number are one undo step).
@@ -197,8 +207,9 @@ pub struct FaceApp {
     next_group: u64,
 }
 
-/// The undo group of camera edits (see [`Command::Camera`]); drags count
-/// up from 1, nudges have the top bit set.
+/// The undo group of camera edits (see [`Command::Camera`]), the two below
+/// it scalings of each view's points; drags count up from 1, nudges have
+/// the top bit set.
 const CAMERA_GROUP: u64 = (1 << 63) - 1;
 
 /// Unsaved work is written this often at most.
@@ -338,6 +349,19 @@ impl FaceApp {
                     .apply(Edit::Move { view, name, to }, Some(group));
             }
             Command::Camera(c) => self.history.apply(Edit::Camera(c), Some(CAMERA_GROUP)),
+            Command::MoveMarks {
+                view,
+                marks,
+                scaling,
+            } => {
+                let group = if scaling {
+                    CAMERA_GROUP - 1 - slot(view) as u64
+                } else {
+                    self.next_group
+                };
+                self.history
+                    .apply(Edit::MoveMany { view, marks }, Some(group));
+            }
             Command::EndDrag => {
                 self.history.end_group();
                 self.next_group += 1;

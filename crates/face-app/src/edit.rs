@@ -19,6 +19,13 @@ pub enum Edit {
         /// Where, in image pixels.
         to: Point2<f64>,
     },
+    /// Put several features of one photo at new pixels.
+    MoveMany {
+        /// The photo.
+        view: View,
+        /// Feature -> pixel.
+        marks: Vec<(String, Point2<f64>)>,
+    },
     /// Forget a feature's mark in one photo: it is unplaced again.
     Remove {
         /// The photo.
@@ -61,6 +68,12 @@ impl Edit {
         match self {
             Edit::Move { view, name, to } => {
                 doc.marks[slot(view)].insert(name, Mark::At(to));
+            }
+            Edit::MoveMany { view, marks } => {
+                let m = &mut doc.marks[slot(view)];
+                for (name, p) in marks {
+                    m.insert(name, Mark::At(p));
+                }
             }
             Edit::Remove { view, name } => {
                 doc.marks[slot(view)].remove(&name);

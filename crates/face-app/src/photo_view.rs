@@ -1,6 +1,8 @@
 //! One photo with its marks: zoom (wheel), pan (right or middle drag, or
-//! a left drag off the points), drag a point, click to select or to place
-//! the selected unplaced point. Draws the wireframe and the residuals.
+//! a left drag off the points), drag a point, Shift+drag / Shift+wheel to
+//! move / scale all points (to fit a new photo's layout to the face), click
+//! to select or to place the selected unplaced point. Draws the wireframe
+//! and the residuals.
 use std::collections::BTreeMap;
 
 use egui::{Color32, Pos2, Rect, Sense, Shape, Stroke, Vec2, epaint::Mesh as EguiMesh};
@@ -21,8 +23,8 @@ pub struct PhotoState {
     pub mapping: Option<(Pos2, f32)>,
     /// The rectangle of the last frame.
     pub rect: Rect,
-    /// The point being dragged and its grab offset (screen).
-    drag: Option<(String, Vec2)>,
+    /// What a drag holds.
+    drag: Option<Grab>,
 }
 
 impl Default for PhotoState {
@@ -49,6 +51,15 @@ impl PhotoState {
         let p = (q - o) / s;
         Some(Point2::new(p.x as f64, p.y as f64))
     }
+}
+
+/// What a drag on a photo holds.
+#[derive(Clone, Debug)]
+enum Grab {
+    /// One point, with its offset from the pointer (screen).
+    Point(String, Vec2),
+    /// All placed points (Shift), as they were when the drag began.
+    All(Pos2, Vec<(String, Point2<f64>)>),
 }
 
 /// What the photo shows besides the marks.
@@ -136,21 +147,6 @@ pub fn photo_ui(
     let (origin, scale) = mapping(state, rect, overlay.size);
     state.mapping = Some((origin, scale));
 
-    // Zoom about the pointer.
-    if response.hovered() {
-        let (scroll, pointer) = ui.input(|i| (i.smooth_scroll_delta.y, i.pointer.hover_pos()));
-        if scroll != 0.0
-            && let Some(q) = pointer
-            && let Some(p) = state.to_image(q)
-        {
-            let zoom = (state.zoom * (scroll * 0.003).exp()).clamp(0.2, 40.0);
-            let fit = scale / state.zoom;
-            let new_scale = fit * zoom;
-            let centre = Pos2::new(p.x as f32, p.y as f32) - (q - rect.center()) / new_scale;
-            state.zoom = zoom;
-            state.centre = Some(centre);
-        }
-    }
     let placed: Vec<(&String, Pos2)> = marks
         .iter()
         .filter_map(|(n, m)| match m {
@@ -158,6 +154,43 @@ pub fn photo_ui(
             Mark::Hidden => None,
         })
         .collect();
+    let in_image: Vec<(String, Point2<f64>)> = marks
+        .iter()
+        .filter_map(|(n, m)| match m {
+            Mark::At(p) => Some((n.clone(), *p)),
+            Mark::Hidden => None,
+        })
+        .collect();
+    let shift = ui.input(|i| i.modifiers.shift);
+
+    // Wheel: zoom about the pointer; with Shift, scale the points about it.
+    if response.hovered() {
+        let (delta, pointer) = ui.input(|i| (i.smooth_scroll_delta, i.pointer.hover_pos()));
+        let scroll = if delta.y != 0.0 { delta.y } else { delta.x };
+        if scroll != 0.0
+            && let Some(q) = pointer
+            && let Some(p) = state.to_image(q)
+        {
+            let factor = (scroll * 0.003).exp();
+            if shift {
+                let marks = in_image
+                    .iter()
+                    .map(|(n, m)| (n.clone(), p + (m - p) * factor as f64))
+                    .collect();
+                out.push(Command::MoveMarks {
+                    view,
+                    marks,
+                    scaling: true,
+                });
+            } else {
+                let zoom = (state.zoom * factor).clamp(0.2, 40.0);
+                let new_scale = scale / state.zoom * zoom;
+                let centre = Pos2::new(p.x as f32, p.y as f32) - (q - rect.center()) / new_scale;
+                state.zoom = zoom;
+                state.centre = Some(centre);
+            }
+        }
+    }
     let nearest = |q: Pos2| {
         placed
             .iter()
@@ -170,16 +203,18 @@ pub fn photo_ui(
     let pressed_at = ui.input(|i| i.pointer.press_origin()).or(pointer);
     if response.drag_started_by(egui::PointerButton::Primary)
         && let Some(q) = pressed_at
-        && let Some((name, p, _)) = nearest(q)
     {
-        state.drag = Some((name.clone(), p - q));
-        out.push(Command::Select(Some((view, name.clone()))));
+        if shift {
+            state.drag = Some(Grab::All(q, in_image.clone()));
+        } else if let Some((name, p, _)) = nearest(q) {
+            state.drag = Some(Grab::Point(name.clone(), p - q));
+            out.push(Command::Select(Some((view, name.clone()))));
+        }
     }
     if response.dragged() {
+        let primary = response.dragged_by(egui::PointerButton::Primary);
         match (&state.drag, pointer) {
-            (Some((name, offset)), Some(q))
-                if response.dragged_by(egui::PointerButton::Primary) =>
-            {
+            (Some(Grab::Point(name, offset)), Some(q)) if primary => {
                 if let Some(to) = state.to_image(q + *offset) {
                     out.push(Command::DragTo {
                         view,
@@ -187,6 +222,16 @@ pub fn photo_ui(
                         to,
                     });
                 }
+            }
+            (Some(Grab::All(from, start)), Some(q)) if primary => {
+                let d = (q - *from) / scale;
+                let d = nalgebra::Vector2::new(d.x as f64, d.y as f64);
+                let marks = start.iter().map(|(n, p)| (n.clone(), p + d)).collect();
+                out.push(Command::MoveMarks {
+                    view,
+                    marks,
+                    scaling: false,
+                });
             }
             _ => {
                 let d = response.drag_delta() / scale;

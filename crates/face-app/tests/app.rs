@@ -490,3 +490,57 @@ fn a_real_portrait_opens_with_the_points_laid_out_on_it() {
         ),
     }
 }
+
+#[test]
+fn shift_drag_moves_and_shift_wheel_scales_all_points_of_a_photo() {
+    let dir = scratch("all");
+    let mut h = app(Some(example()), &dir);
+    let before = h.state().document().placed(View::Front);
+    let scale = h.state().ui.photos[0].mapping.unwrap().1 as f64;
+    let start = h.state().ui.photos[0].rect.left_top() + vec2(40.0, 120.0);
+    h.event(egui::Event::ModifiersChanged(egui::Modifiers::SHIFT));
+    drag(&mut h, start, vec2(30.0, -20.0));
+    h.event(egui::Event::ModifiersChanged(egui::Modifiers::NONE));
+    let after = h.state().document().placed(View::Front);
+    for (name, p) in &before {
+        let d = after[name] - p;
+        assert!(
+            (d.x - 30.0 / scale).abs() < 0.6 && (d.y + 20.0 / scale).abs() < 0.6,
+            "{name} moved by {d:?}"
+        );
+    }
+    let ctx = h.ctx.clone();
+    h.state_mut().run(&ctx, Command::Undo);
+    assert_eq!(
+        h.state().document().placed(View::Front),
+        before,
+        "the move of all points is one undo step"
+    );
+
+    // Shift+wheel over the photo scales the points about the pointer.
+    let zoom = h.state().ui.photos[0].zoom;
+    let centre = h.state().ui.photos[0].rect.center();
+    h.hover_at(centre);
+    h.event(egui::Event::ModifiersChanged(egui::Modifiers::SHIFT));
+    h.step();
+    h.event(egui::Event::MouseWheel {
+        unit: egui::MouseWheelUnit::Point,
+        delta: vec2(0.0, 60.0),
+        phase: egui::TouchPhase::Move,
+        source: egui::MouseWheelSource::Unknown,
+        modifiers: egui::Modifiers::SHIFT,
+    });
+    h.run_steps(10);
+    h.event(egui::Event::ModifiersChanged(egui::Modifiers::NONE));
+    let scaled = h.state().document().placed(View::Front);
+    let spread = |m: &std::collections::BTreeMap<String, nalgebra::Point2<f64>>| {
+        (m["chin"] - m["head_top"]).norm()
+    };
+    let ratio = spread(&scaled) / spread(&before);
+    assert!(ratio > 1.05, "the points did not spread: x{ratio}");
+    assert_eq!(
+        h.state().ui.photos[0].zoom,
+        zoom,
+        "the view itself did not zoom"
+    );
+}
