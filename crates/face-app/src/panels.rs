@@ -12,6 +12,18 @@ use crate::photo_view::residual_colour;
 use crate::project::Shown;
 use crate::viewport::{Callback, Orbit};
 
+/// The controls, for the Help menu.
+const HELP: &[&str] = &[
+    "Photos: wheel zooms, right or middle drag pans, double click frames the face.",
+    "Drag a point to move it; click one to select it.",
+    "Selected point: arrow keys nudge 1 px (Shift: 10 px), Delete unplaces it, H marks it not visible.",
+    "Not placed yet: select it in the list, then click on the photo.",
+    "Shift+drag moves all of a photo's points, Shift+wheel scales them.",
+    "Ctrl+Z undo, Ctrl+Shift+Z (or Ctrl+Y) redo, Ctrl+S save, Ctrl+O open.",
+    "Drop photos on a view, or a project or views file anywhere.",
+    "3D view: drag orbits, wheel zooms; dots are the 3D points (green < 1 mm from their node).",
+];
+
 /// Keyboard shortcuts: undo / redo, save, open, and the selected point.
 pub fn shortcuts(ctx: &egui::Context, selected: bool) -> Vec<Command> {
     let mut out = Vec::new();
@@ -113,6 +125,11 @@ pub fn menu_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
                     .clicked()
                 {
                     out.push(Command::Redo);
+                }
+            });
+            ui.menu_button("Help", |ui| {
+                for line in HELP {
+                    ui.label(*line);
                 }
             });
             ui.separator();
@@ -414,8 +431,11 @@ fn view_3d_ui(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
                     (rect.height() * ppp).round() as u32,
                 ],
             };
+            let view_proj = callback.view_proj;
             ui.painter()
                 .add(egui_wgpu::Callback::new_paint_callback(rect, callback));
+            let eye = orbit.eye(*centre, *radius);
+            points_3d_ui(ui, app, frame, view_proj, eye, rect);
         }
         (_, gpu) => {
             ui.painter().rect_filled(rect, 0.0, Color32::from_gray(30));
@@ -438,6 +458,52 @@ fn view_3d_ui(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
         return vec![Command::Orbit(orbit)];
     }
     Vec::new()
+}
+
+/// The 3D points the head was fitted to, over the 3D view, coloured by the
+/// distance of their node after the shown stage (green < 1 mm, amber < 3 mm,
+/// red); a point whose node faces away from the camera is left out.
+fn points_3d_ui(
+    ui: &egui::Ui,
+    app: &FaceApp,
+    frame: &crate::viewport::Frame,
+    view_proj: glam::Mat4,
+    eye: glam::Vec3,
+    rect: egui::Rect,
+) {
+    let Some(a) = app.adaptation() else {
+        return;
+    };
+    let model = &app.model().model;
+    let mm = app.document().camera.units.metres() * 1e3;
+    let full = app.settings.stage == Shown::Full;
+    let painter = ui.painter().with_clip_rect(rect);
+    for (point, r) in a.points.iter().zip(&a.residuals) {
+        let p = a.to_model_frame(&point.point_in_rig);
+        let p = glam::Vec3::new(p.x as f32, p.y as f32, p.z as f32);
+        let node = &frame.vertices[model.features[point.feature].vertex as usize];
+        let normal = glam::Vec3::from(node.normal);
+        if normal.dot(eye - glam::Vec3::from(node.position)) < 0.0 {
+            continue;
+        }
+        let clip = view_proj * p.extend(1.0);
+        if clip.w <= 0.0 {
+            continue;
+        }
+        let ndc = clip.truncate() / clip.w;
+        let at = rect.min
+            + egui::vec2(
+                (ndc.x + 1.0) / 2.0 * rect.width(),
+                (1.0 - ndc.y) / 2.0 * rect.height(),
+            );
+        let e = (if full { r.full } else { r.rigid }) * mm;
+        let colour = match e {
+            e if e < 1.0 => Color32::from_rgb(70, 210, 90),
+            e if e < 3.0 => Color32::from_rgb(240, 190, 40),
+            _ => Color32::from_rgb(235, 70, 60),
+        };
+        painter.circle(at, 3.0, colour, egui::Stroke::new(1.0, Color32::BLACK));
+    }
 }
 
 fn residuals_ui(ui: &mut egui::Ui, app: &FaceApp) {

@@ -52,16 +52,21 @@ impl Default for Orbit {
 }
 
 impl Orbit {
-    /// View-projection for a mesh around `centre` of `radius`, for an
-    /// image of `aspect` (width / height).
-    pub fn view_proj(&self, centre: Vec3, radius: f32, aspect: f32) -> Mat4 {
+    /// Where the camera is for a mesh around `centre` of `radius`.
+    pub fn eye(&self, centre: Vec3, radius: f32) -> Vec3 {
         let dir = Vec3::new(
             self.yaw.sin() * self.pitch.cos(),
             self.pitch.sin(),
             self.yaw.cos() * self.pitch.cos(),
         );
+        centre + dir * self.distance * radius
+    }
+
+    /// View-projection for a mesh around `centre` of `radius`, for an
+    /// image of `aspect` (width / height).
+    pub fn view_proj(&self, centre: Vec3, radius: f32, aspect: f32) -> Mat4 {
         let distance = self.distance * radius;
-        let eye = centre + dir * distance;
+        let eye = self.eye(centre, radius);
         let view = glam::camera::rh::view::look_at_mat4(eye, centre, Vec3::Y);
         let proj = glam::camera::rh::proj::directx::perspective(
             30f32.to_radians(),
