@@ -544,3 +544,31 @@ fn shift_drag_moves_and_shift_wheel_scales_all_points_of_a_photo() {
         "the view itself did not zoom"
     );
 }
+
+#[test]
+fn the_rigid_stage_shows_the_rigid_mesh_and_its_larger_residuals() {
+    let dir = scratch("stage");
+    let mut h = app(Some(example()), &dir);
+    let mean = |h: &Harness<'_, FaceApp>| {
+        let r = &h.state().derived.residual_px[0];
+        r.values().sum::<f64>() / r.len() as f64
+    };
+    let full = mean(&h);
+    let ctx = h.ctx.clone();
+    let settings = face_app::project::Settings {
+        stage: face_app::project::Shown::Rigid,
+        ..h.state().settings
+    };
+    h.state_mut().run(&ctx, Command::Settings(settings));
+    h.run_steps(2);
+    let rigid = mean(&h);
+    let a = h.state().adaptation().unwrap();
+    assert_eq!(
+        h.state().shown_vertices().unwrap(),
+        a.rigid_vertices.as_slice()
+    );
+    assert!(
+        rigid > full + 0.5,
+        "front residuals: rigid {rigid:.2} px, non-rigid {full:.2} px"
+    );
+}
