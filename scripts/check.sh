@@ -13,10 +13,11 @@ cargo clippy --workspace --all-targets --locked -- -D warnings
 
 echo "== cargo test --workspace (the README's test command)"
 cargo test --workspace
+# The binaries the tests built (a `cargo run -p` would rebuild with other features).
+test -x target/debug/face-cli && test -x target/debug/face-app
 
 echo "== face-app in a real window (Xvfb, xdotool)"
 if command -v Xvfb >/dev/null && command -v xdotool >/dev/null && command -v import >/dev/null; then
-  cargo build --locked --quiet -p face-app
   bash scripts/app-smoke.sh "$(mktemp -d)"
 else
   echo "skipped: Xvfb, xdotool or ImageMagick is missing (.ci/run installs them)"
@@ -24,7 +25,7 @@ fi
 
 echo "== glTF validator on the example head"
 out=$(mktemp -d)
-cargo run --locked --quiet -p face-cli -- adapt --views assets/examples/person-1/views.json --out "$out/head.glb"
+target/debug/face-cli adapt --views assets/examples/person-1/views.json --out "$out/head.glb"
 if command -v npm >/dev/null && npm install --silent --prefix "$out/npm" gltf-validator@2.0.0-dev.3.10 >/dev/null 2>&1; then
   NODE_PATH="$out/npm/node_modules" node scripts/validate-gltf.js "$out/head.glb"
 else
