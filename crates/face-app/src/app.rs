@@ -476,35 +476,32 @@ impl FaceApp {
     }
 
     fn open(&mut self, ctx: &egui::Context, path: &Path) {
-        match extension(path).as_deref() {
-            Some("jpg" | "jpeg" | "png") => {
-                let view = if self.history.doc.photos[0].is_none()
-                    || self.history.doc.photos[1].is_some()
-                {
-                    View::Front
-                } else {
-                    View::Profile
-                };
-                self.open_photo(ctx, view, path);
-            }
-            _ => match read_project(path) {
-                Ok(p) => {
-                    self.reset(p.doc, false);
-                    self.settings = p.settings;
-                    self.project = p.is_project.then(|| path.to_path_buf());
-                    self.ui.selected = None;
-                    self.ui.photos = Default::default();
-                    self.say(format!("Opened {}.", path.display()), false);
-                    for k in 0..2 {
-                        if let Some(p) = self.history.doc.photos[k].clone()
-                            && let Err(e) = self.texture(ctx, &p)
-                        {
-                            self.say(e, true);
-                        }
+        if is_photo(path) {
+            let photos = &self.history.doc.photos;
+            let view = if photos[0].is_none() || photos[1].is_some() {
+                View::Front
+            } else {
+                View::Profile
+            };
+            return self.open_photo(ctx, view, path);
+        }
+        match read_project(path) {
+            Ok(p) => {
+                self.reset(p.doc, false);
+                self.settings = p.settings;
+                self.project = p.is_project.then(|| path.to_path_buf());
+                self.ui.selected = None;
+                self.ui.photos = Default::default();
+                self.say(format!("Opened {}.", path.display()), false);
+                for k in 0..2 {
+                    if let Some(p) = self.history.doc.photos[k].clone()
+                        && let Err(e) = self.texture(ctx, &p)
+                    {
+                        self.say(e, true);
                     }
                 }
-                Err(e) => self.say(format!("Not opened: {e}"), true),
-            },
+            }
+            Err(e) => self.say(format!("Not opened: {e}"), true),
         }
     }
 
@@ -787,6 +784,13 @@ fn frame_3d(
     )
 }
 
+/// The photo extensions the app opens.
+const PHOTO_EXTENSIONS: &[&str] = &["jpg", "jpeg", "png"];
+
+fn is_photo(path: &Path) -> bool {
+    extension(path).is_some_and(|e| PHOTO_EXTENSIONS.contains(&e.as_str()))
+}
+
 /// A native file dialog for `pick`; the command to run with its answer.
 fn pick_file(pick: Pick) -> Option<Command> {
     let d = rfd::FileDialog::new();
@@ -794,13 +798,12 @@ fn pick_file(pick: Pick) -> Option<Command> {
     Some(match pick {
         Pick::Open => Command::Open(
             d.add_filter("Project or views", &project)
-                .add_filter("Photo", &["jpg", "jpeg", "png"])
+                .add_filter("Photo", PHOTO_EXTENSIONS)
                 .pick_file()?,
         ),
-        Pick::Photo(view) => Command::OpenPhoto(
-            view,
-            d.add_filter("Photo", &["jpg", "jpeg", "png"]).pick_file()?,
-        ),
+        Pick::Photo(view) => {
+            Command::OpenPhoto(view, d.add_filter("Photo", PHOTO_EXTENSIONS).pick_file()?)
+        }
         Pick::SaveAs => Command::SaveAs(
             d.add_filter("faceadapt project", &project)
                 .set_file_name("head.faceproj.json")
@@ -840,8 +843,8 @@ impl eframe::App for FaceApp {
             let on = VIEWS
                 .into_iter()
                 .find(|&v| pointer.is_some_and(|p| self.ui.photos[slot(v)].rect.contains(p)));
-            let command = match (on, extension(&path).as_deref()) {
-                (Some(view), Some("jpg" | "jpeg" | "png")) => Command::OpenPhoto(view, path),
+            let command = match on {
+                Some(view) if is_photo(&path) => Command::OpenPhoto(view, path),
                 _ => Command::Open(path),
             };
             self.run(ctx, command);
@@ -901,37 +904,24 @@ impl FaceApp {
                         egui::Rect::from_min_size(ui.cursor().min, egui::vec2(width, height));
                     crate::photo_view::frame_marks(state, rect, size, &self.history.doc.marks[k]);
                     let (origin, scale) = crate::photo_view::mapping(state, rect, size);
-                    let wire = if self.settings.wireframe {
-                        self.derived
-                            .result
-                            .as_ref()
-                            .and_then(|r| r.as_ref().ok())
-                            .map(|a| {
-                                let vertices = match self.settings.stage {
-                                    Shown::Rigid => &a.rigid_vertices,
-                                    Shown::Full => &a.vertices,
-                                };
-                                let colour = match self.settings.stage {
-                                    Shown::Rigid => {
-                                        Color32::from_rgba_unmultiplied(120, 180, 255, 60)
-                                    }
-                                    Shown::Full => {
-                                        Color32::from_rgba_unmultiplied(255, 255, 255, 55)
-                                    }
-                                };
-                                wireframe(
-                                    self.history.doc.camera.rig().camera(view),
-                                    vertices,
-                                    &self.model.model.mesh.triangles,
-                                    &self.edges,
-                                    |x, y| origin + egui::vec2(x as f32, y as f32) * scale,
-                                    colour,
-                                    1.0,
-                                )
-                            })
-                    } else {
-                        None
+                    let colour = match self.settings.stage {
+                        Shown::Rigid => Color32::from_rgba_unmultiplied(120, 180, 255, 60),
+                        Shown::Full => Color32::from_rgba_unmultiplied(255, 255, 255, 55),
                     };
+                    let wire = self
+                        .shown_vertices()
+                        .filter(|_| self.settings.wireframe)
+                        .map(|vertices| {
+                            wireframe(
+                                self.history.doc.camera.rig().camera(view),
+                                vertices,
+                                &self.model.model.mesh.triangles,
+                                &self.edges,
+                                |x, y| origin + egui::vec2(x as f32, y as f32) * scale,
+                                colour,
+                                1.0,
+                            )
+                        });
                     let selected = self
                         .ui
                         .selected
