@@ -39,6 +39,15 @@ fn example_text() -> String {
 }
 
 /// Runs `adapt` on a views file with `text` and expects exit 2 with `want` in stderr.
+/// The example's text with the x of `feature`'s front point written as `x`.
+fn with_front_x(feature: &str, x: &str) -> String {
+    let text = example_text();
+    let i = text.find(&format!("\"{feature}\"")).unwrap();
+    let j = i + text[i..].find('[').unwrap();
+    let k = j + text[j..].find(',').unwrap();
+    format!("{}[{x}{}", &text[..j], &text[k..])
+}
+
 fn expect_bad_views(name: &str, text: &str, want: &str) {
     let d = scratch(name);
     let views = d.join("views.json");
@@ -202,22 +211,16 @@ fn unknown_feature() {
 
 #[test]
 fn nan_coordinates() {
-    let text = example_text();
-    let i = text.find("\"nose_tip\"").unwrap();
-    let j = i + text[i..].find('[').unwrap();
-    let k = j + text[j..].find(',').unwrap();
-    let bad = format!("{}[NaN{}", &text[..j], &text[k..]);
-    expect_bad_views("nan", &bad, "views.json:");
+    expect_bad_views("nan", &with_front_x("nose_tip", "NaN"), "views.json:");
 }
 
 #[test]
 fn points_far_outside_the_image() {
-    let text = example_text();
-    let i = text.find("\"chin\"").unwrap();
-    let j = i + text[i..].find('[').unwrap();
-    let k = j + text[j..].find(',').unwrap();
-    let bad = format!("{}[99999.0{}", &text[..j], &text[k..]);
-    expect_bad_views("outside", &bad, "front.points.chin");
+    expect_bad_views(
+        "outside",
+        &with_front_x("chin", "99999.0"),
+        "front.points.chin",
+    );
 }
 
 #[test]
