@@ -7,7 +7,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use egui::{Color32, Pos2, TextureHandle};
-use face_core::adapt::{AdaptOptions, Adaptation, Stage, adapt_with};
+use face_core::adapt::{AdaptOptions, Adaptation, SUSPECT_WEIGHT, Stage, adapt_with};
 use face_core::camera::View;
 use face_core::io::definition::LoadedModel;
 use face_core::io::output::{Frame, MESH_EXTENSIONS, extension, shipped_head, write_mesh};
@@ -164,6 +164,8 @@ pub struct Derived {
     pub frame: Option<(Arc<viewport::Frame>, glam::Vec3, f32)>,
     /// Time of the last adaptation, milliseconds.
     pub adapt_ms: f64,
+    /// Features the prior's robust loss distrusts (probably misplaced).
+    pub suspect: std::collections::BTreeSet<String>,
 }
 
 /// Transient UI state: nothing here is saved or undone.
@@ -655,7 +657,11 @@ impl FaceApp {
             &self.model.model,
             self.history.doc.camera.units,
             a,
-            Stage::Full,
+            if self.settings.stage == Shown::Prior {
+                Stage::Prior
+            } else {
+                Stage::Full
+            },
             Frame::Model,
             [0.0, 0.0, t],
         );
@@ -669,13 +675,34 @@ impl FaceApp {
         if self.derived.version == Some(key) {
             return;
         }
-        if self.derived.version.map(|v| v.0) != Some(key.0) {
+        // The full adaptation holds the rigid mesh too; the prior's mesh
+        // is its own run.
+        let run = |s: Shown| {
+            if s == Shown::Prior {
+                Stage::Prior
+            } else {
+                Stage::Full
+            }
+        };
+        let before = self.derived.version;
+        if before.map(|v| (v.0, run(v.1))) != Some((key.0, run(key.1))) {
             let t = Instant::now();
             let views = self.history.doc.views();
-            self.derived.result = Some(
-                adapt_with(&self.model.model, &views, &AdaptOptions::default())
-                    .map_err(|e| e.to_string()),
-            );
+            let options = AdaptOptions {
+                stage: run(key.1),
+                ..Default::default()
+            };
+            let result = adapt_with(&self.model.model, &views, &options);
+            self.derived.suspect = match &result {
+                Ok(a) => a
+                    .residuals
+                    .iter()
+                    .filter(|r| r.robust_weight.is_some_and(|w| w < SUSPECT_WEIGHT))
+                    .map(|r| self.model.model.features[r.feature].name.clone())
+                    .collect(),
+                Err(_) => Default::default(),
+            };
+            self.derived.result = Some(result.map_err(|e| e.to_string()));
             self.derived.adapt_ms = t.elapsed().as_secs_f64() * 1e3;
         }
         self.derived.version = Some(key);
@@ -687,7 +714,7 @@ impl FaceApp {
         let a = self.adaptation()?;
         Some(match self.settings.stage {
             Shown::Rigid => &a.rigid_vertices,
-            Shown::Full => &a.vertices,
+            Shown::Prior | Shown::Full => &a.vertices,
         })
     }
 
@@ -906,6 +933,7 @@ impl FaceApp {
                     let (origin, scale) = crate::photo_view::mapping(state, rect, size);
                     let colour = match self.settings.stage {
                         Shown::Rigid => Color32::from_rgba_unmultiplied(120, 180, 255, 60),
+                        Shown::Prior => Color32::from_rgba_unmultiplied(255, 220, 140, 60),
                         Shown::Full => Color32::from_rgba_unmultiplied(255, 255, 255, 55),
                     };
                     let wire = self
@@ -935,6 +963,7 @@ impl FaceApp {
                         residual_px: &self.derived.residual_px[k],
                         node_px: &self.derived.node_px[k],
                         selected,
+                        suspect: &self.derived.suspect,
                         names: self.settings.names,
                     };
                     out.extend(photo_ui(

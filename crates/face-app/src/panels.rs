@@ -8,9 +8,10 @@ use face_core::io::views::Units;
 use crate::app::{CloseChoice, Command, FaceApp, Pick};
 use crate::document::{Mark, VIEWS, slot};
 use crate::layout::expected;
-use crate::photo_view::residual_colour;
+use crate::photo_view::{SUSPECT, residual_colour};
 use crate::project::Shown;
 use crate::viewport::{Callback, Orbit};
+use face_core::adapt::SUSPECT_WEIGHT;
 
 /// The controls, for the Help menu.
 const HELP: &[&str] = &[
@@ -134,8 +135,12 @@ pub fn menu_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
             });
             ui.separator();
             let mut s = app.settings;
-            ui.selectable_value(&mut s.stage, Shown::Rigid, "Rigid");
-            ui.selectable_value(&mut s.stage, Shown::Full, "Non-rigid");
+            ui.selectable_value(&mut s.stage, Shown::Rigid, "Rigid")
+                .on_hover_text("the generic head, turned, moved and scaled onto the points");
+            ui.selectable_value(&mut s.stage, Shown::Prior, "Prior")
+                .on_hover_text("the head's own shape modes fitted to the points");
+            ui.selectable_value(&mut s.stage, Shown::Full, "Non-rigid")
+                .on_hover_text("the prior, then each face part and the border");
             ui.checkbox(&mut s.wireframe, "Wireframe");
             ui.checkbox(&mut s.names, "Names");
             if s != app.settings {
@@ -476,7 +481,7 @@ fn points_3d_ui(
     };
     let model = &app.model().model;
     let mm = app.document().camera.units.metres() * 1e3;
-    let full = app.settings.stage == Shown::Full;
+    let stage = app.settings.stage;
     let painter = ui.painter().with_clip_rect(rect);
     for (point, r) in a.points.iter().zip(&a.residuals) {
         let p = a.to_model_frame(&point.point_in_rig);
@@ -496,13 +501,22 @@ fn points_3d_ui(
                 (ndc.x + 1.0) / 2.0 * rect.width(),
                 (1.0 - ndc.y) / 2.0 * rect.height(),
             );
-        let e = (if full { r.full } else { r.rigid }) * mm;
+        let e = shown_distance(stage, r) * mm;
         let colour = match e {
             e if e < 1.0 => Color32::from_rgb(70, 210, 90),
             e if e < 3.0 => Color32::from_rgb(240, 190, 40),
             _ => Color32::from_rgb(235, 70, 60),
         };
         painter.circle(at, 3.0, colour, egui::Stroke::new(1.0, Color32::BLACK));
+    }
+}
+
+/// A feature's 3D distance from its node after the shown stage.
+fn shown_distance(stage: Shown, r: &face_core::adapt::FeatureResidual) -> f64 {
+    match stage {
+        Shown::Rigid => r.rigid,
+        Shown::Prior => r.prior.unwrap_or(r.rigid),
+        Shown::Full => r.full,
     }
 }
 
@@ -514,7 +528,7 @@ fn residuals_ui(ui: &mut egui::Ui, app: &FaceApp) {
     };
     let model = &app.model().model;
     let units = app.document().camera.units.name();
-    let full = app.settings.stage == Shown::Full;
+    let stage = app.settings.stage;
     egui::Grid::new("residuals")
         .striped(true)
         .num_columns(4)
@@ -535,7 +549,16 @@ fn residuals_ui(ui: &mut egui::Ui, app: &FaceApp) {
                         None => ui.label("–"),
                     };
                 }
-                ui.label(format!("{:.3}", if full { r.full } else { r.rigid }));
+                let text = RichText::new(format!("{:.3}", shown_distance(stage, r)));
+                match r.robust_weight {
+                    Some(w) if w < SUSPECT_WEIGHT => ui
+                        .label(text.color(SUSPECT))
+                        .on_hover_text(format!(
+                            "far from where the fitted face puts it: probably misplaced (counts {:.0} %)",
+                            100.0 * w
+                        )),
+                    _ => ui.label(text),
+                };
                 ui.end_row();
             }
         });

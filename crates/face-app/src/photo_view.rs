@@ -76,11 +76,16 @@ pub struct Overlay<'a> {
     pub node_px: &'a BTreeMap<String, Point2<f64>>,
     /// The selected feature, if it is in this view.
     pub selected: Option<&'a str>,
+    /// Features the prior's robust loss distrusts (probably misplaced).
+    pub suspect: &'a std::collections::BTreeSet<String>,
     /// Write every name.
     pub names: bool,
 }
 
 const PICK_RADIUS: f32 = 10.0;
+
+/// The ring around a point that is probably misplaced.
+pub const SUSPECT: Color32 = Color32::from_rgb(230, 80, 230);
 
 /// The colour of a residual: green below 2 px, amber below 5, red above.
 pub fn residual_colour(px: Option<f64>) -> Color32 {
@@ -306,11 +311,20 @@ pub fn photo_ui(
         if selected {
             painter.circle_stroke(*p, 9.0, Stroke::new(2.0, Color32::WHITE));
         }
+        let suspect = overlay.suspect.contains(*name);
+        if suspect {
+            painter.circle_stroke(*p, 7.0, Stroke::new(2.0, SUSPECT));
+        }
         painter.circle(*p, 4.5, colour, Stroke::new(1.0, Color32::BLACK));
         if overlay.names || selected || hovered.as_deref() == Some(name.as_str()) {
             let text = match residual {
                 Some(e) => format!("{name}  {e:.1} px"),
                 None => name.to_string(),
+            };
+            let text = if suspect {
+                format!("{text}  probably misplaced")
+            } else {
+                text
             };
             let galley =
                 painter.layout_no_wrap(text, egui::FontId::proportional(13.0), Color32::WHITE);

@@ -32,13 +32,15 @@ impl Default for Settings {
     }
 }
 
-/// The mesh shown: after the rigid step, or after the parts.
+/// The mesh shown: after the rigid step, the prior, or the parts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Shown {
     /// Rigid adaptation only (the paper's Figure 4a).
     Rigid,
-    /// Rigid and non-rigid (Figure 4b).
+    /// Rigid, then the identity prior (the head's shape modes).
+    Prior,
+    /// Rigid, prior and the parts (Figure 4b).
     Full,
 }
 

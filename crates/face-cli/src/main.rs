@@ -65,7 +65,9 @@ pub(crate) struct AdaptArgs {
 pub(crate) enum StageArg {
     /// Triangulation and the rigid fit only.
     Rigid,
-    /// Rigid, then the face parts and the border.
+    /// Rigid, then the identity prior: the model's shape modes fitted to the points.
+    Prior,
+    /// Rigid, the prior, then the face parts and the border on what it leaves.
     Full,
 }
 
@@ -81,6 +83,7 @@ impl From<StageArg> for face_core::adapt::Stage {
     fn from(s: StageArg) -> Self {
         match s {
             StageArg::Rigid => Self::Rigid,
+            StageArg::Prior => Self::Prior,
             StageArg::Full => Self::Full,
         }
     }

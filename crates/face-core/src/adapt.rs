@@ -9,7 +9,8 @@ use crate::border::{Affine, deform};
 use crate::camera::{Rig, View};
 use crate::model::{Model, Side};
 use crate::parts::{PartFit, PartOptions, fit_part};
-use crate::rigid::{RigidError, RigidFit, RigidOptions, fit_rigid};
+use crate::prior::{PriorData, PriorFit, PriorOptions, fit_prior};
+use crate::rigid::{Pose, RigidError, RigidFit, RigidOptions, fit_rigid};
 use crate::spline::ResidualSpline;
 use crate::symmetry::{Plane, SymmetryData, fit_symmetry_plane};
 use crate::triangulate::{Ray, TriangulateError, triangulate};
@@ -40,7 +41,11 @@ impl Views {
 pub enum Stage {
     /// Triangulation and the rigid fit only.
     Rigid,
-    /// Rigid, then the parts and the border (and the spline if asked).
+    /// Rigid, then the identity prior: pose and shape modes fitted jointly
+    /// (the rigid stage where the model has no modes).
+    Prior,
+    /// Rigid, the prior (where the model has modes), then the parts and the
+    /// border on what the prior leaves (and the spline if asked).
     #[default]
     Full,
 }
@@ -105,6 +110,8 @@ pub struct AdaptOptions {
     pub spline: bool,
     /// How the border nodes follow the parts.
     pub fill: Fill,
+    /// The identity prior (used where the model has shape modes).
+    pub prior: PriorOptions,
 }
 
 impl Default for AdaptOptions {
@@ -116,6 +123,7 @@ impl Default for AdaptOptions {
             one_view: OneViewRule::Symmetric,
             spline: false,
             fill: Fill::SplineGuided,
+            prior: PriorOptions::default(),
         }
     }
 }
@@ -137,6 +145,9 @@ pub enum Placement {
     Midplane,
     /// Seen in one view, at the depth of the rigidly placed model.
     ModelDepth,
+    /// Seen in one view, placed again after the prior fit: the closest
+    /// point on its ray to the node of the fitted face.
+    PriorDepth,
 }
 
 /// A feature point in 3D.
@@ -166,6 +177,11 @@ pub struct FeatureResidual {
     pub feature: usize,
     /// 3D distance after the rigid stage, rig units.
     pub rigid: f64,
+    /// 3D distance after the prior stage, rig units (where it ran).
+    pub prior: Option<f64>,
+    /// The prior's robust weight of the point (1 = fully trusted; low: the
+    /// point is far from where the face puts it, probably misplaced).
+    pub robust_weight: Option<f64>,
     /// 3D distance after the full adaptation, rig units.
     pub full: f64,
     /// Reprojection error of the final node in the views that saw it, px.
@@ -179,6 +195,8 @@ pub struct Timings {
     pub points_s: f64,
     /// Rigid fits.
     pub rigid_s: f64,
+    /// The prior fit.
+    pub prior_s: f64,
     /// Part fits.
     pub parts_s: f64,
     /// Moving the vertices (parts, border, spline, pose).
@@ -194,6 +212,8 @@ pub struct Adaptation {
     pub symmetry_plane: Option<Plane>,
     /// The rigid fit over all points.
     pub rigid: RigidFit,
+    /// The prior fit, where the model has modes and the stage asks for it.
+    pub prior: Option<PriorFit>,
     /// One outcome per model part.
     pub parts: Vec<PartOutcome>,
     /// The rigidly placed mesh, rig frame.
@@ -209,10 +229,15 @@ pub struct Adaptation {
 }
 
 impl Adaptation {
+    /// The pose of the final mesh: the prior's where it ran, else the rigid one.
+    pub fn pose(&self) -> &Pose {
+        self.prior.as_ref().map_or(&self.rigid.pose, |p| &p.pose)
+    }
+
     /// A rig-frame point in the model's own orientation and origin, at the
     /// measured size (rig units): `R^T (p - T)`.
     pub fn to_model_frame(&self, point_in_rig: &Point3<f64>) -> Point3<f64> {
-        let pose = &self.rigid.pose;
+        let pose = self.pose();
         Point3::from(pose.rotation().transpose() * (point_in_rig.coords - pose.translation))
     }
 }
@@ -252,6 +277,32 @@ pub enum AdaptError {
     /// The rigid fit failed.
     #[error("rigid fit: {0}")]
     Rigid(#[from] RigidError),
+}
+
+/// A point whose robust weight in the prior fit is below this is reported
+/// as probably misplaced (with the default Cauchy loss: about 4.6 times as
+/// far from where the fitted face puts it as the median point).
+pub const SUSPECT_WEIGHT: f64 = 0.3;
+
+/// The similarity of a pose as an affine map.
+fn affine_of(pose: &Pose) -> Affine {
+    Affine {
+        linear: pose.rotation() * pose.scale,
+        offset: pose.translation,
+    }
+}
+
+/// The modes at the nodes of features `ids`, the first `m` of each:
+/// `[point][xyz][mode]`, as [`PriorData`] takes them.
+fn node_blocks(model: &Model, ids: &[usize], m: usize) -> Vec<f64> {
+    let all = model.modes.as_ref().map_or(0, |x| x.count());
+    ids.iter()
+        .flat_map(|&i| (0..3).map(move |a| (i, a)))
+        .flat_map(|(i, a)| {
+            let at = (3 * i + a) * all;
+            model.node_modes[at..at + m].iter().copied()
+        })
+        .collect()
 }
 
 /// [`adapt_with`] with the default options.
@@ -330,16 +381,16 @@ pub fn adapt_with(
         .filter(|&i| placed[i].is_none() && (seen[i][0].is_some() || seen[i][1].is_some()))
         .collect();
     let mut symmetry_plane = None;
+    let ray_of = |i: usize| {
+        let (view, px) = if let Some(px) = seen[i][0] {
+            (View::Front, px)
+        } else {
+            (View::Profile, seen[i][1].unwrap_or(Point2::origin()))
+        };
+        Ray::through(views.rig.camera(view), px)
+    };
     if !one_view.is_empty() {
         let pose = prelim.pose;
-        let ray_of = |i: usize| {
-            let (view, px) = if let Some(px) = seen[i][0] {
-                (View::Front, px)
-            } else {
-                (View::Profile, seen[i][1].unwrap_or(Point2::origin()))
-            };
-            Ray::through(views.rig.camera(view), px)
-        };
         let plane = model
             .symmetry_plane
             .map(|p| p.transformed(&pose.rotation(), pose.scale, &pose.translation));
@@ -401,7 +452,7 @@ pub fn adapt_with(
             });
         }
     }
-    let points: Vec<PlacedPoint> = placed.iter().flatten().cloned().collect();
+    let mut points: Vec<PlacedPoint> = placed.iter().flatten().cloned().collect();
     let ids: Vec<usize> = points.iter().map(|p| p.feature).collect();
     let points_s = t0.elapsed().as_secs_f64() - rigid_s;
 
@@ -413,11 +464,69 @@ pub fn adapt_with(
         fit_on(&ids, &placed)?
     };
     rigid_s += t2.elapsed().as_secs_f64();
-    let pose = rigid.pose;
-    let pose_map = Affine {
-        linear: pose.rotation() * pose.scale,
-        offset: pose.translation,
+    let rigid_map = affine_of(&rigid.pose);
+
+    // 3b. The identity prior.
+    let t_prior = Instant::now();
+    let prior = match &model.modes {
+        Some(modes) if options.stage != Stage::Rigid && options.prior.enabled => {
+            let m = modes.count().min(options.prior.max_modes);
+            let blocks = node_blocks(model, &ids, m);
+            let nodes: Vec<_> = ids.iter().map(|&i| model.node(i)).collect();
+            let sd = options.prior.point_sd * model.size() * rigid.pose.scale;
+            let targets: Vec<_> = points.iter().map(|p| p.point_in_rig).collect();
+            let data = PriorData {
+                nodes: &nodes,
+                blocks: &blocks,
+                modes: m,
+                targets: &targets,
+            };
+            let mut fit = fit_prior(&data, &rigid.pose, sd, &options.prior)?;
+            if options.prior.replace_one_view && !one_view.is_empty() {
+                let mut targets = targets.clone();
+                for (k, p) in points.iter_mut().enumerate() {
+                    if !one_view.contains(&p.feature) {
+                        continue;
+                    }
+                    let node = fit.pose.apply(&data.shaped(k, &fit.weights));
+                    p.point_in_rig = ray_of(p.feature).closest_point(&node);
+                    p.placement = Placement::PriorDepth;
+                    targets[k] = p.point_in_rig;
+                    placed[p.feature] = Some(p.clone());
+                }
+                let data = PriorData {
+                    targets: &targets,
+                    ..data
+                };
+                fit = fit_prior(&data, &fit.pose, sd, &options.prior)?;
+            }
+            Some(fit)
+        }
+        _ => None,
     };
+    if let Some(fit) = &prior {
+        let limit = crate::prior::typical_max(fit.weights.len());
+        if fit.mahalanobis > limit {
+            warnings.push(format!(
+                "the fitted face is far outside the population of the model's shape modes (Mahalanobis norm {:.1}; 99.9 % of faces are below {limit:.1}): check the marks and the camera",
+                fit.mahalanobis
+            ));
+        }
+        for (k, p) in points.iter().enumerate() {
+            if fit.robust_weights[k] < SUSPECT_WEIGHT {
+                warnings.push(format!(
+                    "feature '{}' lies {:.3} (rig units) from where the fitted face puts it, {:.1} times the median point: probably misplaced, so it counts {:.0} % (check it in the photos)",
+                    model.features[p.feature].name,
+                    fit.residuals[k],
+                    fit.residuals[k] / fit.robust_scale,
+                    100.0 * fit.robust_weights[k]
+                ));
+            }
+        }
+    }
+    let prior_s = t_prior.elapsed().as_secs_f64();
+    let pose = prior.as_ref().map_or(rigid.pose, |p| p.pose);
+    let pose_map = affine_of(&pose);
 
     // 4. Parts, in the model frame.
     let t3 = Instant::now();
@@ -425,6 +534,31 @@ pub fn adapt_with(
         .iter()
         .map(|p| p.as_ref().map(|p| pose.inverse_apply(&p.point_in_rig)))
         .collect();
+    // What the parts and the border act on: with the prior, what it leaves
+    // (each target's offset from the fitted face, scaled by the point's
+    // robust weight), added to the generic node; else the targets.
+    let part_targets: Vec<Option<Point3<f64>>> = match &prior {
+        None => targets_in_model.clone(),
+        Some(fit) => {
+            let mut out = vec![None; nf];
+            let m = fit.weights.len();
+            let blocks = node_blocks(model, &ids, m);
+            let nodes: Vec<_> = ids.iter().map(|&i| model.node(i)).collect();
+            let data = PriorData {
+                nodes: &nodes,
+                blocks: &blocks,
+                modes: m,
+                targets: &[],
+            };
+            for (k, &i) in ids.iter().enumerate() {
+                if let Some(t) = targets_in_model[i] {
+                    let left = t - data.shaped(k, &fit.weights);
+                    out[i] = Some(model.node(i) + left * fit.robust_weights[k]);
+                }
+            }
+            out
+        }
+    };
     let mut outcomes = Vec::with_capacity(model.parts.len());
     let mut maps = vec![Affine::IDENTITY; model.parts.len()];
     if options.stage == Stage::Full {
@@ -433,7 +567,7 @@ pub fn adapt_with(
                 .features
                 .iter()
                 .copied()
-                .filter(|&i| targets_in_model[i].is_some())
+                .filter(|&i| part_targets[i].is_some())
                 .collect();
             if with_target.len() < 3 {
                 let msg = format!(
@@ -449,7 +583,7 @@ pub fn adapt_with(
             let nodes: Vec<_> = with_target.iter().map(|&i| model.node(i)).collect();
             let targets: Vec<_> = with_target
                 .iter()
-                .filter_map(|&i| targets_in_model[i])
+                .filter_map(|&i| part_targets[i])
                 .collect();
             let fit = fit_part(&nodes, &targets, &options.parts);
             for c in &fit.clamped {
@@ -464,19 +598,33 @@ pub fn adapt_with(
     // 5. Vertices.
     let t4 = Instant::now();
     let positions = &model.mesh.positions;
-    let (rigid_vertices, vertices) = if options.stage == Stage::Rigid {
+    let prior_shape = match (&model.modes, &prior) {
+        (Some(modes), Some(fit)) => Some((modes, modes.scaled(&fit.weights))),
+        _ => None,
+    };
+    let prior_shape = prior_shape.as_ref().map(|(m, w)| (*m, &w[..]));
+    let (rigid_vertices, vertices) = if options.stage == Stage::Rigid
+        || prior_shape.is_none() && options.stage == Stage::Prior
+    {
         let mut rigid_vertices = Vec::new();
         crate::border::transform(positions, &pose_map, &mut rigid_vertices);
         let vertices = rigid_vertices.clone();
         (rigid_vertices, vertices)
+    } else if let (Stage::Prior, Some(shape)) = (options.stage, prior_shape) {
+        let mut rigid_vertices = Vec::new();
+        crate::border::transform(positions, &rigid_map, &mut rigid_vertices);
+        (
+            rigid_vertices,
+            crate::border::shaped(positions, shape, &pose_map),
+        )
     } else {
         let with_target: Vec<usize> = (0..nf).filter(|&i| targets_in_model[i].is_some()).collect();
         // A spline taking the given positions of the marked feature nodes onto their targets.
-        let spline_to_targets = |centres: Vec<Point3<f64>>| {
+        let spline_to_targets = |centres: Vec<Point3<f64>>, targets: &[Option<Point3<f64>>]| {
             let moves: Vec<Vector3<f64>> = with_target
                 .iter()
                 .zip(&centres)
-                .filter_map(|(&i, c)| targets_in_model[i].map(|t| t - c))
+                .filter_map(|(&i, c)| targets[i].map(|t| t - c))
                 .collect();
             ResidualSpline::fit(&centres, &moves)
         };
@@ -484,8 +632,10 @@ pub fn adapt_with(
         let guide = match options.fill {
             Fill::Harmonic => None,
             Fill::SplineGuided => {
-                let spline =
-                    spline_to_targets(with_target.iter().map(|&i| model.node(i)).collect());
+                let spline = spline_to_targets(
+                    with_target.iter().map(|&i| model.node(i)).collect(),
+                    &part_targets,
+                );
                 if spline.is_none() {
                     warnings
                         .push("the guide spline could not be fitted: harmonic fill used".into());
@@ -517,15 +667,17 @@ pub fn adapt_with(
             &model.border,
             &maps,
             guide.as_ref(),
+            prior_shape,
             (&then, &mut out),
-            Some((&pose_map, &mut rigid_vertices)),
+            Some((&rigid_map, &mut rigid_vertices)),
         );
         if options.spline {
             let centres = with_target
                 .iter()
                 .map(|&i| out[model.features[i].vertex as usize])
                 .collect();
-            let spline = spline_to_targets(centres).map(|s| crate::spline::SplineLanes::new(&s));
+            let spline = spline_to_targets(centres, &targets_in_model)
+                .map(|s| crate::spline::SplineLanes::new(&s));
             if spline.is_none() {
                 warnings.push("the residual spline could not be fitted; skipped".into());
             }
@@ -551,9 +703,12 @@ pub fn adapt_with(
                         .map(|q| (q - m).norm())
                 })
             };
+            let k = ids.iter().position(|&i| i == p.feature);
             FeatureResidual {
                 feature: p.feature,
                 rigid: (rigid_vertices[v] - p.point_in_rig).norm(),
+                prior: prior.as_ref().zip(k).map(|(f, k)| f.residuals[k]),
+                robust_weight: prior.as_ref().zip(k).map(|(f, k)| f.robust_weights[k]),
                 full: (vertices[v] - p.point_in_rig).norm(),
                 px: [px(0, View::Front), px(1, View::Profile)],
             }
@@ -563,6 +718,7 @@ pub fn adapt_with(
         points,
         symmetry_plane,
         rigid,
+        prior,
         parts: outcomes,
         rigid_vertices,
         vertices,
@@ -571,6 +727,7 @@ pub fn adapt_with(
         timings: Timings {
             points_s,
             rigid_s,
+            prior_s,
             parts_s,
             mesh_s,
         },

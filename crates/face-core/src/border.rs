@@ -20,6 +20,7 @@ use nalgebra::{Matrix3, Point3, Vector3};
 use rayon::prelude::*;
 
 use crate::model::Mesh;
+use crate::modes::Modes;
 
 /// Precomputed harmonic weights of the border nodes.
 #[derive(Clone, Debug, Default)]
@@ -231,17 +232,22 @@ impl BorderWeights {
     }
 }
 
+/// Shape modes and their weights scaled by [`Modes::scaled`].
+pub(crate) type Shape<'a> = (&'a Modes, &'a [f32]);
+
 /// Moves every vertex: part nodes by their part's map, border nodes by the
 /// guide spline (if any) plus the harmonic interpolation of the parts'
-/// displacements (less the guide's tangent map at each part), then all
-/// through `then` (the rigid pose). Writes `out[v]`; runs in parallel on
-/// large meshes.
+/// displacements (less the guide's tangent map at each part), adds the
+/// prior's shape (if any), then all through `then` (the pose). Writes
+/// `out[v]`; runs in parallel on large meshes.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn deform(
     positions: &[Point3<f64>],
     owner: &[Option<u32>],
     border: &BorderWeights,
     maps: &[Affine],
     guide: Option<&Guide>,
+    shape: Option<Shape<'_>>,
     (then, out): (&Affine, &mut [Point3<f64>]),
     rigid: Option<(&Affine, &mut [Point3<f64>])>,
 ) {
@@ -279,7 +285,7 @@ pub(crate) fn deform(
         for (i, o) in out.iter_mut().enumerate() {
             let v = c * chunk + i;
             let x = positions[v];
-            let moved = match owner[v] {
+            let mut moved = match owner[v] {
                 Some(k) => maps[k as usize].apply(&x),
                 None => {
                     let base = affine.map_or(Vector3::zeros(), |a| a.linear * x.coords + a.offset);
@@ -289,6 +295,9 @@ pub(crate) fn deform(
                             .unwrap_or_else(Vector3::zeros)
                 }
             };
+            if let Some((modes, w)) = shape {
+                moved += modes.displacement(v, w);
+            }
             *o = then.apply(&moved);
         }
         // The rigid mesh in the same pass over the (now cached) positions.
@@ -332,6 +341,22 @@ pub(crate) struct Guide {
 }
 
 /// `out[v] = map(positions[v])`, in parallel on large meshes.
+/// `map(x_v + sum_k w_k B_kv)` for every vertex: the prior's face, placed.
+pub(crate) fn shaped(
+    positions: &[Point3<f64>],
+    (modes, w): Shape<'_>,
+    map: &Affine,
+) -> Vec<Point3<f64>> {
+    let mut out = vec![Point3::origin(); positions.len()];
+    out.par_chunks_mut(2048).enumerate().for_each(|(c, chunk)| {
+        for (i, o) in chunk.iter_mut().enumerate() {
+            let v = c * 2048 + i;
+            *o = map.apply(&(positions[v] + modes.displacement(v, w)));
+        }
+    });
+    out
+}
+
 pub(crate) fn transform(positions: &[Point3<f64>], map: &Affine, out: &mut Vec<Point3<f64>>) {
     out.clear();
     if positions.len() > 8192 {
@@ -379,6 +404,7 @@ mod tests {
             &border,
             &maps,
             None,
+            None,
             (&Affine::IDENTITY, &mut out),
             None,
         );
@@ -423,6 +449,7 @@ mod tests {
             &border,
             &[shift, shift],
             None,
+            None,
             (&Affine::IDENTITY, &mut out),
             None,
         );
@@ -454,6 +481,7 @@ mod tests {
             &owner,
             &border,
             &[m],
+            None,
             None,
             (&Affine::IDENTITY, &mut out),
             None,

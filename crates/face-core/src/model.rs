@@ -5,6 +5,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use nalgebra::Point3;
 
 use crate::border::BorderWeights;
+use crate::modes::Modes;
 use crate::symmetry::{Plane, model_plane};
 
 /// A triangle mesh in the model's own frame and units.
@@ -129,6 +130,14 @@ pub enum ModelError {
     /// A feature on one side has no counterpart named on the other.
     #[error("feature '{0}' is on one side of the face but '{1}' is not defined on the other")]
     MissingMirror(String, String),
+    /// The shape modes are for another mesh.
+    #[error("the shape modes hold {modes} vertices but the mesh has {mesh}")]
+    ModesMismatch {
+        /// Vertices in the modes.
+        modes: usize,
+        /// Vertices in the mesh.
+        mesh: usize,
+    },
     /// The border interpolation system could not be solved.
     #[error("border interpolation: {0}")]
     Border(String),
@@ -153,6 +162,10 @@ pub struct Model {
     pub(crate) border: BorderWeights,
     /// Notes from construction (e.g. vertices that stay rigid).
     pub warnings: Vec<String>,
+    /// The shape modes of the identity prior, where the model has them.
+    pub(crate) modes: Option<Modes>,
+    /// Per feature `[xyz][mode]`: the modes at its node, for the prior fit.
+    pub(crate) node_modes: Vec<f64>,
 }
 
 /// The name of the counterpart of a sided feature: the `r` token of the
@@ -318,7 +331,53 @@ impl Model {
             symmetry_plane,
             border,
             warnings,
+            modes: None,
+            node_modes: Vec::new(),
         })
+    }
+
+    /// The model with shape modes for the identity prior (see [`crate::prior`]).
+    pub fn with_modes(mut self, modes: Modes) -> Result<Model, ModelError> {
+        if modes.vertices() != self.mesh.positions.len() {
+            return Err(ModelError::ModesMismatch {
+                modes: modes.vertices(),
+                mesh: self.mesh.positions.len(),
+            });
+        }
+        let mut node_modes = Vec::with_capacity(self.features.len() * 3 * modes.count());
+        for f in &self.features {
+            for a in 0..3 {
+                for k in 0..modes.count() {
+                    node_modes.push(modes.offset(k, f.vertex as usize)[a]);
+                }
+            }
+        }
+        self.node_modes = node_modes;
+        self.modes = Some(modes);
+        Ok(self)
+    }
+
+    /// The shape modes of the identity prior, where the model has them.
+    pub fn modes(&self) -> Option<&Modes> {
+        self.modes.as_ref()
+    }
+
+    /// The model without its shape modes (the pipeline as without a prior).
+    pub fn without_modes(mut self) -> Model {
+        self.modes = None;
+        self.node_modes.clear();
+        self
+    }
+
+    /// The head's size: the RMS distance of the feature nodes from their
+    /// centre, model units.
+    pub fn size(&self) -> f64 {
+        let nodes: Vec<_> = (0..self.features.len())
+            .map(|i| self.node(i).coords)
+            .collect();
+        let n = nodes.len().max(1) as f64;
+        let c = nodes.iter().sum::<nalgebra::Vector3<f64>>() / n;
+        (nodes.iter().map(|p| (p - c).norm_squared()).sum::<f64>() / n).sqrt()
     }
 
     /// Index of the feature called `name`.

@@ -71,7 +71,7 @@ impl Pose {
         }
     }
 
-    fn to_params(self) -> OVector<f64, U7> {
+    pub(crate) fn to_params(self) -> OVector<f64, U7> {
         OVector::<f64, U7>::from_column_slice(&[
             self.omega,
             self.phi,
@@ -83,7 +83,7 @@ impl Pose {
         ])
     }
 
-    fn from_params(x: &OVector<f64, U7>) -> Pose {
+    pub(crate) fn from_params(x: &OVector<f64, U7>) -> Pose {
         Pose {
             omega: x[0],
             phi: x[1],
@@ -94,27 +94,27 @@ impl Pose {
     }
 }
 
-fn rot_omega(w: f64) -> Matrix3<f64> {
+pub(crate) fn rot_omega(w: f64) -> Matrix3<f64> {
     let (s, c) = w.sin_cos();
     Matrix3::new(1.0, 0.0, 0.0, 0.0, c, s, 0.0, -s, c)
 }
-fn rot_phi(p: f64) -> Matrix3<f64> {
+pub(crate) fn rot_phi(p: f64) -> Matrix3<f64> {
     let (s, c) = p.sin_cos();
     Matrix3::new(c, 0.0, -s, 0.0, 1.0, 0.0, s, 0.0, c)
 }
-fn rot_kappa(k: f64) -> Matrix3<f64> {
+pub(crate) fn rot_kappa(k: f64) -> Matrix3<f64> {
     let (s, c) = k.sin_cos();
     Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0)
 }
-fn d_rot_omega(w: f64) -> Matrix3<f64> {
+pub(crate) fn d_rot_omega(w: f64) -> Matrix3<f64> {
     let (s, c) = w.sin_cos();
     Matrix3::new(0.0, 0.0, 0.0, 0.0, -s, c, 0.0, -c, -s)
 }
-fn d_rot_phi(p: f64) -> Matrix3<f64> {
+pub(crate) fn d_rot_phi(p: f64) -> Matrix3<f64> {
     let (s, c) = p.sin_cos();
     Matrix3::new(-s, 0.0, -c, 0.0, 0.0, 0.0, c, 0.0, -s)
 }
-fn d_rot_kappa(k: f64) -> Matrix3<f64> {
+pub(crate) fn d_rot_kappa(k: f64) -> Matrix3<f64> {
     let (s, c) = k.sin_cos();
     Matrix3::new(-s, c, 0.0, -c, -s, 0.0, 0.0, 0.0, 0.0)
 }

@@ -65,6 +65,10 @@ pub struct SceneParams {
     pub noise_px: (f64, f64),
     /// Which side the profile shows.
     pub side: ProfileSide,
+    /// Shape outside the modes' span: the standard deviation (cm) of a few
+    /// smooth bumps along the surface normal (0: none, the person is in the
+    /// span). See [`off_span_bumps`].
+    pub off_span_cm: f64,
 }
 
 impl Default for SceneParams {
@@ -77,6 +81,7 @@ impl Default for SceneParams {
             baseline_cm: (60.0, 150.0),
             noise_px: (0.0, 2.0),
             side: ProfileSide::Right,
+            off_span_cm: 0.0,
         }
     }
 }
@@ -120,7 +125,15 @@ pub fn random_scene(data: &IctData, rng: &mut Rng, params: &SceneParams) -> Scen
     let weights: Vec<f64> = (0..data.mode_count)
         .map(|_| params.spread * rng.normal())
         .collect();
-    let truth_in_model = data.person(&weights);
+    let mut truth_in_model = data.person(&weights);
+    if params.off_span_cm > 0.0 {
+        off_span_bumps(
+            &mut truth_in_model,
+            &data.neutral.triangles,
+            params.off_span_cm,
+            rng,
+        );
+    }
     let focal = rng.range(params.focal_px.0, params.focal_px.1);
     let b = rng.range(params.baseline_cm.0, params.baseline_cm.1);
     let axis = Unit::new_normalize(Vector3::new(rng.normal(), rng.normal(), rng.normal()));
@@ -170,6 +183,32 @@ pub fn random_scene(data: &IctData, rng: &mut Rng, params: &SceneParams) -> Scen
     }
 }
 
+/// Adds shape that no identity mode holds: eight bumps centred on random
+/// face vertices (0..=9408), each moving the surface along its normal by
+/// `N(0, sd^2)` at its centre and falling off as a Gaussian of 2.5 cm
+/// radius, so that the change is smooth and spans about a face part.
+pub fn off_span_bumps(
+    positions: &mut [Point3<f64>],
+    triangles: &[[u32; 3]],
+    sd: f64,
+    rng: &mut Rng,
+) {
+    let normals = crate::io::export::vertex_normals(positions, triangles);
+    let bumps: Vec<(Point3<f64>, f64)> = (0..8)
+        .map(|_| {
+            let v = (rng.uniform() * 9409.0) as usize;
+            (positions[v], sd * rng.normal())
+        })
+        .collect();
+    for (p, n) in positions.iter_mut().zip(&normals) {
+        let h: f64 = bumps
+            .iter()
+            .map(|(c, a)| a * (-(*p - c).norm_squared() / (2.0 * 2.5 * 2.5)).exp())
+            .sum();
+        *p += n * h;
+    }
+}
+
 /// The face parts of the ICT head, by feature name.
 pub fn ict_part_specs() -> Vec<PartSpec> {
     let spec = |name: &str, features: &[&str]| PartSpec {
@@ -213,6 +252,23 @@ pub fn ict_model(data: &IctData, layout: Layout) -> Result<Model, ModelError> {
     let parts = layout_parts(&data.neutral, &features, &ict_part_specs(), layout);
     Model::new(data.neutral.clone(), features, parts)
 }
+
+/// The ICT neutral head as a model with the first `modes` identity modes:
+/// the shipped head's identity prior.
+pub fn ict_model_with_modes(
+    data: &IctData,
+    layout: Layout,
+    modes: usize,
+) -> Result<Model, ModelError> {
+    let all = data
+        .modes()
+        .map_err(|e| ModelError::Border(e.to_string()))?;
+    ict_model(data, layout)?.with_modes(all.truncated(modes))
+}
+
+/// How many identity modes the shipped head keeps: measured in
+/// docs/accuracy.md (fewer cost accuracy, more cost time and gain nothing).
+pub const SHIPPED_MODES: usize = 75;
 
 /// The layout measured best on synthetic people (the ICT head is in cm).
 pub const DEFAULT_LAYOUT: Layout = DEFAULT_LAYOUT_IN_CM;

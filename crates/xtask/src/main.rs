@@ -5,6 +5,8 @@
 //!   surface (vertices 0..=11247), UVs kept, in cm;
 //! - `assets/ict-head/head.toml`: its `face-model/1` definition (feature
 //!   nodes, face parts by vertex ranges from the default layout);
+//! - `assets/ict-head/identity.modes`: the first identity modes, quantised
+//!   (`face-modes/1`), for the identity prior;
 //! - `assets/ict-head/LICENSE-ICT-FaceKit.txt`: the upstream notice;
 //! - `assets/vocabulary.toml`: the feature vocabulary;
 //! - `assets/examples/person-1/views.json`: a synthetic person photographed
@@ -25,7 +27,8 @@ use face_core::io::write::write_atomic;
 use face_core::layout::layout_parts;
 use face_core::model::Side;
 use face_core::synthetic::{
-    DEFAULT_LAYOUT, Rng, SceneParams, front_sees, ict_part_specs, profile_sees, random_scene,
+    DEFAULT_LAYOUT, Rng, SHIPPED_MODES, SceneParams, front_sees, ict_part_specs, profile_sees,
+    random_scene,
 };
 
 /// What each feature marks, for the vocabulary.
@@ -36,23 +39,56 @@ const MEANING: &[(&str, &str)] = &[
         "most posterior point of the skull (profile only)",
     ),
     ("glabella", "between the eyebrows, above the nose bridge"),
-    ("nasion", "deepest point of the nose bridge"),
-    ("nose_tip", "pronasale, the tip of the nose"),
-    ("subnasale", "where the nose meets the upper lip"),
-    ("lip_upper", "middle of the upper lip's outer edge"),
-    ("lip_lower", "middle of the lower lip's outer edge"),
-    ("chin", "menton, the lowest point of the chin"),
-    ("brow_outer", "outer end of the eyebrow"),
-    ("brow_mid", "middle of the eyebrow"),
-    ("brow_inner", "inner end of the eyebrow"),
-    ("eye_outer", "outer eye corner"),
-    ("eye_upper", "upper eyelid, above the pupil"),
-    ("eye_inner", "inner eye corner"),
-    ("eye_lower", "lower eyelid, below the pupil"),
-    ("nose_alar", "outer edge of the nostril wing"),
-    ("mouth", "mouth corner"),
-    ("cheek", "cheek contour at the level of the nose"),
-    ("jaw_angle", "gonion, the angle of the jaw"),
+    (
+        "nasion",
+        "deepest point of the nose bridge, at the level of the eyes (iBUG 27)",
+    ),
+    (
+        "nose_tip",
+        "pronasale, the most forward point of the nose (iBUG 30)",
+    ),
+    (
+        "subnasale",
+        "where the nose meets the upper lip, at the midline (iBUG 33)",
+    ),
+    (
+        "lip_upper",
+        "upper edge of the upper lip at the midline (iBUG 51)",
+    ),
+    (
+        "lip_lower",
+        "lower edge of the lower lip at the midline (iBUG 57)",
+    ),
+    ("chin", "menton, the lowest point of the chin (iBUG 8)"),
+    ("brow_outer", "outer end of the eyebrow (iBUG 17 / 26)"),
+    (
+        "brow_mid",
+        "top of the eyebrow's arch, about its middle (iBUG 19 / 24)",
+    ),
+    ("brow_inner", "inner end of the eyebrow (iBUG 21 / 22)"),
+    ("eye_outer", "outer eye corner (iBUG 36 / 45)"),
+    (
+        "eye_upper",
+        "edge of the upper eyelid a quarter of the way from the outer to the inner corner, not above the pupil (iBUG 37 / 44)",
+    ),
+    ("eye_inner", "inner eye corner (iBUG 39 / 42)"),
+    (
+        "eye_lower",
+        "edge of the lower eyelid a quarter of the way from the outer to the inner corner, not below the pupil (iBUG 41 / 46)",
+    ),
+    (
+        "nose_alar",
+        "outer end of the nostril's base, where the nostril wing meets the lip, not the widest point of the wing (iBUG 31 / 35)",
+    ),
+    ("mouth", "mouth corner (iBUG 48 / 54)"),
+    (
+        "cheek",
+        "face outline in the frontal photo, level with the base of the nose (iBUG 2 / 14)",
+    ),
+    (
+        "jaw_angle",
+        "gonion, the angle of the jaw, about level with the mouth",
+    ),
     ("jaw_mid", "jaw line halfway between the angle and the chin"),
 ];
 
@@ -147,7 +183,12 @@ fn run() -> Result<(), String> {
     );
     let _ = writeln!(
         toml,
-        "format = \"face-model/1\"\nmesh = \"head.obj\"\nunits = \"cm\"\n\n[features]"
+        "format = \"face-model/1\"\nmesh = \"head.obj\"\nunits = \"cm\""
+    );
+    let _ = writeln!(
+        toml,
+        "# The identity prior: the first {SHIPPED_MODES} ICT-FaceKit identity modes (docs/accuracy.md),\n\
+         # face-modes/1 (docs/formats.md)\nmodes = \"identity.modes\"\n\n[features]"
     );
     let _ = writeln!(
         toml,
@@ -182,6 +223,11 @@ fn run() -> Result<(), String> {
         let _ = writeln!(toml, "vertices = [{}]", ranges(&part.vertices));
     }
     write(&head_dir.join("head.toml"), &toml)?;
+    let modes = data
+        .modes()
+        .map_err(|e| e.to_string())?
+        .truncated(SHIPPED_MODES);
+    write_atomic(&head_dir.join("identity.modes"), &modes.to_bytes()).map_err(|e| e.to_string())?;
 
     let mut vocab = String::from(
         "# The feature vocabulary: the points a user marks on the photos.\n\

@@ -9,6 +9,7 @@ use super::views::Units;
 use super::{IoError, read_to_string};
 use crate::layout::{Layout, PartSpec, layout_parts};
 use crate::model::{Feature, Mesh, Model, PartDef, Side};
+use crate::modes::Modes;
 
 /// A model loaded from its definition.
 #[derive(Clone, Debug)]
@@ -32,6 +33,7 @@ struct Raw {
     #[serde(default)]
     parts: Vec<RawPart>,
     layout: Option<RawLayout>,
+    modes: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -63,18 +65,27 @@ struct RawLayout {
     radius: Option<f64>,
 }
 
-/// Reads a definition and the mesh it names (OBJ, or glTF/GLB: the first
-/// mesh's first primitive), and validates the model.
+/// Reads a definition, the mesh it names (OBJ, or glTF/GLB: the first
+/// mesh's first primitive) and its shape modes if it names them, and
+/// validates the model.
 pub fn read_model(path: &Path) -> Result<LoadedModel, IoError> {
-    parse_model(&read_to_string(path)?, path, &read_mesh)
+    let read = |p: &Path| {
+        std::fs::read(p).map_err(|source| IoError::File {
+            path: p.to_path_buf(),
+            source,
+        })
+    };
+    parse_model(&read_to_string(path)?, path, &read_mesh, &read)
 }
 
-/// Parses definition text; `path` names it in errors and anchors the mesh
-/// path, which `load_mesh` reads (so that a program can embed both files).
+/// Parses definition text; `path` names it in errors and anchors the paths
+/// of the mesh, which `load_mesh` reads, and of the modes file, whose bytes
+/// `load_bytes` reads (so that a program can embed all three).
 pub fn parse_model(
     text: &str,
     path: &Path,
     load_mesh: &dyn Fn(&Path) -> Result<Mesh, IoError>,
+    load_bytes: &dyn Fn(&Path) -> Result<Vec<u8>, IoError>,
 ) -> Result<LoadedModel, IoError> {
     let raw: Raw = toml::from_str(text).map_err(|e| {
         let line = e.span().map_or(0, |s| {
@@ -167,8 +178,16 @@ pub fn parse_model(
         };
         parts.extend(layout_parts(&mesh, &features, &specs, layout));
     }
-    let model =
+    let mut model =
         Model::new(mesh, features, parts).map_err(|e| IoError::parse(path, 0, e.to_string()))?;
+    if let Some(file) = &raw.modes {
+        let modes_path = path.parent().unwrap_or(Path::new(".")).join(file);
+        let modes = Modes::from_bytes(&load_bytes(&modes_path)?, model.mesh.positions.len())
+            .map_err(|e| IoError::parse(&modes_path, 0, format!("modes: {e}")))?;
+        model = model
+            .with_modes(modes)
+            .map_err(|e| IoError::parse(path, 0, format!("modes: {e}")))?;
+    }
     Ok(LoadedModel {
         model,
         units,
@@ -250,6 +269,10 @@ mod tests {
 
     const TETRA: &str = "v 0 0 0\nv 4 0 0\nv 0 5 0\nv 0 0 3\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
 
+    fn no_file(p: &Path) -> Result<Vec<u8>, IoError> {
+        Err(IoError::parse(p, 0, "no such file in this test"))
+    }
+
     fn tetra(_: &Path) -> Result<Mesh, IoError> {
         super::super::obj::parse_obj(TETRA, Path::new("tetra.obj"))
     }
@@ -259,7 +282,13 @@ mod tests {
         let doc = include_str!("../../../../docs/formats.md");
         let start = doc.find("```toml\n").expect("a toml block") + 8;
         let end = start + doc[start..].find("```").expect("its end");
-        let loaded = parse_model(&doc[start..end], Path::new("docs/model.toml"), &tetra).unwrap();
+        let loaded = parse_model(
+            &doc[start..end],
+            Path::new("docs/model.toml"),
+            &tetra,
+            &no_file,
+        )
+        .unwrap();
         assert_eq!(loaded.model.features.len(), 4);
         assert_eq!(loaded.model.parts[0].features.len(), 3);
         assert!(!loaded.model.parts[0].vertices.is_empty());
@@ -269,7 +298,7 @@ mod tests {
     #[test]
     fn errors_name_the_file_and_key() {
         let check = |text: &str, want: &str| {
-            let e = parse_model(text, Path::new("m.toml"), &tetra)
+            let e = parse_model(text, Path::new("m.toml"), &tetra, &no_file)
                 .unwrap_err()
                 .to_string();
             assert!(

@@ -145,6 +145,11 @@ impl IctData {
         out
     }
 
+    /// The identity modes, quantised as a model holds them.
+    pub fn modes(&self) -> Result<crate::modes::Modes, crate::modes::ModesError> {
+        crate::modes::Modes::from_mode_major(self.mode_count, MODE_VERTICES, &self.identity_modes)
+    }
+
     /// The vocabulary as model features.
     pub fn model_features(&self) -> Vec<Feature> {
         self.features.iter().map(|f| f.feature.clone()).collect()

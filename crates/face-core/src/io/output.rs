@@ -16,12 +16,17 @@ use crate::model::Mesh;
 
 const HEAD_TOML: &str = include_str!("../../../../assets/ict-head/head.toml");
 const HEAD_OBJ: &str = include_str!("../../../../assets/ict-head/head.obj");
+const HEAD_MODES: &[u8] = include_bytes!("../../../../assets/ict-head/identity.modes");
 
-/// The generic head shipped with faceadapt (ICT-FaceKit, `assets/ict-head`).
+/// The generic head shipped with faceadapt (ICT-FaceKit, `assets/ict-head`),
+/// with its identity modes.
 pub fn shipped_head() -> Result<LoadedModel, IoError> {
-    parse_model(HEAD_TOML, Path::new("<shipped head>/head.toml"), &|p| {
-        super::obj::parse_obj(HEAD_OBJ, p)
-    })
+    parse_model(
+        HEAD_TOML,
+        Path::new("<shipped head>/head.toml"),
+        &|p| super::obj::parse_obj(HEAD_OBJ, p),
+        &|_| Ok(HEAD_MODES.to_vec()),
+    )
 }
 
 /// The frame of written vertices.

@@ -5,6 +5,7 @@ use serde::Serialize;
 use super::output::Frame;
 use crate::adapt::{Adaptation, PartOutcome, Placement, Stage};
 use crate::model::Model;
+use crate::prior::typical_max;
 
 use super::views::Units;
 
@@ -16,6 +17,8 @@ pub struct Report {
     stage: &'static str,
     frame: &'static str,
     rigid: Rigid,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    prior: Option<Prior>,
     points: Vec<Point>,
     symmetry_plane: Option<Plane>,
     parts: Vec<Part>,
@@ -36,6 +39,26 @@ struct Rigid {
 }
 
 #[derive(Serialize)]
+struct Prior {
+    modes: usize,
+    /// The mode weights, in standard deviations of the population.
+    weights: Vec<f64>,
+    /// `sqrt(sum w_k^2)`: how far the face is from the average one.
+    mahalanobis: f64,
+    /// The norm below which 99.9 % of the population lies.
+    mahalanobis_typical_max: f64,
+    /// The standard deviation of a point assumed, in `units`.
+    point_sd: f64,
+    omega_rad: f64,
+    phi_rad: f64,
+    kappa_rad: f64,
+    translation: [f64; 3],
+    scale: f64,
+    rounds: usize,
+    evaluations: usize,
+}
+
+#[derive(Serialize)]
 struct Point {
     name: String,
     rule: &'static str,
@@ -47,6 +70,12 @@ struct Point {
     triangulation_px: Option<[f64; 2]>,
     /// 3D distance of the model node from the point after each stage.
     rigid_distance: f64,
+    /// After the prior stage, where it ran.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    prior_distance: Option<f64>,
+    /// The prior's robust weight (1 = fully trusted; low = probably misplaced).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    robust_weight: Option<f64>,
     final_distance: f64,
     /// Reprojection error of the final node in each view that saw it.
     final_px: [Option<f64>; 2],
@@ -84,6 +113,7 @@ struct Timings {
     load: f64,
     points: f64,
     rigid: f64,
+    prior: f64,
     parts: f64,
     mesh: f64,
     write: f64,
@@ -121,6 +151,7 @@ impl Report {
                     }
                     Placement::Midplane => ("midplane", None, None),
                     Placement::ModelDepth => ("model-depth", None, None),
+                    Placement::PriorDepth => ("prior-depth", None, None),
                 };
                 Point {
                     name: m.features[p.feature].name.clone(),
@@ -129,6 +160,8 @@ impl Report {
                     position_rig: arr(&p.point_in_rig.coords),
                     triangulation_px,
                     rigid_distance: r.rigid,
+                    prior_distance: r.prior,
+                    robust_weight: r.robust_weight,
                     final_distance: r.full,
                     final_px: r.px,
                 }
@@ -169,10 +202,10 @@ impl Report {
         Report {
             format: "face-report/1",
             units: units.name(),
-            stage: if stage == Stage::Rigid {
-                "rigid"
-            } else {
-                "full"
+            stage: match stage {
+                Stage::Rigid => "rigid",
+                Stage::Prior => "prior",
+                Stage::Full => "full",
             },
             frame: if frame == Frame::Model {
                 "model"
@@ -189,6 +222,20 @@ impl Report {
                 evaluations: a.rigid.evaluations,
                 termination: format!("{:?}", a.rigid.termination),
             },
+            prior: a.prior.as_ref().map(|p| Prior {
+                modes: p.weights.len(),
+                weights: p.weights.clone(),
+                mahalanobis: p.mahalanobis,
+                mahalanobis_typical_max: typical_max(p.weights.len()),
+                point_sd: p.point_sd,
+                omega_rad: p.pose.omega,
+                phi_rad: p.pose.phi,
+                kappa_rad: p.pose.kappa,
+                translation: arr(&p.pose.translation),
+                scale: p.pose.scale,
+                rounds: p.rounds,
+                evaluations: p.evaluations,
+            }),
             points,
             symmetry_plane: a.symmetry_plane.map(|p| Plane {
                 normal: arr(&p.normal),
@@ -200,6 +247,7 @@ impl Report {
                 load: load_s * 1e3,
                 points: t.points_s * 1e3,
                 rigid: t.rigid_s * 1e3,
+                prior: t.prior_s * 1e3,
                 parts: t.parts_s * 1e3,
                 mesh: t.mesh_s * 1e3,
                 write: write_s * 1e3,
