@@ -572,3 +572,59 @@ fn the_rigid_stage_shows_the_rigid_mesh_and_its_larger_residuals() {
         "front residuals: rigid {rigid:.2} px, non-rigid {full:.2} px"
     );
 }
+
+#[test]
+fn the_prior_stage_shows_the_priors_mesh_and_a_misplaced_point_is_flagged() {
+    let dir = scratch("prior");
+    let mut h = app(Some(example()), &dir);
+    let ctx = h.ctx.clone();
+    assert!(
+        h.state().derived.suspect.is_empty(),
+        "the example's marks are good"
+    );
+    let full = h.state().shown_vertices().unwrap().to_vec();
+    let settings = face_app::project::Settings {
+        stage: face_app::project::Shown::Prior,
+        ..h.state().settings
+    };
+    h.state_mut().run(&ctx, Command::Settings(settings));
+    h.run_steps(2);
+    let a = h.state().adaptation().unwrap();
+    assert!(a.prior.is_some(), "the shipped head has its prior");
+    let prior = h.state().shown_vertices().unwrap();
+    assert_ne!(
+        prior,
+        full.as_slice(),
+        "the prior's mesh is not the full one"
+    );
+    assert_ne!(prior, a.rigid_vertices.as_slice());
+
+    // The chin marked 2 cm low in the profile (48 px at f 2400 px and 100
+    // cm): the prior distrusts it and the photo rings it.
+    let Some(Mark::At(chin)) = mark(&h, View::Profile, "chin") else {
+        panic!("the example marks the chin");
+    };
+    let to = nalgebra::Point2::new(chin.x, chin.y + 48.0);
+    for cmd in [
+        Command::DragTo {
+            view: View::Profile,
+            name: "chin".into(),
+            to,
+        },
+        Command::EndDrag,
+    ] {
+        h.state_mut().run(&ctx, cmd);
+    }
+    h.run_steps(2);
+    assert!(
+        h.state().derived.suspect.contains("chin"),
+        "{:?}",
+        h.state().derived.suspect
+    );
+    let a = h.state().adaptation().unwrap();
+    assert!(
+        a.warnings.iter().any(|w| w.contains("'chin'")),
+        "{:?}",
+        a.warnings
+    );
+}

@@ -89,8 +89,9 @@ fn the_example_person_becomes_a_valid_metric_glb() {
     let ys: Vec<f32> = reader.read_positions().unwrap().map(|p| p[1]).collect();
     let height =
         ys.iter().cloned().fold(f32::MIN, f32::max) - ys.iter().cloned().fold(f32::MAX, f32::min);
-    // A head and neck, in metres, upright: 20 to 35 cm tall.
-    assert!((0.20..0.35).contains(&height), "height {height} m");
+    // A head and neck, in metres, upright: 20 to 40 cm tall (the example
+    // person's true head and neck is 37.5 cm; the generic one 33.5 cm).
+    assert!((0.20..0.40).contains(&height), "height {height} m");
     let nose = reader.read_positions().unwrap().nth(4857).unwrap();
     let back = reader
         .read_positions()

@@ -9,9 +9,11 @@ use face_core::adapt::{AdaptOptions, Stage, adapt_with};
 use face_core::io::ict::{IctData, locate};
 use face_core::model::Model;
 use face_core::parts::{PartOptions, fit_part};
+use face_core::prior::{PriorData, PriorOptions, fit_prior};
 use face_core::rigid::{RigidOptions, fit_rigid};
 use face_core::synthetic::{
-    DEFAULT_LAYOUT, Rng, SceneParams, ict_model, ict_part_specs, random_scene,
+    DEFAULT_LAYOUT, Rng, SHIPPED_MODES, SceneParams, ict_model, ict_model_with_modes,
+    ict_part_specs, random_scene,
 };
 use face_core::triangulate::triangulate;
 
@@ -85,9 +87,59 @@ fn stages(c: &mut Criterion) {
     c.bench_function(&format!("adapt, rigid stage, {n} vertices"), |b| {
         b.iter(|| black_box(adapt_with(&model, views, &rigid_only).expect("ok")))
     });
-    c.bench_function(&format!("adapt, full, {n} vertices"), |b| {
+    c.bench_function(&format!("adapt, full without prior, {n} vertices"), |b| {
         b.iter(|| black_box(adapt_with(&model, views, &AdaptOptions::default()).expect("ok")))
     });
+    // The shipped head's prior: the same model with its identity modes.
+    let with_prior = ict_model_with_modes(&data, DEFAULT_LAYOUT, SHIPPED_MODES).expect("model");
+    let modes = with_prior.modes().expect("modes");
+    let ids: Vec<usize> = (0..with_prior.features.len()).collect();
+    let nodes: Vec<_> = ids.iter().map(|&i| with_prior.node(i)).collect();
+    let blocks: Vec<f64> = ids
+        .iter()
+        .flat_map(|&i| {
+            let v = with_prior.features[i].vertex as usize;
+            (0..3).flat_map(move |a| (0..modes.count()).map(move |k| modes.offset(k, v)[a]))
+        })
+        .collect();
+    let targets: Vec<_> = ids
+        .iter()
+        .map(|&i| scene.truth_in_rig[with_prior.features[i].vertex as usize])
+        .collect();
+    let start = fit_rigid(&nodes, &targets, &[], &RigidOptions::default()).expect("rigid");
+    let data_prior = PriorData {
+        nodes: &nodes,
+        blocks: &blocks,
+        modes: modes.count(),
+        targets: &targets,
+        own_sd: &[],
+    };
+    let sd = PriorOptions::default().point_sd * with_prior.size() * start.pose.scale;
+    c.bench_function(
+        &format!("prior fit, {} points, {} modes", nodes.len(), modes.count()),
+        |b| {
+            b.iter(|| {
+                black_box(
+                    fit_prior(&data_prior, &start.pose, sd, &PriorOptions::default()).expect("ok"),
+                )
+            })
+        },
+    );
+    let prior_only = AdaptOptions {
+        stage: Stage::Prior,
+        ..Default::default()
+    };
+    c.bench_function(&format!("adapt, prior stage, {n} vertices"), |b| {
+        b.iter(|| black_box(adapt_with(&with_prior, views, &prior_only).expect("ok")))
+    });
+    c.bench_function(
+        &format!("adapt, full with prior (default), {n} vertices"),
+        |b| {
+            b.iter(|| {
+                black_box(adapt_with(&with_prior, views, &AdaptOptions::default()).expect("ok"))
+            })
+        },
+    );
     let spline = AdaptOptions {
         spline: true,
         ..Default::default()

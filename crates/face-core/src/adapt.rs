@@ -475,11 +475,26 @@ pub fn adapt_with(
             let nodes: Vec<_> = ids.iter().map(|&i| model.node(i)).collect();
             let sd = options.prior.point_sd * model.size() * rigid.pose.scale;
             let targets: Vec<_> = points.iter().map(|p| p.point_in_rig).collect();
+            // How far a triangulated point is from its two rays.
+            let own_sd: Vec<f64> = points
+                .iter()
+                .map(|p| match (&p.placement, seen[p.feature]) {
+                    (Placement::BothViews { .. }, [Some(f), Some(q)]) => {
+                        let off = |view, px| {
+                            let ray = Ray::through(views.rig.camera(view), px);
+                            (ray.closest_point(&p.point_in_rig) - p.point_in_rig).norm()
+                        };
+                        off(View::Front, f).max(off(View::Profile, q))
+                    }
+                    _ => 0.0,
+                })
+                .collect();
             let data = PriorData {
                 nodes: &nodes,
                 blocks: &blocks,
                 modes: m,
                 targets: &targets,
+                own_sd: &own_sd,
             };
             let mut fit = fit_prior(&data, &rigid.pose, sd, &options.prior)?;
             if options.prior.replace_one_view && !one_view.is_empty() {
@@ -513,15 +528,23 @@ pub fn adapt_with(
             ));
         }
         for (k, p) in points.iter().enumerate() {
-            if fit.robust_weights[k] < SUSPECT_WEIGHT {
-                warnings.push(format!(
-                    "feature '{}' lies {:.3} (rig units) from where the fitted face puts it, {:.1} times the median point: probably misplaced, so it counts {:.0} % (check it in the photos)",
-                    model.features[p.feature].name,
+            if fit.robust_weights[k] >= SUSPECT_WEIGHT {
+                continue;
+            }
+            let name = &model.features[p.feature].name;
+            let trust = 100.0 * fit.robust_weights[k];
+            warnings.push(if fit.own_sd[k] > fit.residuals[k] / 2.0 {
+                format!(
+                    "feature '{name}': its marks in the two photos disagree (their rays pass {:.3} rig units apart): probably misplaced in one of them, so it counts {trust:.0} %",
+                    2.0 * fit.own_sd[k]
+                )
+            } else {
+                format!(
+                    "feature '{name}' lies {:.3} (rig units) from where the fitted face puts it, {:.1} times the median point: probably misplaced, so it counts {trust:.0} % (check it in the photos)",
                     fit.residuals[k],
                     fit.residuals[k] / fit.robust_scale,
-                    100.0 * fit.robust_weights[k]
-                ));
-            }
+                )
+            });
         }
     }
     let prior_s = t_prior.elapsed().as_secs_f64();
@@ -549,6 +572,7 @@ pub fn adapt_with(
                 blocks: &blocks,
                 modes: m,
                 targets: &[],
+                own_sd: &[],
             };
             for (k, &i) in ids.iter().enumerate() {
                 if let Some(t) = targets_in_model[i] {

@@ -15,8 +15,11 @@
 //! less and pulls the face little. The start is cheap and close: alternating
 //! a ridge solve of the weights (linear for a fixed pose) and the closed-form
 //! similarity (for a fixed shape).
+use std::cell::RefCell;
+use std::rc::Rc;
+
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra::{DMatrix, Dyn, OMatrix, OVector, Owned, Point3, U7, Vector3};
+use nalgebra::{Cholesky, DMatrix, Dyn, OMatrix, OVector, Owned, Point3, U7, Vector3};
 
 use crate::rigid::{
     Pose, RigidError, d_rot_kappa, d_rot_omega, d_rot_phi, rot_kappa, rot_omega, rot_phi,
@@ -60,8 +63,9 @@ pub struct PriorOptions {
     pub enabled: bool,
     /// The expected distance of a 3D point from its node, as a fraction of
     /// the head's size (the RMS distance of the feature nodes from their
-    /// centre): the prior's strength is its inverse. Measured best at 0.012
-    /// (about 1 mm on the shipped head); see docs/accuracy.md.
+    /// centre): the prior's strength is its inverse. Default 0.008, about
+    /// 0.7 mm on the shipped head: the measured error of triangulated points,
+    /// and the best of a sweep from 0.003 to 0.024 (docs/accuracy.md).
     pub point_sd: f64,
     /// The loss on the points.
     pub loss: RobustLoss,
@@ -78,7 +82,7 @@ impl Default for PriorOptions {
     fn default() -> Self {
         PriorOptions {
             enabled: true,
-            point_sd: 0.012,
+            point_sd: 0.008,
             loss: RobustLoss::Cauchy { k: 3.0 },
             max_modes: usize::MAX,
             max_rounds: 10,
@@ -106,7 +110,10 @@ pub struct PriorFit {
     pub robust_scale: f64,
     /// Per point: distance from its node after the fit, rig units.
     pub residuals: Vec<f64>,
-    /// Per point: the robust loss's weight (1 = fully trusted).
+    /// Per point: its own uncertainty as given (`PriorData::own_sd`).
+    pub own_sd: Vec<f64>,
+    /// Per point: how much the fit trusts it (1 = fully), the robust loss's
+    /// weight times `sd^2 / (sd^2 + own_sd^2)`.
     pub robust_weights: Vec<f64>,
     /// Residual evaluations over all LM runs.
     pub evaluations: usize,
@@ -125,9 +132,20 @@ pub struct PriorData<'a> {
     pub modes: usize,
     /// Targets, rig frame.
     pub targets: &'a [Point3<f64>],
+    /// Per target, an uncertainty of its own (rig units) added to the
+    /// points' standard deviation in quadrature: for a triangulated point,
+    /// how far it lies from its two rays (two marks that disagree); empty
+    /// for none.
+    pub own_sd: &'a [f64],
 }
 
 impl PriorData<'_> {
+    /// Target `i`'s standard deviation for a base `sd`.
+    fn sd(&self, i: usize, sd: f64) -> f64 {
+        let own = self.own_sd.get(i).copied().unwrap_or(0.0);
+        (sd * sd + own * own).sqrt()
+    }
+
     fn block(&self, i: usize, axis: usize) -> &[f64] {
         let m = self.modes;
         &self.blocks[(3 * i + axis) * m..(3 * i + axis + 1) * m]
@@ -172,6 +190,8 @@ pub fn fit_prior(
         let problem = Problem::new(data, &rho, sd, pose);
         let (problem, report) = LevenbergMarquardt::new()
             .with_patience(50)
+            .with_ftol(1e-7)
+            .with_xtol(1e-7)
             .minimize(problem);
         evaluations += report.number_of_evaluations;
         if !report.termination.was_successful() {
@@ -187,14 +207,18 @@ pub fn fit_prior(
         }
         let d = distances(data, &pose, &w);
         scale = robust_scale(&d, sd);
-        let new_rho: Vec<f64> = d.iter().map(|d| options.loss.weight(d / scale)).collect();
+        let new_rho: Vec<f64> = d
+            .iter()
+            .enumerate()
+            .map(|(i, d)| options.loss.weight(d / data.sd(i, scale)))
+            .collect();
         let change = new_rho
             .iter()
             .zip(&rho)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
         rho = new_rho;
-        if change < 1e-2 || rounds >= options.max_rounds.max(1) {
+        if change < 0.05 || rounds >= options.max_rounds.max(1) {
             break w;
         }
     };
@@ -206,7 +230,12 @@ pub fn fit_prior(
         point_sd: sd,
         robust_scale: scale,
         residuals,
-        robust_weights: rho,
+        own_sd: (0..n)
+            .map(|i| data.own_sd.get(i).copied().unwrap_or(0.0))
+            .collect(),
+        robust_weights: (0..n)
+            .map(|i| rho[i] * (sd / data.sd(i, sd)).powi(2))
+            .collect(),
         evaluations,
         rounds,
     })
@@ -246,33 +275,54 @@ struct Problem<'a> {
     data: &'a PriorData<'a>,
     /// `c_i`.
     c: Vec<f64>,
-    /// Rows `c_i B_i`, `3n x m`.
+    /// Rows `c_i B_i`, `3n x m`, and its transpose.
     bc: DMatrix<f64>,
+    bct: DMatrix<f64>,
     /// `G = bc^T bc`, `m x m`.
     g: DMatrix<f64>,
     params: OVector<f64, U7>,
+    /// The last factored `I + s^2 G` and its `s`: LM asks for the Jacobian
+    /// where it last evaluated the residuals.
+    factored: RefCell<Option<(f64, Rc<Cholesky<f64, Dyn>>)>>,
 }
 
 impl<'a> Problem<'a> {
     fn new(data: &'a PriorData<'a>, rho: &[f64], sd: f64, pose: Pose) -> Problem<'a> {
         let (n, m) = (data.nodes.len(), data.modes);
-        let c: Vec<f64> = rho.iter().map(|r| r.sqrt() / sd).collect();
+        let c: Vec<f64> = rho
+            .iter()
+            .enumerate()
+            .map(|(i, r)| r.sqrt() / data.sd(i, sd))
+            .collect();
         let bc = DMatrix::from_fn(3 * n, m, |row, k| {
             data.block(row / 3, row % 3)[k] * c[row / 3]
         });
+        let bct = bc.transpose();
         Problem {
             data,
             c,
-            g: bc.tr_mul(&bc),
+            g: &bct * &bc,
             bc,
+            bct,
             params: pose.to_params(),
+            factored: RefCell::default(),
         }
     }
 
     /// `I + s^2 G`, factored.
-    fn normal(&self, s: f64) -> Option<nalgebra::Cholesky<f64, Dyn>> {
-        let m = self.data.modes;
-        (DMatrix::identity(m, m) + &self.g * (s * s)).cholesky()
+    fn normal(&self, s: f64) -> Option<Rc<Cholesky<f64, Dyn>>> {
+        if let Some((at, chol)) = &*self.factored.borrow()
+            && *at == s
+        {
+            return Some(chol.clone());
+        }
+        let mut a = &self.g * (s * s);
+        for k in 0..self.data.modes {
+            a[(k, k)] += 1.0;
+        }
+        let chol = Rc::new(a.cholesky()?);
+        *self.factored.borrow_mut() = Some((s, chol.clone()));
+        Some(chol)
     }
 
     /// Stacks per-point 3-vectors times `c_i`, one column per function.
@@ -301,7 +351,7 @@ impl<'a> Problem<'a> {
                 [rt * (self.data.targets[i].coords - pose.translation)
                     - self.data.nodes[i].coords * s]
             });
-        let rhs = self.bc.tr_mul(&v) * s;
+        let rhs = &self.bct * v * s;
         chol.solve(&rhs).column(0).iter().copied().collect()
     }
 }
@@ -387,7 +437,7 @@ impl LeastSquaresProblem<f64, Dyn, U7> for Problem<'_> {
                 from_m(3) + sr_t * d[6],
             ]
         });
-        let dw = -chol.solve(&self.bc.tr_mul(&v));
+        let dw = -chol.solve(&(&self.bct * v));
         // c_i B_i dw, stacked.
         let bdw = &self.bc * &dw;
         let mut j = OMatrix::<f64, Dyn, U7>::zeros(3 * n + m);
@@ -447,6 +497,7 @@ mod tests {
             blocks: &blocks,
             modes: m,
             targets: &[],
+            own_sd: &[],
         };
         let targets = (0..n).map(|i| pose.apply(&data.shaped(i, &w))).collect();
         Case {
@@ -464,6 +515,7 @@ mod tests {
                 blocks: &self.blocks,
                 modes: self.truth.1.len(),
                 targets: &self.targets,
+                own_sd: &[],
             }
         }
     }
