@@ -271,6 +271,9 @@ fn distances(data: &PriorData<'_>, pose: &Pose, w: &[f64]) -> Vec<f64> {
 /// t_i)` and `w` itself, and `w*(pose)` solves `(I + s^2 G) w = s sum_i
 /// c_i^2 B_i^T (R^T (t_i - T) - s n_i)` with `G = sum_i c_i^2 B_i^T B_i`,
 /// which does not depend on the pose.
+/// A factored `I + s^2 G`, shared between the residuals and the Jacobian.
+type Factored = Rc<Cholesky<f64, Dyn>>;
+
 struct Problem<'a> {
     data: &'a PriorData<'a>,
     /// `c_i`.
@@ -283,7 +286,7 @@ struct Problem<'a> {
     params: OVector<f64, U7>,
     /// The last factored `I + s^2 G` and its `s`: LM asks for the Jacobian
     /// where it last evaluated the residuals.
-    factored: RefCell<Option<(f64, Rc<Cholesky<f64, Dyn>>)>>,
+    factored: RefCell<Option<(f64, Factored)>>,
 }
 
 impl<'a> Problem<'a> {
@@ -310,7 +313,7 @@ impl<'a> Problem<'a> {
     }
 
     /// `I + s^2 G`, factored.
-    fn normal(&self, s: f64) -> Option<Rc<Cholesky<f64, Dyn>>> {
+    fn normal(&self, s: f64) -> Option<Factored> {
         if let Some((at, chol)) = &*self.factored.borrow()
             && *at == s
         {
