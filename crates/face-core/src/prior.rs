@@ -260,6 +260,9 @@ pub fn typical_max(modes: usize) -> f64 {
     (k * (1.0 - a + z * a.sqrt()).powi(3)).sqrt()
 }
 
+/// A factored `I + s^2 G`, shared between the residuals and the Jacobian.
+type Factored = Rc<Cholesky<f64, Dyn>>;
+
 fn distances(data: &PriorData<'_>, pose: &Pose, w: &[f64]) -> Vec<f64> {
     (0..data.nodes.len())
         .map(|i| (pose.apply(&data.shaped(i, w)) - data.targets[i]).norm())
@@ -267,13 +270,10 @@ fn distances(data: &PriorData<'_>, pose: &Pose, w: &[f64]) -> Vec<f64> {
 }
 
 /// The projected problem for fixed robust weights. With `c_i =
-/// sqrt(rho_i) / sd` the residuals are `F_i = c_i (s R (n_i + B_i w) + T -
+/// sqrt(rho_i) / sd_i` the residuals are `F_i = c_i (s R (n_i + B_i w) + T -
 /// t_i)` and `w` itself, and `w*(pose)` solves `(I + s^2 G) w = s sum_i
 /// c_i^2 B_i^T (R^T (t_i - T) - s n_i)` with `G = sum_i c_i^2 B_i^T B_i`,
 /// which does not depend on the pose.
-/// A factored `I + s^2 G`, shared between the residuals and the Jacobian.
-type Factored = Rc<Cholesky<f64, Dyn>>;
-
 struct Problem<'a> {
     data: &'a PriorData<'a>,
     /// `c_i`.
