@@ -595,9 +595,10 @@ fn parts_ui(ui: &mut egui::Ui, app: &FaceApp) {
                         };
                         ui.label(format!("{:.3}, {:.3}{clamped}", f.rms_before, f.rms_after));
                     }
-                    PartOutcome::Rigid(why) => {
+                    PartOutcome::Rigid { .. } => {
                         ui.label("–");
                         ui.label("–");
+                        let why = o.reason().unwrap_or_default();
                         ui.label(RichText::new(format!("rigid: {why}")).color(Color32::YELLOW));
                     }
                 }

@@ -623,7 +623,7 @@ fn the_prior_stage_shows_the_priors_mesh_and_a_misplaced_point_is_flagged() {
     );
     let a = h.state().adaptation().unwrap();
     assert!(
-        a.warnings.iter().any(|w| w.contains("'chin'")),
+        a.warnings.iter().any(|w| w.feature() == Some("chin")),
         "{:?}",
         a.warnings
     );

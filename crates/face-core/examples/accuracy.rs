@@ -153,7 +153,9 @@ fn main() {
         m * 1e3,
         med * 1e3
     );
-    let (qm, _, _, qmax) = stats(&quantisation);
+    let means: Vec<f64> = quantisation.iter().map(|q| q.0).collect();
+    let qmax = quantisation.iter().map(|q| q.1).fold(0.0, f64::max);
+    let (qm, ..) = stats(&means);
     println!(
         "16-bit modes against the f32 originals, the true people's face area: mean {:.6} mm, worst vertex {:.6} mm",
         qm, qmax
@@ -164,7 +166,7 @@ type Measured = (
     Vec<Vec<f64>>,
     std::collections::BTreeMap<&'static str, Vec<f64>>,
     Vec<f64>,
-    Vec<f64>,
+    Vec<(f64, f64)>,
 );
 
 fn measure(
@@ -194,9 +196,10 @@ fn measure(
             let e: Vec<f64> = FACE
                 .map(|v| (exact[v] - quantised[v]).norm() * 10.0)
                 .collect();
-            quantisation.push(e.iter().sum::<f64>() / e.len() as f64);
-            quantisation.push(e.iter().copied().fold(0.0, f64::max));
-            quantisation.pop();
+            quantisation.push((
+                e.iter().sum::<f64>() / e.len() as f64,
+                e.iter().copied().fold(0.0, f64::max),
+            ));
         }
         let index = SurfaceIndex::new(&scene.truth_in_rig, &data.neutral.triangles);
         for (k, (_, model, options)) in variants.iter().enumerate() {

@@ -155,7 +155,7 @@ fn one_misplaced_point_moves_the_face_only_near_it_and_is_flagged() {
         assert!(
             bad.warnings
                 .iter()
-                .any(|w| w.contains(&format!("'{name}'")) && w.contains("misplaced")),
+                .any(|w| w.feature() == Some(name) && w.to_string().contains("misplaced")),
             "{name}: {:?}",
             bad.warnings
         );

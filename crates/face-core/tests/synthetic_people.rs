@@ -353,10 +353,12 @@ fn a_part_without_points_stays_rigid_and_says_so() {
         .expect("mouth part");
     assert!(matches!(
         a.parts[mouth],
-        face_core::adapt::PartOutcome::Rigid(_)
+        face_core::adapt::PartOutcome::Rigid { .. }
     ));
     assert!(
-        a.warnings.iter().any(|w| w.contains("'mouth' stays rigid")),
+        a.warnings
+            .iter()
+            .any(|w| w.to_string().contains("'mouth' stays rigid")),
         "{:?}",
         a.warnings
     );

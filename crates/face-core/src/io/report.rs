@@ -184,10 +184,10 @@ impl Report {
                     rms_after: Some(f.rms_after),
                     clamped: f.clamped.clone(),
                 },
-                PartOutcome::Rigid(reason) => Part {
+                PartOutcome::Rigid { .. } => Part {
                     name: part.name.clone(),
                     status: "rigid",
-                    reason: Some(reason.clone()),
+                    reason: o.reason(),
                     rotation_deg: None,
                     rotation_rule: None,
                     scale: None,
@@ -242,7 +242,7 @@ impl Report {
                 offset: p.offset,
             }),
             parts,
-            warnings: a.warnings.clone(),
+            warnings: a.warnings.iter().map(ToString::to_string).collect(),
             timings_ms: Timings {
                 load: load_s * 1e3,
                 points: t.points_s * 1e3,
