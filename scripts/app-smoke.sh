@@ -17,7 +17,8 @@ xvfb=$!
 app=
 cleanup() { [ -n "$app" ] && kill "$app" 2>/dev/null; kill "$xvfb" 2>/dev/null; rm -rf "$state"; }
 trap cleanup EXIT
-sleep 1
+# Wait for the X server (its first start on a fresh machine can take seconds).
+for _ in $(seq 20); do xdotool getdisplaygeometry >/dev/null 2>&1 && break; sleep 0.5; done
 XDG_STATE_HOME="$state" target/debug/face-app assets/examples/person-1/views.json >"$out/app.log" 2>&1 &
 app=$!
 for _ in $(seq 60); do

@@ -4,7 +4,7 @@
 //! Held quantised to 16 bits per coordinate, with one scale per mode: half
 //! the memory of `f32` (the displacement of every vertex streams through
 //! all of it on each adaptation), and a rounding error of at most
-//! `max |B_k| / 65534` per mode (below 0.1 um for the shipped head).
+//! `max |B_k| / 65534` per mode (at most 0.2 um for the shipped head).
 //! Stored the same way in the `face-modes/1` file (docs/formats.md).
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
