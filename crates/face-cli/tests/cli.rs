@@ -320,10 +320,10 @@ fn a_failed_run_keeps_the_good_file() {
     );
 }
 
-/// Writes a model definition beside a mesh and expects exit 2 naming `want`.
-fn expect_bad_model(name: &str, toml: &str, mesh: Option<(&str, &[u8])>, want: &str) {
+/// Writes a model definition beside `files` and expects exit 2 naming `want`.
+fn expect_bad_model(name: &str, toml: &str, files: &[(&str, &[u8])], want: &str) {
     let d = scratch(name);
-    if let Some((file, bytes)) = mesh {
+    for (file, bytes) in files {
         std::fs::write(d.join(file), bytes).unwrap();
     }
     let model = d.join("model.toml");
@@ -352,7 +352,7 @@ fn malformed_toml() {
     expect_bad_model(
         "toml",
         "format = \"face-model/1\"\nmesh = ",
-        None,
+        &[],
         "model.toml:",
     );
 }
@@ -362,7 +362,7 @@ fn truncated_mesh() {
     let obj = std::fs::read(root().join("assets/ict-head/head.obj")).unwrap();
     let cut = &obj[..obj.len() / 3];
     let toml = "format = \"face-model/1\"\nmesh = \"head.obj\"\n";
-    expect_bad_model("truncated", toml, Some(("head.obj", cut)), "head.obj");
+    expect_bad_model("truncated", toml, &[("head.obj", cut)], "head.obj");
 }
 
 #[test]
@@ -371,7 +371,7 @@ fn not_a_mesh() {
     expect_bad_model(
         "notmesh",
         toml,
-        Some(("head.obj", b"hello, I am a text file\n")),
+        &[("head.obj", b"hello, I am a text file\n")],
         "not a mesh",
     );
 }
@@ -382,7 +382,7 @@ fn vertex_index_out_of_range() {
     expect_bad_model(
         "range",
         toml,
-        Some(("m.obj", TETRA.as_bytes())),
+        &[("m.obj", TETRA.as_bytes())],
         "vertex 40 is out of range",
     );
 }
@@ -393,7 +393,7 @@ fn unknown_feature_in_a_part() {
     expect_bad_model(
         "partfeature",
         toml,
-        Some(("m.obj", TETRA.as_bytes())),
+        &[("m.obj", TETRA.as_bytes())],
         "part 'nose': unknown feature 'nasion'",
     );
 }
@@ -463,4 +463,112 @@ fn batch_keeps_going_and_summarises() {
             && out.join("again.glb").exists()
             && !out.join("broken.glb").exists()
     );
+}
+
+#[test]
+fn a_modes_file_that_fits_nothing_is_refused_naming_it() {
+    let toml = "format = \"face-model/1\"\nmesh = \"m.obj\"\nmodes = \"bad.modes\"\n\
+        [features]\nnose_tip = { vertex = 0, side = \"mid\" }\nchin = { vertex = 1, side = \"mid\" }\n\
+        nasion = { vertex = 2, side = \"mid\" }\n";
+    let mesh: (&str, &[u8]) = ("m.obj", TETRA.as_bytes());
+    // Neither face-modes/1 nor whole f32 modes of 4 vertices (48 bytes each).
+    let bad: (&str, &[u8]) = ("bad.modes", &[1u8; 50]);
+    expect_bad_model("badmodes", toml, &[mesh, bad], "bad.modes:0: modes:");
+    expect_bad_model("nomodes", toml, &[mesh], "bad.modes");
+}
+
+/// The shipped head's definition and mesh in `d`, its modes line replaced by `modes`.
+fn shipped_head_in(d: &Path, modes: &str) -> PathBuf {
+    let head = root().join("assets/ict-head");
+    std::fs::copy(head.join("head.obj"), d.join("head.obj")).unwrap();
+    let toml = std::fs::read_to_string(head.join("head.toml")).unwrap();
+    let toml = toml.replace("modes = \"identity.modes\"", modes);
+    let path = d.join("head.toml");
+    std::fs::write(&path, toml).unwrap();
+    path
+}
+
+fn report_of(args: &[&str], report: &Path) -> serde_json::Value {
+    let o = run(args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_str(&std::fs::read_to_string(report).unwrap()).unwrap()
+}
+
+#[test]
+fn a_model_with_fewer_than_three_features_is_refused() {
+    let toml = "format = \"face-model/1\"\nmesh = \"m.obj\"\n";
+    let mesh: (&str, &[u8]) = ("m.obj", TETRA.as_bytes());
+    expect_bad_model("nofeatures", toml, &[mesh], "defines 0 feature nodes");
+}
+
+#[test]
+fn a_users_head_brings_its_own_prior_and_the_stages_differ() {
+    let d = scratch("ownprior");
+    // Three modes of smooth offsets, raw f32 [mode][vertex][xyz] as numpy writes them.
+    let mut raw = Vec::new();
+    for k in 0..3 {
+        for v in 0..11248 {
+            for c in 0..3 {
+                let x = (((v * 7 + c * 13 + k * 31) % 100) as f32 / 100.0 - 0.5) * 0.2;
+                raw.extend_from_slice(&x.to_le_bytes());
+            }
+        }
+    }
+    std::fs::write(d.join("mine.f32"), raw).unwrap();
+    let model = shipped_head_in(&d, "modes = \"mine.f32\"");
+    let report = d.join("r.json");
+    let mut reports = Vec::new();
+    for stage in ["rigid", "prior", "full"] {
+        let r = report_of(
+            &[
+                "adapt",
+                "--views",
+                example().to_str().unwrap(),
+                "--model",
+                model.to_str().unwrap(),
+                "--stage",
+                stage,
+                "--out",
+                d.join(format!("{stage}.glb")).to_str().unwrap(),
+                "--report",
+                report.to_str().unwrap(),
+            ],
+            &report,
+        );
+        assert_eq!(r["stage"], stage);
+        reports.push(r);
+    }
+    assert!(
+        reports[0].get("prior").is_none(),
+        "the rigid stage runs no prior"
+    );
+    for r in &reports[1..] {
+        assert_eq!(r["prior"]["modes"], 3);
+        assert_eq!(r["prior"]["weights"].as_array().unwrap().len(), 3);
+        assert!(r["points"][0]["robust_weight"].as_f64().is_some());
+    }
+    let glb = |s: &str| std::fs::read(d.join(format!("{s}.glb"))).unwrap();
+    assert_ne!(glb("rigid"), glb("prior"));
+    assert_ne!(glb("prior"), glb("full"));
+
+    // The same head without its modes: the prior stage is the rigid one.
+    let plain = shipped_head_in(&d, "");
+    let r = report_of(
+        &[
+            "adapt",
+            "--views",
+            example().to_str().unwrap(),
+            "--model",
+            plain.to_str().unwrap(),
+            "--stage",
+            "prior",
+            "--out",
+            d.join("plain.glb").to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ],
+        &report,
+    );
+    assert!(r.get("prior").is_none());
+    assert_eq!(std::fs::read(d.join("plain.glb")).unwrap(), glb("rigid"));
 }

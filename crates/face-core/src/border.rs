@@ -178,7 +178,7 @@ impl BorderWeights {
         }
         // One row per border vertex: its harmonic weights (zero where no part
         // reaches it), then its distance to each centre of the guide spline.
-        let stride = (cols + centres.len()).div_ceil(LANES) * LANES;
+        let stride = (cols + centres.len()).div_ceil(LANES).max(1) * LANES;
         let mut weights = Vec::new();
         let mut final_row = vec![NO_ROW; n];
         for v in 0..n {

@@ -130,6 +130,9 @@ pub enum ModelError {
     /// A feature on one side has no counterpart named on the other.
     #[error("feature '{0}' is on one side of the face but '{1}' is not defined on the other")]
     MissingMirror(String, String),
+    /// Fewer than three feature nodes: nothing could place the head.
+    #[error("the model defines {0} feature nodes; placing the head needs at least three")]
+    TooFewNodes(usize),
     /// The shape modes are for another mesh.
     #[error("the shape modes hold {modes} vertices but the mesh has {mesh}")]
     ModesMismatch {
@@ -299,6 +302,9 @@ impl Model {
                 features: ids,
                 vertices: part.vertices,
             });
+        }
+        if features.len() < 3 {
+            return Err(ModelError::TooFewNodes(features.len()));
         }
         let (border, warnings) = BorderWeights::new(
             &mesh,
