@@ -551,12 +551,17 @@ fn residuals_ui(ui: &mut egui::Ui, app: &FaceApp) {
                 }
                 let text = RichText::new(format!("{:.3}", shown_distance(stage, r)));
                 match r.robust_weight {
-                    Some(w) if w < SUSPECT_WEIGHT => ui
-                        .label(text.color(SUSPECT))
-                        .on_hover_text(format!(
-                            "far from where the fitted face puts it: probably misplaced (counts {:.0} %)",
-                            100.0 * w
-                        )),
+                    Some(w) if w < SUSPECT_WEIGHT => {
+                        let why = a
+                            .warnings
+                            .iter()
+                            .find(|w| w.feature() == Some(name.as_str()))
+                            .map_or_else(
+                                || format!("probably misplaced (counts {:.0} %)", 100.0 * w),
+                                ToString::to_string,
+                            );
+                        ui.label(text.color(SUSPECT)).on_hover_text(why)
+                    }
                     _ => ui.label(text),
                 };
                 ui.end_row();

@@ -340,7 +340,6 @@ pub(crate) struct Guide {
     pub(crate) tangents: Vec<Affine>,
 }
 
-/// `out[v] = map(positions[v])`, in parallel on large meshes.
 /// `map(x_v + sum_k w_k B_kv)` for every vertex: the prior's face, placed.
 pub(crate) fn shaped(
     positions: &[Point3<f64>],
@@ -357,6 +356,7 @@ pub(crate) fn shaped(
     out
 }
 
+/// `out[v] = map(positions[v])`, in parallel on large meshes.
 pub(crate) fn transform(positions: &[Point3<f64>], map: &Affine, out: &mut Vec<Point3<f64>>) {
     out.clear();
     if positions.len() > 8192 {

@@ -30,9 +30,12 @@ pub enum ModesError {
     /// The byte count does not fit the header or the mesh.
     #[error("{0}")]
     Size(String),
-    /// A value is NaN or infinite.
-    #[error("mode {0} holds a non-finite offset")]
+    /// A value is NaN or infinite (or a stored step is not positive).
+    #[error("mode {0} holds a non-finite offset or a step that is not a positive number")]
     NonFinite(usize),
+    /// No mode at all.
+    #[error("the file holds no mode")]
+    Empty,
 }
 
 impl Modes {
@@ -42,6 +45,9 @@ impl Modes {
         vertices: usize,
         data: &[f32],
     ) -> Result<Modes, ModesError> {
+        if count == 0 {
+            return Err(ModesError::Empty);
+        }
         if data.len() != count * vertices * 3 {
             return Err(ModesError::Size(format!(
                 "{} numbers are not {count} modes of {vertices} vertices",
@@ -86,6 +92,9 @@ impl Modes {
             let (Some(count), Some(n)) = (word(8), word(12)) else {
                 return Err(ModesError::Size("the header is cut short".into()));
             };
+            if count == 0 {
+                return Err(ModesError::Empty);
+            }
             if n != vertices {
                 return Err(ModesError::Size(format!(
                     "the modes are for {n} vertices, the mesh has {vertices}"
@@ -186,11 +195,12 @@ impl Modes {
 
     /// The weights in the quantised units: `w_k * step_k`, so that a
     /// vertex's offset is a plain dot product with its stored integers.
+    /// Missing weights (fewer than the modes) count as zero.
     pub(crate) fn scaled(&self, weights: &[f64]) -> Vec<f32> {
-        weights
+        self.step
             .iter()
-            .zip(&self.step)
-            .map(|(w, s)| (*w * *s as f64) as f32)
+            .enumerate()
+            .map(|(k, s)| (weights.get(k).copied().unwrap_or(0.0) * *s as f64) as f32)
             .collect()
     }
 
@@ -272,6 +282,17 @@ mod tests {
         cut.pop();
         assert!(Modes::from_bytes(&cut, 40).is_err());
         assert!(Modes::from_bytes(&MAGIC[..], 40).is_err());
+        let mut none = MAGIC.to_vec();
+        none.extend_from_slice(&0u32.to_le_bytes());
+        none.extend_from_slice(&40u32.to_le_bytes());
+        assert_eq!(Modes::from_bytes(&none, 40), Err(ModesError::Empty));
+        let mut huge = MAGIC.to_vec();
+        huge.extend_from_slice(&u32::MAX.to_le_bytes());
+        huge.extend_from_slice(&40u32.to_le_bytes());
+        assert!(matches!(
+            Modes::from_bytes(&huge, 40),
+            Err(ModesError::Size(_))
+        ));
     }
 
     #[test]
@@ -283,6 +304,10 @@ mod tests {
             let want: Vector3<f64> = (0..11).map(|k| m.offset(k, v) * w[k]).sum();
             assert!((p.coords - want).norm() < 1e-5, "{v}");
         }
+        // Fewer weights than modes: the rest count as zero.
+        let short = m.apply(&vec![Point3::origin(); 40], &w[..3]);
+        let want = m.truncated(3).apply(&vec![Point3::origin(); 40], &w[..3]);
+        assert!(short.iter().zip(&want).all(|(a, b)| (a - b).norm() < 1e-6));
         let t = m.truncated(4);
         assert_eq!(t.count(), 4);
         assert_eq!(t.offset(3, 7), m.offset(3, 7));

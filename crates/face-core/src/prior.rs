@@ -4,17 +4,19 @@
 //! A point `t_i` is explained by its node moved by the modes and placed by
 //! the pose, `q_i = s R (n_i + B_i w) + T`; the weights have the modes' own
 //! Gaussian prior `w_k ~ N(0, 1)` and a point's error is Gaussian with
-//! standard deviation `sd`. The MAP estimate minimises
+//! standard deviation `sd_i` (`sd`, and a point's own uncertainty in
+//! quadrature). The MAP estimate minimises
 //!
-//! `sum_i rho_i |q_i - t_i|^2 / sd^2 + sum_k w_k^2`
+//! `sum_i rho_i |q_i - t_i|^2 / sd_i^2 + sum_k w_k^2`
 //!
-//! over the seven pose parameters of [`crate::rigid`] and the weights, by
-//! Levenberg-Marquardt with a hand-written Jacobian. `rho_i` are the weights
-//! of a robust loss (Huber or Cauchy), found by iteratively reweighted least
-//! squares, so that one point far from where the face puts it is trusted
-//! less and pulls the face little. The start is cheap and close: alternating
-//! a ridge solve of the weights (linear for a fixed pose) and the closed-form
-//! similarity (for a fixed shape).
+//! over the seven pose parameters of [`crate::rigid`] and the weights. The
+//! cost is quadratic in the weights for a fixed pose, so they are solved in
+//! closed form inside every evaluation (variable projection) and
+//! Levenberg-Marquardt runs on the pose alone, from the rigid fit, with the
+//! exact Jacobian of the projected residuals (see [`fit_prior`]). `rho_i`
+//! are the weights of a robust loss (Huber or Cauchy), found by iteratively
+//! reweighted least squares, so that one point far from where the face puts
+//! it is trusted less and pulls the face little.
 use std::cell::RefCell;
 use std::rc::Rc;
 
@@ -194,7 +196,13 @@ pub fn fit_prior(
             .with_xtol(1e-7)
             .minimize(problem);
         evaluations += report.number_of_evaluations;
-        if !report.termination.was_successful() {
+        // Near the optimum (a later round starts there) LM may find no step
+        // that lowers the cost: that is the optimum, as in `crate::rigid`.
+        let at_optimum = matches!(
+            report.termination,
+            levenberg_marquardt::TerminationReason::NoImprovementPossible(_)
+        );
+        if !(report.termination.was_successful() || at_optimum) {
             return Err(RigidError::NotConverged(format!(
                 "{:?}",
                 report.termination

@@ -173,3 +173,20 @@ fn one_misplaced_point_moves_the_face_only_near_it_and_is_flagged() {
     }
     assert!(worst < 0.5, "the face beyond 3 cm moved {worst:.3} mm");
 }
+
+#[test]
+fn fewer_modes_than_the_model_has_can_be_asked_for() {
+    let Some(fx) = fixture() else { return };
+    let scene = random_scene(&fx.data, &mut Rng::new(31), &SceneParams::default());
+    for max_modes in [0, 1, 10, 74] {
+        let options = AdaptOptions {
+            prior: face_core::prior::PriorOptions {
+                max_modes,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let a = adapt_with(&fx.prior, &scene.views, &options).unwrap();
+        assert_eq!(a.prior.unwrap().weights.len(), max_modes);
+    }
+}

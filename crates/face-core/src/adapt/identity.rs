@@ -74,7 +74,7 @@ pub(super) fn fit(
         targets: &targets,
         own_sd: &own_sd,
     };
-    let mut fit = fit_prior(&data, &rigid.pose, sd, &options.prior)?;
+    let mut fit = fit_prior(&data, &rigid.pose, sd, &options.prior).map_err(AdaptError::Prior)?;
     if options.prior.replace_one_view && !one_view.is_empty() {
         let mut targets = targets.clone();
         for (k, p) in points.iter_mut().enumerate() {
@@ -91,7 +91,7 @@ pub(super) fn fit(
             targets: &targets,
             ..data
         };
-        fit = fit_prior(&data, &fit.pose, sd, &options.prior)?;
+        fit = fit_prior(&data, &fit.pose, sd, &options.prior).map_err(AdaptError::Prior)?;
     }
     Ok(Some(fit))
 }
@@ -123,7 +123,7 @@ pub(super) fn warnings(model: &Model, points: &[PlacedPoint], fit: &PriorFit) ->
             Warning::Misplaced {
                 feature,
                 distance: fit.residuals[k],
-                times_median: fit.residuals[k] / fit.robust_scale,
+                times_typical: fit.residuals[k] / fit.robust_scale,
                 trust,
             }
         });
@@ -131,17 +131,19 @@ pub(super) fn warnings(model: &Model, points: &[PlacedPoint], fit: &PriorFit) ->
     out
 }
 
-/// What the parts and the border act on, per feature (model frame): with
-/// the prior, what it leaves (each target's offset from the fitted face,
-/// scaled by the point's trust) added to the generic node; else the targets.
+/// Per feature (model frame), what the parts and the border act on and
+/// where the final node should go. With the prior: what it leaves (each
+/// target's offset from the fitted face, scaled by the point's trust) added
+/// to the generic node, and to the fitted face's node; else the targets,
+/// twice.
 pub(super) fn part_targets(
     model: &Model,
     points: &[PlacedPoint],
     targets_in_model: &[Option<Point3<f64>>],
     prior: Option<&PriorFit>,
-) -> Vec<Option<Point3<f64>>> {
+) -> [Vec<Option<Point3<f64>>>; 2] {
     let Some(fit) = prior else {
-        return targets_in_model.to_vec();
+        return [targets_in_model.to_vec(), targets_in_model.to_vec()];
     };
     let ids: Vec<usize> = points.iter().map(|p| p.feature).collect();
     let m = fit.weights.len();
@@ -154,12 +156,15 @@ pub(super) fn part_targets(
         targets: &[],
         own_sd: &[],
     };
-    let mut out = vec![None; targets_in_model.len()];
+    let mut parts = vec![None; targets_in_model.len()];
+    let mut finals = parts.clone();
     for (k, &i) in ids.iter().enumerate() {
         if let Some(t) = targets_in_model[i] {
-            let left = t - data.shaped(k, &fit.weights);
-            out[i] = Some(model.node(i) + left * fit.robust_weights[k]);
+            let shaped = data.shaped(k, &fit.weights);
+            let kept = (t - shaped) * fit.robust_weights[k];
+            parts[i] = Some(model.node(i) + kept);
+            finals[i] = Some(shaped + kept);
         }
     }
-    out
+    [parts, finals]
 }

@@ -33,7 +33,9 @@ pub(super) struct MeshInputs<'a> {
     pub shape: Option<Shape<'a>>,
     /// Per feature: the targets of the parts and the guide (model frame).
     pub part_targets: &'a [Option<Point3<f64>>],
-    /// Per feature: the targets themselves (model frame), for the residual spline.
+    /// Per feature: where the final node should go (model frame), for the
+    /// residual spline: the target, or with the prior the fitted face's node
+    /// plus the trusted part of what it leaves.
     pub targets: &'a [Option<Point3<f64>>],
     /// Each part's map.
     pub maps: &'a [Affine],

@@ -216,8 +216,9 @@ pub enum Warning {
         feature: String,
         /// Its distance from its node, rig units.
         distance: f64,
-        /// That distance over the median point's.
-        times_median: f64,
+        /// That distance over a typical point's (the robust scale: the median
+        /// point's distance, at least the point SD).
+        times_typical: f64,
         /// How much the prior trusted it (0 to 1).
         trust: f64,
     },
@@ -266,11 +267,11 @@ impl std::fmt::Display for Warning {
             Warning::Misplaced {
                 feature,
                 distance,
-                times_median,
+                times_typical,
                 trust,
             } => write!(
                 f,
-                "feature '{feature}' lies {distance:.3} (rig units) from where the fitted face puts it, {times_median:.1} times the median point: probably misplaced, so it counts {:.0} % (check it in the photos)",
+                "feature '{feature}' lies {distance:.3} (rig units) from where the fitted face puts it, {times_typical:.1} times as far as a typical point: probably misplaced, so it counts {:.0} % (check it in the photos)",
                 100.0 * trust
             ),
             Warning::MarksDisagree {
@@ -394,11 +395,15 @@ pub enum AdaptError {
     /// The rigid fit failed.
     #[error("rigid fit: {0}")]
     Rigid(#[from] RigidError),
+    /// The identity prior's fit failed.
+    #[error("identity prior fit: {0}")]
+    Prior(RigidError),
 }
 
 /// A point whose robust weight in the prior fit is below this is reported
 /// as probably misplaced (with the default Cauchy loss: about 4.6 times as
-/// far from where the fitted face puts it as the median point).
+/// far from where the fitted face puts it as a typical point, the robust
+/// scale of [`crate::prior::PriorFit::robust_scale`]).
 pub const SUSPECT_WEIGHT: f64 = 0.3;
 
 /// [`adapt_with`] with the default options.
@@ -469,7 +474,8 @@ pub fn adapt_with(
         .iter()
         .map(|p| p.as_ref().map(|p| pose.inverse_apply(&p.point_in_rig)))
         .collect();
-    let part_targets = identity::part_targets(model, &points, &targets_in_model, prior.as_ref());
+    let [part_targets, final_targets] =
+        identity::part_targets(model, &points, &targets_in_model, prior.as_ref());
     let (outcomes, maps) = if options.stage == Stage::Full {
         parts::fit_parts(model, &part_targets, options, &mut warnings)
     } else {
@@ -489,7 +495,7 @@ pub fn adapt_with(
         pose_map: &pose_map,
         shape: scaled.as_ref().map(|(m, w)| (*m, &w[..])),
         part_targets: &part_targets,
-        targets: &targets_in_model,
+        targets: &final_targets,
         maps: &maps,
     };
     let (rigid_vertices, vertices) = mesh::vertices(model, &input, options, &mut warnings);
