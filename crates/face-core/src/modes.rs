@@ -107,10 +107,7 @@ impl Modes {
                     bytes.len()
                 )));
             }
-            let step: Vec<f32> = bytes[16..16 + 4 * count]
-                .chunks_exact(4)
-                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-                .collect();
+            let step = f32s(&bytes[16..16 + 4 * count]);
             if let Some(k) = step.iter().position(|s| !(s.is_finite() && *s > 0.0)) {
                 return Err(ModesError::NonFinite(k));
             }
@@ -135,11 +132,7 @@ impl Modes {
                 bytes.len()
             )));
         }
-        let data: Vec<f32> = bytes
-            .chunks_exact(4)
-            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-            .collect();
-        Modes::from_mode_major(bytes.len() / per_mode, vertices, &data)
+        Modes::from_mode_major(bytes.len() / per_mode, vertices, &f32s(bytes))
     }
 
     /// The `face-modes/1` bytes: magic, mode count and vertex count (`u32`),
@@ -239,6 +232,14 @@ impl Modes {
         });
         out
     }
+}
+
+/// Little-endian `f32`s (a trailing partial number is ignored).
+pub(crate) fn f32s(bytes: &[u8]) -> Vec<f32> {
+    bytes
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect()
 }
 
 #[cfg(test)]

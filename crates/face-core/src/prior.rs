@@ -474,13 +474,12 @@ impl LeastSquaresProblem<f64, Dyn, U7> for Problem<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::synthetic::Rng;
     use levenberg_marquardt::differentiate_numerically;
 
-    fn lcg(seed: &mut u64) -> f64 {
-        *seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*seed >> 11) as f64) / ((1u64 << 53) as f64) * 2.0 - 1.0
+    /// Uniform in `[-1, 1)`.
+    fn lcg(rng: &mut Rng) -> f64 {
+        rng.range(-1.0, 1.0)
     }
 
     struct Case {
@@ -490,7 +489,7 @@ mod tests {
         truth: (Pose, Vec<f64>),
     }
 
-    fn case(seed: &mut u64, n: usize, m: usize) -> Case {
+    fn case(seed: &mut Rng, n: usize, m: usize) -> Case {
         let nodes: Vec<_> = (0..n)
             .map(|_| Point3::new(8.0 * lcg(seed), 10.0 * lcg(seed), 6.0 * lcg(seed)))
             .collect();
@@ -533,7 +532,7 @@ mod tests {
 
     #[test]
     fn jacobian_matches_finite_differences() {
-        let mut seed = 5;
+        let mut seed = Rng::new(5);
         let c = case(&mut seed, 9, 4);
         let data = c.data();
         let rho: Vec<f64> = (0..9).map(|i| 0.5 + 0.1 * i as f64).collect();
@@ -554,7 +553,7 @@ mod tests {
     #[test]
     fn the_projected_weights_are_the_joint_optimum() {
         // At w*(pose) the gradient of the full cost in the weights vanishes.
-        let mut seed = 8;
+        let mut seed = Rng::new(8);
         let c = case(&mut seed, 12, 5);
         let data = c.data();
         let rho = vec![1.0; 12];
@@ -584,7 +583,7 @@ mod tests {
 
     #[test]
     fn a_weak_prior_recovers_pose_and_weights() {
-        let mut seed = 9;
+        let mut seed = Rng::new(9);
         for _ in 0..10 {
             let c = case(&mut seed, 15, 5);
             let start = Pose {
@@ -608,7 +607,7 @@ mod tests {
 
     #[test]
     fn a_strong_prior_keeps_the_average_shape() {
-        let mut seed = 2;
+        let mut seed = Rng::new(2);
         let c = case(&mut seed, 15, 5);
         let fit = fit_prior(&c.data(), &Pose::IDENTITY, 1e6, &Default::default()).unwrap();
         assert!(fit.mahalanobis < 1e-6, "{}", fit.mahalanobis);
@@ -616,7 +615,7 @@ mod tests {
 
     #[test]
     fn the_robust_loss_flags_a_far_point() {
-        let mut seed = 4;
+        let mut seed = Rng::new(4);
         let mut c = case(&mut seed, 20, 3);
         c.targets[7].x += 5.0;
         let fit = fit_prior(&c.data(), &Pose::IDENTITY, 0.05, &Default::default()).unwrap();

@@ -88,10 +88,7 @@ impl IctData {
                 ),
             ));
         }
-        let identity_modes: Vec<f32> = bytes
-            .chunks_exact(4)
-            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-            .collect();
+        let identity_modes = crate::modes::f32s(&bytes);
         let mode_count = identity_modes.len() / per_mode;
         let features_path = dir.join("features.json");
         let file: FeaturesFile = serde_json::from_str(&read_to_string(&features_path)?)
