@@ -8,6 +8,12 @@
 //! part is centred, aligned, stretched and moved back (eq. 5-9) while the
 //! border nodes between parts follow by interpolation.
 //!
+//! Beyond the paper, a model that carries shape modes (the shipped head
+//! does: 75 ICT-FaceKit identity modes) first fits the person's shape in
+//! them, jointly with the pose and robust to a misplaced point (the identity
+//! prior, [`prior`], [`adapt::Stage::Prior`]); the parts then act on what it
+//! leaves. A model without modes adapts exactly as the paper's pipeline.
+//!
 //! ```
 //! use face_core::{adapt, camera::{ProfileSide, Rig}, model::{Feature, Mesh, Model, Side}, Views};
 //! use nalgebra::{Point2, Point3};
