@@ -225,6 +225,9 @@ pub fn fit_prior(
             .zip(&rho)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
+        // The last weights are those of the final distances (one reweighting
+        // past the last solve, within 0.05 of the ones it used): what is
+        // reported and what the parts scale by agree with the residuals.
         rho = new_rho;
         if change < 0.05 || rounds >= options.max_rounds.max(1) {
             break w;
