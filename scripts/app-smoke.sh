@@ -11,14 +11,21 @@ mkdir -p "$out"
 state=$(mktemp -d)
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp/xdg-$UID}
 mkdir -p -m 700 "$XDG_RUNTIME_DIR"
-export DISPLAY=:97
+# A display no other X server holds (a stale one would take the app's window).
+for n in $(seq 97 130); do [ -e "/tmp/.X$n-lock" ] || break; done
+export DISPLAY=:$n
 Xvfb "$DISPLAY" -screen 0 1280x800x24 -nolisten tcp >"$out/xvfb.log" 2>&1 &
 xvfb=$!
 app=
-cleanup() { [ -n "$app" ] && kill "$app" 2>/dev/null; kill "$xvfb" 2>/dev/null; rm -rf "$state"; }
+cleanup() {
+  if [ -n "$app" ]; then kill "$app" 2>/dev/null || true; fi
+  kill "$xvfb" 2>/dev/null || true
+  rm -rf "$state"
+}
 trap cleanup EXIT
 # Wait for the X server (its first start on a fresh machine can take seconds).
 for _ in $(seq 20); do xdotool getdisplaygeometry >/dev/null 2>&1 && break; sleep 0.5; done
+kill -0 "$xvfb" 2>/dev/null || { echo "app-smoke: Xvfb did not start on $DISPLAY"; cat "$out/xvfb.log"; exit 1; }
 XDG_STATE_HOME="$state" target/debug/face-app assets/examples/person-1/views.json >"$out/app.log" 2>&1 &
 app=$!
 for _ in $(seq 60); do
