@@ -182,6 +182,24 @@ pub fn status_ui(ui: &mut egui::Ui, app: &FaceApp) {
                         a.rigid.rms,
                         app.document().camera.units.name()
                     ));
+                    if let Some(p) = &a.prior {
+                        let limit = face_core::prior::typical_max(p.weights.len());
+                        ui.label(format!(
+                            "· face {:.1} SD from the average (typical up to {limit:.1})",
+                            p.mahalanobis
+                        ))
+                        .on_hover_text("the Mahalanobis norm of the identity prior's weights");
+                    }
+                    let suspect = app.derived.suspect.len();
+                    if suspect > 0 {
+                        ui.label(
+                            RichText::new(format!(
+                                "· {suspect} point{} probably misplaced (ringed)",
+                                if suspect == 1 { "" } else { "s" }
+                            ))
+                            .color(SUSPECT),
+                        );
+                    }
                 }
                 Some(Err(e)) => {
                     ui.label(RichText::new(format!("not adapted: {e}")).color(Color32::LIGHT_RED));
