@@ -517,9 +517,9 @@ fn a_users_head_brings_its_own_prior_and_the_stages_differ() {
     std::fs::write(d.join("mine.f32"), raw).unwrap();
     let model = shipped_head_in(&d, "modes = \"mine.f32\"");
     let report = d.join("r.json");
-    let mut reports = Vec::new();
-    for stage in ["rigid", "prior", "full"] {
-        let r = report_of(
+    let adapt = |model: &Path, stage: &str, out: &str| {
+        let out = d.join(out);
+        report_of(
             &[
                 "adapt",
                 "--views",
@@ -529,12 +529,16 @@ fn a_users_head_brings_its_own_prior_and_the_stages_differ() {
                 "--stage",
                 stage,
                 "--out",
-                d.join(format!("{stage}.glb")).to_str().unwrap(),
+                out.to_str().unwrap(),
                 "--report",
                 report.to_str().unwrap(),
             ],
             &report,
-        );
+        )
+    };
+    let mut reports = Vec::new();
+    for stage in ["rigid", "prior", "full"] {
+        let r = adapt(&model, stage, &format!("{stage}.glb"));
         assert_eq!(r["stage"], stage);
         reports.push(r);
     }
@@ -553,22 +557,7 @@ fn a_users_head_brings_its_own_prior_and_the_stages_differ() {
 
     // The same head without its modes: the prior stage is the rigid one.
     let plain = shipped_head_in(&d, "");
-    let r = report_of(
-        &[
-            "adapt",
-            "--views",
-            example().to_str().unwrap(),
-            "--model",
-            plain.to_str().unwrap(),
-            "--stage",
-            "prior",
-            "--out",
-            d.join("plain.glb").to_str().unwrap(),
-            "--report",
-            report.to_str().unwrap(),
-        ],
-        &report,
-    );
+    let r = adapt(&plain, "prior", "plain.glb");
     assert!(r.get("prior").is_none());
     assert_eq!(std::fs::read(d.join("plain.glb")).unwrap(), glb("rigid"));
 }

@@ -24,7 +24,8 @@ use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::{Cholesky, DMatrix, Dyn, OMatrix, OVector, Owned, Point3, U7, Vector3};
 
 use crate::rigid::{
-    Pose, RigidError, d_rot_kappa, d_rot_omega, d_rot_phi, rot_kappa, rot_omega, rot_phi,
+    Pose, RigidError, d_rot_kappa, d_rot_omega, d_rot_phi, largest_change, rot_kappa, rot_omega,
+    rot_phi,
 };
 
 /// The robust loss on a point's distance, in units of the robust scale (the
@@ -220,11 +221,7 @@ pub fn fit_prior(
             .enumerate()
             .map(|(i, d)| options.loss.weight(d / data.sd(i, scale)))
             .collect();
-        let change = new_rho
-            .iter()
-            .zip(&rho)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let change = largest_change(&new_rho, &rho);
         // The last weights are those of the final distances (one reweighting
         // past the last solve, within 0.05 of the ones it used): what is
         // reported and what the parts scale by agree with the residuals.

@@ -291,11 +291,7 @@ pub fn fit_rigid(
             .zip(&user_weights)
             .map(|(d, u)| u * if *d <= delta { 1.0 } else { delta / d })
             .collect();
-        let change = new_w
-            .iter()
-            .zip(&w)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let change = largest_change(&new_w, &w);
         w = new_w;
         if change < 1e-9 || rounds >= options.max_reweights {
             break;
@@ -340,6 +336,14 @@ fn gauss_newton_polish(mut problem: Problem<'_>) -> OVector<f64, U7> {
         }
     }
     problem.params
+}
+
+/// The largest difference between two weight vectors (IRLS stops on it).
+pub(crate) fn largest_change(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
 }
 
 fn distances(pose: &Pose, nodes: &[Point3<f64>], targets: &[Point3<f64>]) -> Vec<f64> {
