@@ -111,6 +111,8 @@ pub struct PriorFit {
     /// the median distance of the points from their nodes, or `point_sd`
     /// where that is larger.
     pub robust_scale: f64,
+    /// Per point: its node on the fitted face, `n_i + B_i w`, model frame.
+    pub nodes: Vec<Point3<f64>>,
     /// Per point: distance from its node after the fit, rig units.
     pub residuals: Vec<f64>,
     /// Per point: its own uncertainty as given (`PriorData::own_sd`).
@@ -232,6 +234,7 @@ pub fn fit_prior(
     };
     let residuals = distances(data, &pose, &w);
     Ok(PriorFit {
+        nodes: (0..n).map(|i| data.shaped(i, &w)).collect(),
         pose,
         mahalanobis: w.iter().map(|x| x * x).sum::<f64>().sqrt(),
         weights: w,

@@ -145,22 +145,12 @@ pub(super) fn part_targets(
     let Some(fit) = prior else {
         return [targets_in_model.to_vec(), targets_in_model.to_vec()];
     };
-    let ids: Vec<usize> = points.iter().map(|p| p.feature).collect();
-    let m = fit.weights.len();
-    let blocks = node_blocks(model, &ids, m);
-    let nodes: Vec<_> = ids.iter().map(|&i| model.node(i)).collect();
-    let data = PriorData {
-        nodes: &nodes,
-        blocks: &blocks,
-        modes: m,
-        targets: &[],
-        own_sd: &[],
-    };
     let mut parts = vec![None; targets_in_model.len()];
     let mut finals = parts.clone();
-    for (k, &i) in ids.iter().enumerate() {
+    for (k, p) in points.iter().enumerate() {
+        let i = p.feature;
         if let Some(t) = targets_in_model[i] {
-            let shaped = data.shaped(k, &fit.weights);
+            let shaped = fit.nodes[k];
             let kept = (t - shaped) * fit.robust_weights[k];
             parts[i] = Some(model.node(i) + kept);
             finals[i] = Some(shaped + kept);
