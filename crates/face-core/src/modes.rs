@@ -7,7 +7,6 @@
 //! `max |B_k| / 65534` per mode (at most 0.2 um for the shipped head).
 //! Stored the same way in the `face-modes/1` file (docs/formats.md).
 use nalgebra::{Point3, Vector3};
-use rayon::prelude::*;
 
 /// The first bytes of a `face-modes/1` file.
 pub const MAGIC: &[u8; 8] = b"FMODES01";
@@ -224,13 +223,7 @@ impl Modes {
     /// `positions + sum_k w_k B_k`, vertex by vertex.
     pub fn apply(&self, positions: &[Point3<f64>], weights: &[f64]) -> Vec<Point3<f64>> {
         let scaled = self.scaled(weights);
-        let mut out = positions.to_vec();
-        out.par_chunks_mut(2048).enumerate().for_each(|(c, chunk)| {
-            for (i, p) in chunk.iter_mut().enumerate() {
-                *p += self.displacement(c * 2048 + i, &scaled);
-            }
-        });
-        out
+        crate::border::shaped(positions, (self, &scaled), &crate::border::Affine::IDENTITY)
     }
 }
 
