@@ -23,10 +23,7 @@ use std::rc::Rc;
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::{Cholesky, DMatrix, Dyn, OMatrix, OVector, Owned, Point3, U7, Vector3};
 
-use crate::rigid::{
-    Pose, RigidError, d_rot_kappa, d_rot_omega, d_rot_phi, largest_change, rot_kappa, rot_omega,
-    rot_phi,
-};
+use crate::rigid::{Pose, RigidError, largest_change, similarity_derivatives};
 
 /// The robust loss on a point's distance, in units of the robust scale (the
 /// median distance of the points from their nodes, at least the points'
@@ -408,17 +405,11 @@ impl LeastSquaresProblem<f64, Dyn, U7> for Problem<'_> {
         let w = self.weights(&pose);
         let chol = self.normal(pose.scale)?;
         let (n, m) = (self.data.nodes.len(), w.len());
-        let (rw, rp, rk) = (rot_omega(x[0]), rot_phi(x[1]), rot_kappa(x[2]));
         let s = x[6];
-        let r = rk * rp * rw;
-        let sr_t = (r * s).transpose();
         // d(s R)/d theta_j for the angles and the scale (zero for T).
-        let d_sr = [
-            rk * rp * d_rot_omega(x[0]) * s,
-            rk * d_rot_phi(x[1]) * rw * s,
-            d_rot_kappa(x[2]) * rp * rw * s,
-            r,
-        ];
+        let d_sr = similarity_derivatives(x);
+        let r = d_sr[3];
+        let sr_t = (r * s).transpose();
         let shaped: Vec<Vector3<f64>> = (0..n).map(|i| self.data.shaped(i, &w).coords).collect();
         // dF_i/dtheta_j / c_i at fixed weights.
         let df = |i: usize| -> [Vector3<f64>; 7] {

@@ -94,27 +94,27 @@ impl Pose {
     }
 }
 
-pub(crate) fn rot_omega(w: f64) -> Matrix3<f64> {
+fn rot_omega(w: f64) -> Matrix3<f64> {
     let (s, c) = w.sin_cos();
     Matrix3::new(1.0, 0.0, 0.0, 0.0, c, s, 0.0, -s, c)
 }
-pub(crate) fn rot_phi(p: f64) -> Matrix3<f64> {
+fn rot_phi(p: f64) -> Matrix3<f64> {
     let (s, c) = p.sin_cos();
     Matrix3::new(c, 0.0, -s, 0.0, 1.0, 0.0, s, 0.0, c)
 }
-pub(crate) fn rot_kappa(k: f64) -> Matrix3<f64> {
+fn rot_kappa(k: f64) -> Matrix3<f64> {
     let (s, c) = k.sin_cos();
     Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0)
 }
-pub(crate) fn d_rot_omega(w: f64) -> Matrix3<f64> {
+fn d_rot_omega(w: f64) -> Matrix3<f64> {
     let (s, c) = w.sin_cos();
     Matrix3::new(0.0, 0.0, 0.0, 0.0, -s, c, 0.0, -c, -s)
 }
-pub(crate) fn d_rot_phi(p: f64) -> Matrix3<f64> {
+fn d_rot_phi(p: f64) -> Matrix3<f64> {
     let (s, c) = p.sin_cos();
     Matrix3::new(-s, 0.0, -c, 0.0, 0.0, 0.0, c, 0.0, -s)
 }
-pub(crate) fn d_rot_kappa(k: f64) -> Matrix3<f64> {
+fn d_rot_kappa(k: f64) -> Matrix3<f64> {
     let (s, c) = k.sin_cos();
     Matrix3::new(-s, c, 0.0, -c, -s, 0.0, 0.0, 0.0, 0.0)
 }
@@ -338,6 +338,19 @@ fn gauss_newton_polish(mut problem: Problem<'_>) -> OVector<f64, U7> {
     problem.params
 }
 
+/// The derivatives of `s R` (eq. 3 times the scale) with respect to omega,
+/// phi, kappa and `s`, at the pose parameters `x`; the last is `R` itself.
+pub(crate) fn similarity_derivatives(x: &OVector<f64, U7>) -> [Matrix3<f64>; 4] {
+    let (rw, rp, rk) = (rot_omega(x[0]), rot_phi(x[1]), rot_kappa(x[2]));
+    let s = x[6];
+    [
+        rk * rp * d_rot_omega(x[0]) * s,
+        rk * d_rot_phi(x[1]) * rw * s,
+        d_rot_kappa(x[2]) * rp * rw * s,
+        rk * rp * rw,
+    ]
+}
+
 /// The largest difference between two weight vectors (IRLS stops on it).
 pub(crate) fn largest_change(a: &[f64], b: &[f64]) -> f64 {
     a.iter()
@@ -452,13 +465,7 @@ impl LeastSquaresProblem<f64, Dyn, U7> for Problem<'_> {
     /// Hand-written: `d(s R p + T)` with respect to omega, phi, kappa (through
     /// the derivatives of the three factors of eq. 3), T and s.
     fn jacobian(&self) -> Option<OMatrix<f64, Dyn, U7>> {
-        let x = &self.params;
-        let (rw, rp, rk) = (rot_omega(x[0]), rot_phi(x[1]), rot_kappa(x[2]));
-        let s = x[6];
-        let dw = rk * rp * d_rot_omega(x[0]) * s;
-        let dp = rk * d_rot_phi(x[1]) * rw * s;
-        let dk = d_rot_kappa(x[2]) * rp * rw * s;
-        let r = rk * rp * rw;
+        let [dw, dp, dk, r] = similarity_derivatives(&self.params);
         let mut j = OMatrix::<f64, Dyn, U7>::zeros(3 * self.nodes.len());
         for (i, p) in self.nodes.iter().enumerate() {
             let sw = self.sqrt_w[i];
