@@ -133,6 +133,9 @@ pub enum ModelError {
     /// Fewer than three feature nodes: nothing could place the head.
     #[error("the model defines {0} feature nodes; placing the head needs at least three")]
     TooFewNodes(usize),
+    /// The shape modes could not be read.
+    #[error("shape modes: {0}")]
+    Modes(#[from] crate::modes::ModesError),
     /// The shape modes are for another mesh.
     #[error("the shape modes hold {modes} vertices but the mesh has {mesh}")]
     ModesMismatch {

@@ -260,9 +260,7 @@ pub fn ict_model_with_modes(
     layout: Layout,
     modes: usize,
 ) -> Result<Model, ModelError> {
-    let all = data
-        .modes()
-        .map_err(|e| ModelError::Border(e.to_string()))?;
+    let all = data.modes()?;
     ict_model(data, layout)?.with_modes(all.truncated(modes))
 }
 
