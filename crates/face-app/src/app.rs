@@ -7,7 +7,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use egui::{Color32, Pos2, TextureHandle};
-use face_core::adapt::{AdaptOptions, Adaptation, SUSPECT_WEIGHT, Stage, adapt_with};
+use face_core::adapt::{AdaptOptions, Adaptation, SUSPECT_WEIGHT, adapt_with};
 use face_core::camera::View;
 use face_core::io::definition::LoadedModel;
 use face_core::io::output::{Frame, MESH_EXTENSIONS, extension, shipped_head, write_mesh};
@@ -657,11 +657,7 @@ impl FaceApp {
             &self.model.model,
             self.history.doc.camera.units,
             a,
-            if self.settings.stage == Shown::Prior {
-                Stage::Prior
-            } else {
-                Stage::Full
-            },
+            self.settings.stage.adapted(),
             Frame::Model,
             [0.0, 0.0, t],
         );
@@ -675,21 +671,12 @@ impl FaceApp {
         if self.derived.version == Some(key) {
             return;
         }
-        // The full adaptation holds the rigid mesh too; the prior's mesh
-        // is its own run.
-        let run = |s: Shown| {
-            if s == Shown::Prior {
-                Stage::Prior
-            } else {
-                Stage::Full
-            }
-        };
         let before = self.derived.version;
-        if before.map(|v| (v.0, run(v.1))) != Some((key.0, run(key.1))) {
+        if before.map(|v| (v.0, v.1.adapted())) != Some((key.0, key.1.adapted())) {
             let t = Instant::now();
             let views = self.history.doc.views();
             let options = AdaptOptions {
-                stage: run(key.1),
+                stage: key.1.adapted(),
                 ..Default::default()
             };
             let result = adapt_with(&self.model.model, &views, &options);

@@ -44,6 +44,17 @@ pub enum Shown {
     Full,
 }
 
+impl Shown {
+    /// The stage to adapt to show this mesh: the full adaptation holds the
+    /// rigid mesh too; the prior's mesh is its own run.
+    pub fn adapted(self) -> face_core::adapt::Stage {
+        match self {
+            Shown::Prior => face_core::adapt::Stage::Prior,
+            Shown::Rigid | Shown::Full => face_core::adapt::Stage::Full,
+        }
+    }
+}
+
 /// A read project.
 #[derive(Debug)]
 pub struct Project {
