@@ -6,14 +6,16 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use face_core::adapt::{AdaptOptions, Stage, adapt_with};
+use face_core::calibrate::{CameraGuess, EstimateInput, EstimateOptions, estimate_rig, reestimate};
+use face_core::camera::ProfileSide;
 use face_core::io::ict::{IctData, locate};
 use face_core::model::Model;
 use face_core::parts::{PartOptions, fit_part};
 use face_core::prior::{PriorData, PriorOptions, fit_prior};
 use face_core::rigid::{RigidOptions, fit_rigid};
 use face_core::synthetic::{
-    DEFAULT_LAYOUT, Rng, SHIPPED_MODES, SceneParams, ict_model, ict_model_with_modes,
-    ict_part_specs, random_scene,
+    DEFAULT_LAYOUT, PhoneParams, Rng, SHIPPED_MODES, SceneParams, ict_model, ict_model_with_modes,
+    ict_part_specs, phone_scene, random_scene,
 };
 use face_core::triangulate::triangulate;
 
@@ -140,6 +142,45 @@ fn stages(c: &mut Criterion) {
             })
         },
     );
+    // Both cameras of two phone photos estimated from the marks.
+    let phone = phone_scene(&data, &mut Rng::new(7), &PhoneParams::default());
+    let guess = |focal_px| CameraGuess {
+        size_px: phone.size_px,
+        focal_px,
+        locked: false,
+    };
+    let input = EstimateInput {
+        marks: [&phone.views.front, &phone.views.profile],
+        cameras: [guess(None), guess(None)],
+        side: ProfileSide::Right,
+        known_length: None,
+        rig_per_model: 1.0,
+    };
+    let estimate_options = EstimateOptions::default();
+    let first = estimate_rig(&with_prior, &input, &estimate_options).expect("estimates");
+    c.bench_function(
+        &format!(
+            "estimate both cameras from scratch, {} + {} marks, {} modes",
+            phone.views.front.len(),
+            phone.views.profile.len(),
+            modes.count()
+        ),
+        |b| b.iter(|| black_box(estimate_rig(&with_prior, &input, &estimate_options).expect("ok"))),
+    );
+    // A drag: the nose tip moved 3 px, the estimate warm-started.
+    let mut dragged = phone.views.front.clone();
+    if let Some(p) = dragged.get_mut("nose_tip") {
+        p.x += 3.0;
+    }
+    let moved = EstimateInput {
+        marks: [&dragged, &phone.views.profile],
+        ..input.clone()
+    };
+    c.bench_function("re-estimate both cameras after a drag (warm start)", |b| {
+        b.iter(|| {
+            black_box(reestimate(&with_prior, &moved, &estimate_options, &first.state).expect("ok"))
+        })
+    });
     let spline = AdaptOptions {
         spline: true,
         ..Default::default()

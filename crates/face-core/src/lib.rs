@@ -47,6 +47,7 @@
 pub mod adapt;
 pub mod binding;
 pub mod border;
+pub mod calibrate;
 pub mod camera;
 pub mod io;
 pub mod layout;

@@ -371,6 +371,20 @@ impl Model {
         self.modes.as_ref()
     }
 
+    /// The modes at the nodes of features `ids`, the first `m` of each:
+    /// `[point][xyz][mode]`, as [`crate::prior::PriorData`] takes them.
+    pub(crate) fn node_blocks(&self, ids: &[usize], m: usize) -> Vec<f64> {
+        let all = self.modes.as_ref().map_or(0, |x| x.count());
+        let m = m.min(all);
+        ids.iter()
+            .flat_map(|&i| (0..3).map(move |a| (i, a)))
+            .flat_map(|(i, a)| {
+                let at = (3 * i + a) * all;
+                self.node_modes[at..at + m].iter().copied()
+            })
+            .collect()
+    }
+
     /// The model without its shape modes (the pipeline as without a prior).
     pub fn without_modes(mut self) -> Model {
         self.modes = None;

@@ -183,6 +183,201 @@ pub fn random_scene(data: &IctData, rng: &mut Rng, params: &SceneParams) -> Scen
     }
 }
 
+/// What kind of phone photos to take (see [`phone_scene`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhoneParams {
+    /// Standard deviation of the identity weights.
+    pub spread: f64,
+    /// Shape outside the modes' span, as [`SceneParams::off_span_cm`].
+    pub off_span_cm: f64,
+    /// Image width and height (a 12 MP portrait photo: 3024 x 4032).
+    pub size_px: [u32; 2],
+    /// Lenses to draw from, mm equivalent on a 35 mm frame (diagonal 43.27 mm).
+    pub lenses_mm: Vec<f64>,
+    /// The head's height (top to chin) as a fraction of the frame's height.
+    pub fill: (f64, f64),
+    /// Angle of the side photo from the front one, degrees.
+    pub side_deg: (f64, f64),
+    /// Largest tilt and roll of either camera, degrees.
+    pub tilt_deg: f64,
+    /// Largest aim offset (the head not centred), degrees.
+    pub aim_deg: f64,
+    /// Range of the marking noise's standard deviation, pixels.
+    pub noise_px: (f64, f64),
+    /// Which side the profile shows.
+    pub side: ProfileSide,
+}
+
+impl Default for PhoneParams {
+    /// Phone photos as most users take them.
+    fn default() -> Self {
+        PhoneParams {
+            spread: 1.0,
+            off_span_cm: 0.0,
+            size_px: [3024, 4032],
+            lenses_mm: vec![26.0, 52.0, 77.0],
+            fill: (0.35, 0.70),
+            side_deg: (60.0, 120.0),
+            tilt_deg: 5.0,
+            aim_deg: 4.0,
+            noise_px: (1.0, 4.0),
+            side: ProfileSide::Right,
+        }
+    }
+}
+
+/// A synthetic person photographed by two phone cameras.
+#[derive(Clone, Debug)]
+pub struct PhoneScene {
+    /// The person's true vertices, model frame (cm).
+    pub truth_in_model: Vec<Point3<f64>>,
+    /// The true cameras (frontal camera's frame, cm) and the marks.
+    pub views: Views,
+    /// Image sizes.
+    pub size_px: [u32; 2],
+    /// The lenses used, mm equivalent.
+    pub lenses_mm: [f64; 2],
+    /// The angle between the photos, degrees.
+    pub side_deg: f64,
+    /// The marking noise used, pixels.
+    pub noise_px: f64,
+}
+
+/// The focal length in pixels of a lens of `mm` (35 mm equivalent) on an
+/// image of `size_px`: the 35 mm frame's diagonal (43.27 mm) spans the
+/// image's diagonal.
+pub fn focal_px_of_lens(mm: f64, size_px: [u32; 2]) -> f64 {
+    mm / 43.267 * (size_px[0] as f64).hypot(size_px[1] as f64)
+}
+
+/// Draws a person and two phone photos of them: a frontal one and one from
+/// the side at an angle in `side_deg`, each with its own lens, distance,
+/// tilt, roll and aim, and noisy marks of the features each sees inside
+/// its frame.
+pub fn phone_scene(data: &IctData, rng: &mut Rng, params: &PhoneParams) -> PhoneScene {
+    let weights: Vec<f64> = (0..data.mode_count)
+        .map(|_| params.spread * rng.normal())
+        .collect();
+    let mut truth_in_model = data.person(&weights);
+    if params.off_span_cm > 0.0 {
+        off_span_bumps(
+            &mut truth_in_model,
+            &data.neutral.triangles,
+            params.off_span_cm,
+            rng,
+        );
+    }
+    let [w, h] = params.size_px.map(|v| v as f64);
+    let node = |name: &str| {
+        data.features
+            .iter()
+            .find(|f| f.feature.name == name)
+            .map(|f| truth_in_model[f.feature.vertex as usize])
+    };
+    let height = match (node("head_top"), node("chin")) {
+        (Some(a), Some(b)) => (a - b).norm(),
+        _ => 23.0,
+    };
+    let pick = |rng: &mut Rng| {
+        let k = ((rng.uniform() * params.lenses_mm.len() as f64) as usize)
+            .min(params.lenses_mm.len().saturating_sub(1));
+        params.lenses_mm.get(k).copied().unwrap_or(26.0)
+    };
+    let lenses_mm = [pick(rng), pick(rng)];
+    let focal = lenses_mm.map(|mm| focal_px_of_lens(mm, params.size_px));
+    let distance =
+        |rng: &mut Rng, f: f64| f * height / (rng.range(params.fill.0, params.fill.1) * h);
+    let small = |rng: &mut Rng, deg: f64| rng.range(-deg, deg).to_radians();
+
+    // The head: a small turn of the model's facing rotation, at the centre
+    // of the frontal camera's view.
+    let d1 = distance(rng, focal[0]);
+    let turn = Rotation3::from_euler_angles(small(rng, 5.0), small(rng, 5.0), small(rng, 3.0));
+    let rig_from_model = Affine {
+        linear: turn.into_inner() * rig_from_model_axes(),
+        offset: Vector3::new(0.0, 0.0, d1),
+    };
+    let centre = Point3::new(0.0, 0.0, d1);
+    let camera = |rng: &mut Rng, towards: Vector3<f64>, distance: f64| {
+        // Tilt the direction from the head up or down, roll the camera,
+        // aim it off the head's centre.
+        let tilt = small(rng, params.tilt_deg);
+        let horizontal = Vector3::new(towards.x, 0.0, towards.z).normalize();
+        let dir = horizontal * tilt.cos() + Vector3::new(0.0, tilt.sin(), 0.0);
+        let at = centre + dir * distance;
+        let forward = -dir;
+        let down = (Vector3::y() - forward * forward.dot(&Vector3::y())).normalize();
+        let right = down.cross(&forward);
+        let roll = small(rng, params.tilt_deg);
+        let aim =
+            Rotation3::from_axis_angle(&Unit::new_normalize(down), small(rng, params.aim_deg))
+                * Rotation3::from_axis_angle(
+                    &Unit::new_normalize(right),
+                    small(rng, params.aim_deg),
+                )
+                * Rotation3::from_axis_angle(&Unit::new_normalize(forward), roll);
+        crate::camera::camera_from_axes(aim * right, aim * down, aim * forward, at)
+    };
+    let side_deg = rng.range(params.side_deg.0, params.side_deg.1);
+    let t = side_deg.to_radians();
+    let sideways = match params.side {
+        ProfileSide::Right => -t.sin(),
+        ProfileSide::Left => t.sin(),
+    };
+    let front_pose = camera(rng, -Vector3::z(), d1);
+    let d2 = distance(rng, focal[1]);
+    let profile_pose = camera(rng, Vector3::new(sideways, 0.0, -t.cos()), d2);
+    // The frontal camera's frame is the rig frame.
+    let to_front = front_pose;
+    let pinhole = |f: f64, pose: nalgebra::Isometry3<f64>| crate::camera::Camera {
+        fx: f,
+        fy: f,
+        cx: w / 2.0,
+        cy: h / 2.0,
+        camera_from_rig: pose * to_front.inverse(),
+    };
+    let rig = Rig {
+        front: pinhole(focal[0], front_pose),
+        profile: pinhole(focal[1], profile_pose),
+    };
+    let truth_in_rig: Vec<Point3<f64>> = truth_in_model
+        .iter()
+        .map(|p| to_front * rig_from_model.apply(p))
+        .collect();
+    let noise_px = rng.range(params.noise_px.0, params.noise_px.1);
+    let mut noisy = |p: Point2<f64>| p + Vector2::new(rng.normal(), rng.normal()) * noise_px;
+    let inside = |p: &Point2<f64>| p.x >= 0.0 && p.y >= 0.0 && p.x < w && p.y < h;
+    let mut marks = [BTreeMap::new(), BTreeMap::new()];
+    for f in data.features.iter().map(|f| &f.feature) {
+        let p = truth_in_rig[f.vertex as usize];
+        for (k, sees) in [front_sees(f), profile_sees(f, params.side)]
+            .into_iter()
+            .enumerate()
+        {
+            let cam = if k == 0 { &rig.front } else { &rig.profile };
+            if sees
+                && let Some(px) = cam.project(&p)
+                && inside(&px)
+            {
+                marks[k].insert(f.name.clone(), noisy(px));
+            }
+        }
+    }
+    let [front, profile] = marks;
+    PhoneScene {
+        truth_in_model,
+        views: Views {
+            rig,
+            front,
+            profile,
+        },
+        size_px: params.size_px,
+        lenses_mm,
+        side_deg,
+        noise_px,
+    }
+}
+
 /// Adds shape that no identity mode holds: eight bumps centred on random
 /// face vertices (0..=9408), each moving the surface along its normal by
 /// `N(0, sd^2)` at its centre and falling off as a Gaussian of 2.5 cm
@@ -283,4 +478,25 @@ pub fn mean_surface_distance(
 ) -> f64 {
     let n = vertices.len().max(1) as f64;
     vertices.map(|v| index.distance(&adapted[v])).sum::<f64>() / n
+}
+
+/// The shape error of `adapted` once the best similarity (over `vertices`)
+/// has put it onto `truth`: the mean surface distance of those vertices
+/// (`index` is `truth`'s surface), and the size of `adapted` over the
+/// truth's (1 = the right size).
+pub fn similarity_error(
+    truth: &[Point3<f64>],
+    index: &crate::surface::SurfaceIndex,
+    adapted: &[Point3<f64>],
+    vertices: std::ops::Range<usize>,
+) -> (f64, f64) {
+    let (a, t) = (&adapted[vertices.clone()], &truth[vertices.clone()]);
+    let Ok((r, s, offset)) = crate::rigid::similarity_closed_form(a, t, &vec![1.0; a.len()]) else {
+        return (f64::INFINITY, f64::NAN);
+    };
+    let moved: Vec<Point3<f64>> = adapted
+        .iter()
+        .map(|p| Point3::from(r * p.coords * s + offset))
+        .collect();
+    (mean_surface_distance(index, &moved, vertices), 1.0 / s)
 }

@@ -13,19 +13,6 @@ use crate::prior::{PriorData, PriorFit, fit_prior, typical_max};
 use crate::rigid::RigidFit;
 use crate::triangulate::Ray;
 
-/// The modes at the nodes of features `ids`, the first `m` of each:
-/// `[point][xyz][mode]`, as [`PriorData`] takes them.
-fn node_blocks(model: &Model, ids: &[usize], m: usize) -> Vec<f64> {
-    let all = model.modes.as_ref().map_or(0, |x| x.count());
-    ids.iter()
-        .flat_map(|&i| (0..3).map(move |a| (i, a)))
-        .flat_map(|(i, a)| {
-            let at = (3 * i + a) * all;
-            model.node_modes[at..at + m].iter().copied()
-        })
-        .collect()
-}
-
 /// The prior fit onto `points` (where the model has modes and the options
 /// ask for it), starting from the rigid fit. With `replace_one_view`, the
 /// one-view points are placed again at the fitted face's depth and the fit
@@ -49,7 +36,7 @@ pub(super) fn fit(
     }
     let ids: Vec<usize> = points.iter().map(|p| p.feature).collect();
     let m = modes.count().min(options.prior.max_modes);
-    let blocks = node_blocks(model, &ids, m);
+    let blocks = model.node_blocks(&ids, m);
     let nodes: Vec<_> = ids.iter().map(|&i| model.node(i)).collect();
     let sd = options.prior.point_sd * model.size() * rigid.pose.scale;
     let targets: Vec<_> = points.iter().map(|p| p.point_in_rig).collect();
