@@ -12,7 +12,7 @@ use face_core::camera::View;
 use face_core::io::definition::LoadedModel;
 use face_core::io::output::{Frame, MESH_EXTENSIONS, extension, shipped_head, write_mesh};
 use face_core::io::report::Report;
-use face_core::io::views::views_json;
+use face_core::io::views::{CameraSpec, views_json};
 use face_core::io::write::write_atomic;
 use nalgebra::Point2;
 
@@ -437,7 +437,9 @@ impl FaceApp {
             Command::ExportViews(path) => {
                 let doc = &self.history.doc;
                 let text = views_json(
-                    &doc.camera,
+                    &CameraSpec::Pair(doc.camera),
+                    doc.camera.units,
+                    doc.camera.side,
                     [&doc.placed(View::Front), &doc.placed(View::Profile)],
                     doc.sizes,
                     [None, None],

@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use face_core::io::views::{parse_views, views_json};
+use face_core::io::views::{CameraSpec, parse_views, views_json};
 use serde::{Deserialize, Serialize};
 
 use crate::document::{Document, Mark, VIEWS, slot};
@@ -113,7 +113,7 @@ pub fn parse_project(text: &str, path: &Path) -> Result<Project, String> {
         }
     };
     let file = parse_views(&views, path).map_err(|e| e.to_string())?;
-    let camera = file.pair.ok_or_else(|| {
+    let camera = file.pair().ok_or_else(|| {
         format!(
             "{}: camera.model: the app edits \"orthogonal-pair\" rigs; adapt \"calibrated-pair\" views with face-cli",
             path.display()
@@ -127,7 +127,7 @@ pub fn parse_project(text: &str, path: &Path) -> Result<Project, String> {
     };
     for view in VIEWS {
         let marks = &mut doc.marks[slot(view)];
-        for (name, p) in file.views.points(view) {
+        for (name, p) in &file.points[slot(view)] {
             marks.insert(name.clone(), Mark::At(*p));
         }
         for name in hidden.get(&view.to_string()).into_iter().flatten() {
@@ -162,7 +162,9 @@ pub fn project_json(
         .map(|p| p.as_deref().map(|p| relative(p, dir)))
         .collect();
     let views = views_json(
-        &doc.camera,
+        &CameraSpec::Pair(doc.camera),
+        doc.camera.units,
+        doc.camera.side,
         [&doc.placed(VIEWS[0]), &doc.placed(VIEWS[1])],
         doc.sizes,
         [names[0].as_deref(), names[1].as_deref()],

@@ -315,7 +315,12 @@ fn the_exported_head_has_the_bytes_face_cli_writes() {
     // What face-cli adapt --views views.json --out head.glb does.
     let file = read_views(&views).unwrap();
     let model = face_core::io::output::shipped_head().unwrap();
-    let a = adapt_with(&model.model, &file.views, &AdaptOptions::default()).unwrap();
+    let a = adapt_with(
+        &model.model,
+        &file.views().unwrap(),
+        &AdaptOptions::default(),
+    )
+    .unwrap();
     let cli = mesh_files(&model.model.mesh, &a, file.units, Frame::Model, "", &glb);
     assert_eq!(cli.len(), 1);
     assert!(

@@ -4,10 +4,12 @@ use std::time::Instant;
 
 use anyhow::anyhow;
 use face_core::adapt::{AdaptOptions, Adaptation, Stage, adapt_with};
+use face_core::calibrate::EstimateOptions;
 use face_core::io::definition::{LoadedModel, read_model};
 use face_core::io::output::{Frame, MESH_EXTENSIONS, extension, shipped_head, write_mesh};
 use face_core::io::report::Report;
-use face_core::io::views::{ViewsFile, read_views};
+use face_core::io::resolve::{Resolved, resolve};
+use face_core::io::views::{CameraSpec, ViewsFile, read_views, views_json};
 use face_core::io::write::write_atomic;
 
 use crate::{AdaptArgs, Failure};
@@ -34,6 +36,9 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
     let model = load_model(args.model.as_deref())?;
     let views = read_views(views_path).map_err(|e| Failure::Input(anyhow!(e)))?;
     let load_s = t0.elapsed().as_secs_f64();
+    if let Some(r) = &args.resolved_views {
+        check_output(r, &["json"])?;
+    }
     let outcome = adapt_and_write(
         &model,
         &views,
@@ -42,11 +47,57 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
         args.stage.into(),
         args.frame.into(),
     )?;
+    if let Some(e) = &outcome.resolved.estimated {
+        let est = &e.estimate;
+        for (name, c, (_, from)) in [
+            ("front", &est.cameras[0], &e.guesses[0]),
+            ("profile", &est.cameras[1], &e.guesses[1]),
+        ] {
+            eprintln!(
+                "estimated {name} camera: focal {:.0} +- {:.0} px (guess: {from}), {:.1} +- {:.1} {u} from the head, reprojection rms {:.1} px",
+                c.focal_px,
+                c.focal_sd_px,
+                c.distance,
+                c.distance_sd,
+                c.rms_px,
+                u = views.units.name()
+            );
+        }
+        eprintln!(
+            "views {:.1} +- {:.1} degrees apart; head size {:.3} of the mean head{}",
+            est.angle_deg,
+            est.angle_sd_deg,
+            est.size,
+            if est.size_sd > 0.0 {
+                format!(" +- {:.1} %", 100.0 * est.size_sd)
+            } else {
+                " (known length)".into()
+            }
+        );
+        for w in &est.warnings {
+            eprintln!("warning: {w}");
+        }
+    }
     for w in &outcome.adaptation.warnings {
         eprintln!("warning: {w}");
     }
+    if let Some(path) = &args.resolved_views {
+        let images = views
+            .images
+            .clone()
+            .map(|i| i.map(|p| p.display().to_string()));
+        let text = views_json(
+            &CameraSpec::Calibrated(outcome.resolved.views.rig),
+            views.units,
+            views.side,
+            [&views.points[0], &views.points[1]],
+            views.sizes,
+            [images[0].as_deref(), images[1].as_deref()],
+        );
+        write_atomic(path, text.as_bytes()).map_err(|e| Failure::Input(anyhow!(e)))?;
+    }
     if let Some(report_path) = &args.report {
-        let report = Report::new(
+        let mut report = Report::new(
             &model.model,
             views.units,
             &outcome.adaptation,
@@ -54,6 +105,9 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
             args.frame.into(),
             [load_s, outcome.write_s, t0.elapsed().as_secs_f64()],
         );
+        if let Some(e) = &outcome.resolved.estimated {
+            report = report.with_cameras(e);
+        }
         let text = serde_json::to_string_pretty(&report)
             .map_err(|e| Failure::Internal(anyhow!(e)))?
             + "\n";
@@ -74,6 +128,7 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
 
 /// The result of [`adapt_and_write`].
 pub(crate) struct Outcome {
+    pub(crate) resolved: Resolved,
     pub(crate) adaptation: Adaptation,
     pub(crate) write_s: f64,
 }
@@ -114,7 +169,14 @@ pub(crate) fn adapt_and_write(
         stage,
         ..Default::default()
     };
-    let adaptation = adapt_with(&model.model, &views.views, &options)
+    let resolved = resolve(
+        views,
+        &model.model,
+        model.units,
+        &EstimateOptions::default(),
+    )
+    .map_err(|e| Failure::Input(anyhow!("{}: camera estimate: {e}", views_path.display())))?;
+    let adaptation = adapt_with(&model.model, &resolved.views, &options)
         .map_err(|e| Failure::Input(anyhow!("{}: {e}", views_path.display())))?;
     let t = Instant::now();
     write_mesh(
@@ -127,6 +189,7 @@ pub(crate) fn adapt_and_write(
     )
     .map_err(|e| Failure::Input(anyhow!(e)))?;
     Ok(Outcome {
+        resolved,
         adaptation,
         write_s: t.elapsed().as_secs_f64(),
     })

@@ -25,6 +25,7 @@ enum Command {
     /// Adapt the head to one views file, or to every views file of a batch manifest.
     #[command(after_help = "Examples:
   face-cli adapt --views assets/examples/person-1/views.json --out head.glb --report report.json
+  face-cli adapt --views phone.json --out head.glb --resolved-views cameras.json
   face-cli adapt --views views.json --model my_head.toml --out head.obj --frame world
   face-cli adapt --batch people.jsonl --out-dir heads/
 
@@ -56,7 +57,12 @@ pub(crate) struct AdaptArgs {
     /// How far to adapt.
     #[arg(long, value_enum, default_value_t = StageArg::Full)]
     stage: StageArg,
-    /// Output frame: the model's own (upright, facing +z, at the measured size) or the rig's of eq. (1).
+    /// Write the cameras the adaptation used (estimated, for an `estimate` views file) as a
+    /// calibrated-pair views file with the same marks.
+    #[arg(long, conflicts_with = "batch")]
+    resolved_views: Option<PathBuf>,
+    /// Output frame: the model's own (upright, facing +z, at the measured size) or the rig's
+    /// (eq. 1's, the calibrated pair's, or for `estimate` the frontal camera's).
     #[arg(long, value_enum, default_value_t = FrameArg::Model)]
     frame: FrameArg,
 }
@@ -75,7 +81,9 @@ pub(crate) enum StageArg {
 pub(crate) enum FrameArg {
     /// The generic model's orientation and origin, at the measured size.
     Model,
-    /// The rig frame of eq. (1), where the 3D points live.
+    /// The rig frame, where the 3D points live: eq. (1)'s, the calibrated pair's, or for an
+    /// `estimate` views file the frontal camera's (x along the image columns, y along the rows,
+    /// z forward).
     World,
 }
 

@@ -166,13 +166,13 @@ pub enum EstimateWarning {
         /// The angle between them, degrees.
         degrees: f64,
     },
-    /// The marks pull the focal length far from its guess.
+    /// The marks contradict a focal guess: it was not used.
     FocalContradictsGuess {
         /// The view.
         view: View,
         /// The guess, pixels.
         guess: f64,
-        /// The estimate, pixels.
+        /// About where the marks put it, pixels.
         estimate: f64,
     },
 }
@@ -200,7 +200,7 @@ impl std::fmt::Display for EstimateWarning {
                 estimate,
             } => write!(
                 f,
-                "the {view} photo's marks contradict its focal guess of {guess:.0} px (they say {estimate:.0} px): check the guess or the marks"
+                "the {view} photo's marks contradict its focal guess of {guess:.0} px (they say about {estimate:.0} px), so the guess is not used: check it (a cropped photo keeps its lens's EXIF focal length) or the marks"
             ),
         }
     }
@@ -720,7 +720,37 @@ fn flatness(points: &[Point2<f64>]) -> f64 {
     if hi <= 0.0 { 0.0 } else { (lo / hi).sqrt() }
 }
 
+/// The estimate; where the marks contradict a focal guess, again without
+/// that guess (a cropped photo keeps its EXIF focal length but not its
+/// diagonal), with the warning kept.
 fn solve(
+    model: &Model,
+    input: &EstimateInput<'_>,
+    options: &EstimateOptions,
+    warm: Option<&EstimateState>,
+) -> Result<RigEstimate, EstimateError> {
+    let first = solve_once(model, input, options, warm)?;
+    let contradicted: Vec<EstimateWarning> = first
+        .warnings
+        .iter()
+        .filter(|w| matches!(w, EstimateWarning::FocalContradictsGuess { .. }))
+        .cloned()
+        .collect();
+    if contradicted.is_empty() {
+        return Ok(first);
+    }
+    let mut without = input.clone();
+    for w in &contradicted {
+        if let EstimateWarning::FocalContradictsGuess { view, .. } = w {
+            without.cameras[usize::from(*view == View::Profile)].focal_px = None;
+        }
+    }
+    let mut second = solve_once(model, &without, options, None)?;
+    second.warnings.splice(0..0, contradicted);
+    Ok(second)
+}
+
+fn solve_once(
     model: &Model,
     input: &EstimateInput<'_>,
     options: &EstimateOptions,
@@ -1042,11 +1072,11 @@ fn summarise(
         let c = &cameras[v];
         match guess.focal_px {
             Some(gf) if !guess.locked => {
-                if (c.focal_px / gf).ln().abs() > 3.0 * problem.options.guess_sd {
+                if let Some(said) = contradicted(c, gf, problem.options.guess_sd) {
                     warnings.push(EstimateWarning::FocalContradictsGuess {
                         view,
                         guess: gf,
-                        estimate: c.focal_px,
+                        estimate: said,
                     });
                 }
             }
@@ -1082,6 +1112,24 @@ fn summarise(
         starts,
         iterations,
     }
+}
+
+/// Where the marks alone would put the focal length, if they contradict
+/// the guess `guess` (of log standard deviation `guess_sd`): the estimate
+/// is the guess and the marks fused, so the marks' own estimate and
+/// spread follow from the two (Gaussian, linearised), and a contradiction
+/// is the two more than three of their joint standard deviations apart.
+fn contradicted(c: &CameraEstimate, guess: f64, guess_sd: f64) -> Option<f64> {
+    let post = c.focal_sd_px / c.focal_px;
+    let data_precision = 1.0 / (post * post) - 1.0 / (guess_sd * guess_sd);
+    if !(data_precision > 1e-12) {
+        return None;
+    }
+    let data_var = 1.0 / data_precision;
+    let (mu, g) = (c.focal_px.ln(), guess.ln());
+    let said = mu + (mu - g) * data_var / (guess_sd * guess_sd);
+    let apart = (said - g).abs() / (data_var + guess_sd * guess_sd).sqrt();
+    (apart > 3.0).then(|| said.exp())
 }
 
 fn rms_size(points: &[Point3<f64>]) -> f64 {

@@ -52,7 +52,7 @@ fn without_modes_the_result_is_bit_for_bit_the_old_one() {
                 prior,
                 ..Default::default()
             };
-            let a = adapt_with(model, &views.views, &options).unwrap();
+            let a = adapt_with(model, &views.views().unwrap(), &options).unwrap();
             assert_eq!(hash(&a.rigid_vertices), RIGID, "{stage:?} rigid mesh");
             assert_eq!(hash(&a.vertices), want, "{stage:?} spline {spline}");
             assert!(a.prior.is_none());

@@ -22,7 +22,7 @@ mod photo;
 
 use face_core::io::export::obj_text;
 use face_core::io::ict::{IctData, locate};
-use face_core::io::views::{PairCamera, Units, views_json};
+use face_core::io::views::{CameraSpec, PairCamera, Units, views_json};
 use face_core::io::write::write_atomic;
 use face_core::layout::layout_parts;
 use face_core::model::Side;
@@ -290,7 +290,9 @@ fn run() -> Result<(), String> {
             .collect()
     };
     let views = views_json(
-        &camera,
+        &CameraSpec::Pair(camera),
+        camera.units,
+        camera.side,
         [&rounded(&scene.views.front), &rounded(&scene.views.profile)],
         [Some(size); 2],
         [Some("front.jpg"), Some("profile.jpg")],

@@ -2,12 +2,14 @@
 //!
 //! This is the only part of `face-core` that touches the file system.
 pub mod definition;
+pub mod exif;
 pub mod export;
 pub mod ict;
 pub mod obj;
 pub mod output;
 pub mod pts;
 pub mod report;
+pub mod resolve;
 pub mod views;
 pub mod write;
 

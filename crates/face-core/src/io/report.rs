@@ -3,7 +3,10 @@
 use serde::Serialize;
 
 use super::output::Frame;
+use super::resolve::Estimated;
 use crate::adapt::{Adaptation, PartOutcome, Placement, Stage};
+use crate::calibrate::SizeSource;
+use crate::camera::View;
 use crate::model::Model;
 use crate::prior::typical_max;
 
@@ -17,6 +20,8 @@ pub struct Report {
     stage: &'static str,
     frame: &'static str,
     rigid: Rigid,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    cameras: Option<Cameras>,
     #[serde(skip_serializing_if = "Option::is_none")]
     prior: Option<Prior>,
     points: Vec<Point>,
@@ -56,6 +61,43 @@ struct Prior {
     scale: f64,
     rounds: usize,
     evaluations: usize,
+}
+
+/// The cameras estimated from the marks (`estimate` views files).
+#[derive(Serialize)]
+struct Cameras {
+    model: &'static str,
+    front: EstimatedCamera,
+    profile: EstimatedCamera,
+    /// The head's rotation from one camera to the other.
+    angle_deg: f64,
+    angle_sd_deg: f64,
+    /// The head's size over the model's mean head's.
+    size: f64,
+    /// Its standard deviation as a fraction (0 with a known length).
+    size_sd: f64,
+    /// `known-length` or `prior`.
+    size_from: &'static str,
+    starts: usize,
+    iterations: usize,
+}
+
+#[derive(Serialize)]
+struct EstimatedCamera {
+    focal_px: f64,
+    focal_sd_px: f64,
+    guess_px: Option<f64>,
+    guess_from: String,
+    /// From the projection centre to the head's centre, `units`.
+    distance: f64,
+    distance_sd: f64,
+    /// RMS reprojection error of the fitted head's nodes.
+    rms_px: f64,
+    marks: usize,
+    /// Rows: the camera's right, down and forward axes in the frontal
+    /// camera's frame (as `calibrated-pair`).
+    rotation: [[f64; 3]; 3],
+    centre: [f64; 3],
 }
 
 #[derive(Serialize)]
@@ -222,6 +264,7 @@ impl Report {
                 evaluations: a.rigid.evaluations,
                 termination: format!("{:?}", a.rigid.termination),
             },
+            cameras: None,
             prior: a.prior.as_ref().map(|p| Prior {
                 modes: p.weights.len(),
                 weights: p.weights.clone(),
@@ -254,5 +297,55 @@ impl Report {
                 total: total_s * 1e3,
             },
         }
+    }
+}
+
+impl Report {
+    /// The report with the cameras that were estimated for it, and the
+    /// estimate's warnings first among its warnings.
+    pub fn with_cameras(mut self, estimated: &Estimated) -> Report {
+        let e = &estimated.estimate;
+        let camera = |v: usize| {
+            let view = if v == 0 { View::Front } else { View::Profile };
+            let cam = e.rig.camera(view);
+            let r = cam
+                .camera_from_rig
+                .rotation
+                .to_rotation_matrix()
+                .into_inner();
+            let c = cam.centre_in_rig();
+            let (guess, from) = &estimated.guesses[v];
+            EstimatedCamera {
+                focal_px: e.cameras[v].focal_px,
+                focal_sd_px: e.cameras[v].focal_sd_px,
+                guess_px: *guess,
+                guess_from: from.to_string(),
+                distance: e.cameras[v].distance,
+                distance_sd: e.cameras[v].distance_sd,
+                rms_px: e.cameras[v].rms_px,
+                marks: e.cameras[v].marks,
+                rotation: std::array::from_fn(|i| std::array::from_fn(|j| r[(i, j)])),
+                centre: [c.x, c.y, c.z],
+            }
+        };
+        self.cameras = Some(Cameras {
+            model: "estimate",
+            front: camera(0),
+            profile: camera(1),
+            angle_deg: e.angle_deg,
+            angle_sd_deg: e.angle_sd_deg,
+            size: e.size,
+            size_sd: e.size_sd,
+            size_from: match e.size_from {
+                SizeSource::KnownLength => "known-length",
+                SizeSource::Prior => "prior",
+            },
+            starts: e.starts,
+            iterations: e.iterations,
+        });
+        let mut warnings: Vec<String> = e.warnings.iter().map(ToString::to_string).collect();
+        warnings.append(&mut self.warnings);
+        self.warnings = warnings;
+        self
     }
 }

@@ -10,6 +10,7 @@ use serde::de::{self, MapAccess, Visitor};
 
 use super::{IoError, read_to_string};
 use crate::adapt::Views;
+use crate::calibrate::KnownLength;
 use crate::camera::{Camera, ProfileSide, Rig};
 
 /// A length unit of the rig (and of OBJ output).
@@ -55,18 +56,73 @@ impl Units {
 /// A parsed and validated views file.
 #[derive(Clone, Debug)]
 pub struct ViewsFile {
-    /// Cameras and marks.
-    pub views: Views,
+    /// The cameras as the file describes them.
+    pub camera: CameraSpec,
+    /// Feature name -> pixel, frontal and profile photo.
+    pub points: [BTreeMap<String, Point2<f64>>; 2],
     /// Unit of the baseline, the 3D points and OBJ output.
     pub units: Units,
     /// Which side the profile shows.
     pub side: ProfileSide,
     /// The photos, resolved against the file's directory, if named.
     pub images: [Option<PathBuf>; 2],
-    /// Image sizes in pixels, if given.
+    /// Image sizes in pixels, if given (required for `estimate`).
     pub sizes: [Option<[u32; 2]>; 2],
-    /// The camera as written, for an `orthogonal-pair` file.
-    pub pair: Option<PairCamera>,
+}
+
+/// How a views file describes its cameras.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CameraSpec {
+    /// `orthogonal-pair`: the paper's rig, eq. (1).
+    Pair(PairCamera),
+    /// `calibrated-pair`: two pinhole cameras given in full.
+    Calibrated(Rig),
+    /// `estimate`: both cameras estimated from the marks
+    /// ([`crate::calibrate`]).
+    Estimate(EstimateSpec),
+}
+
+/// The `estimate` camera of a views file: what is known of the cameras.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EstimateSpec {
+    /// Focal length guesses in pixels (frontal, profile), where given.
+    pub focal_px: [Option<f64>; 2],
+    /// A known length on the face, in the file's units.
+    pub known_length: Option<KnownLength>,
+}
+
+impl ViewsFile {
+    /// The cameras, where the file gives them (`None` for `estimate`).
+    pub fn rig(&self) -> Option<Rig> {
+        match &self.camera {
+            CameraSpec::Pair(p) => Some(p.rig()),
+            CameraSpec::Calibrated(rig) => Some(*rig),
+            CameraSpec::Estimate(_) => None,
+        }
+    }
+
+    /// The marks with the cameras `rig`.
+    pub fn views_with(&self, rig: Rig) -> Views {
+        let [front, profile] = self.points.clone();
+        Views {
+            rig,
+            front,
+            profile,
+        }
+    }
+
+    /// The marks with the file's own cameras (`None` for `estimate`).
+    pub fn views(&self) -> Option<Views> {
+        self.rig().map(|rig| self.views_with(rig))
+    }
+
+    /// The `orthogonal-pair` camera, if the file has one.
+    pub fn pair(&self) -> Option<PairCamera> {
+        match &self.camera {
+            CameraSpec::Pair(p) => Some(*p),
+            _ => None,
+        }
+    }
 }
 
 /// The camera of an `orthogonal-pair` views file: eq. (1)'s focal length,
@@ -114,8 +170,22 @@ struct RawCamera {
     front_principal_px: Option<[f64; 2]>,
     profile_principal_px: Option<[f64; 2]>,
     units: Option<String>,
-    front: Option<RawPinhole>,
-    profile: Option<RawPinhole>,
+    front: Option<serde_json::Value>,
+    profile: Option<serde_json::Value>,
+    known_length: Option<RawKnownLength>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGuess {
+    focal_px: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawKnownLength {
+    between: [String; 2],
+    length: f64,
 }
 
 #[derive(Deserialize)]
@@ -224,8 +294,7 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
         }
     };
     let c = &raw.camera;
-    let mut orthogonal = None;
-    let rig = match c.model.as_str() {
+    let camera = match c.model.as_str() {
         "orthogonal-pair" => {
             let camera = PairCamera {
                 focal_px: positive("camera.focal_px", c.focal_px)?,
@@ -237,23 +306,76 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
                     pair("camera.profile_principal_px", c.profile_principal_px)?,
                 ],
             };
-            orthogonal = Some(camera);
-            camera.rig()
+            CameraSpec::Pair(camera)
         }
         "calibrated-pair" => {
-            let cam = |field: &str, p: &Option<RawPinhole>| -> Result<Camera, IoError> {
+            let cam = |field: &str, p: &Option<serde_json::Value>| -> Result<Camera, IoError> {
                 let p = p.as_ref().ok_or_else(|| bad(field, "missing".into()))?;
-                pinhole(p).map_err(|m| bad(field, m))
+                let p = RawPinhole::deserialize(p).map_err(|e| bad(field, e.to_string()))?;
+                pinhole(&p).map_err(|m| bad(field, m))
             };
-            Rig {
+            CameraSpec::Calibrated(Rig {
                 front: cam("camera.front", &c.front)?,
                 profile: cam("camera.profile", &c.profile)?,
+            })
+        }
+        "estimate" => {
+            let guess =
+                |field: &str, p: &Option<serde_json::Value>| -> Result<Option<f64>, IoError> {
+                    let Some(p) = p else { return Ok(None) };
+                    let g = RawGuess::deserialize(p).map_err(|e| bad(field, e.to_string()))?;
+                    match g.focal_px {
+                        None => Ok(None),
+                        Some(f) => positive(&format!("{field}.focal_px"), Some(f)).map(Some),
+                    }
+                };
+            let known_length = match &c.known_length {
+                None => None,
+                Some(k) => {
+                    let length = positive("camera.known_length.length", Some(k.length))?;
+                    if k.between[0] == k.between[1] {
+                        return Err(bad(
+                            "camera.known_length.between",
+                            "must name two different features".into(),
+                        ));
+                    }
+                    Some(KnownLength {
+                        between: k.between.clone(),
+                        length,
+                    })
+                }
+            };
+            for (field, view) in [
+                ("front.size_px", &raw.front),
+                ("profile.size_px", &raw.profile),
+            ] {
+                match view.size_px {
+                    None => {
+                        return Err(bad(
+                            field,
+                            "missing: the estimate camera needs each photo's size (its principal point is the centre)".into(),
+                        ));
+                    }
+                    Some([w, h]) if w == 0 || h == 0 => {
+                        return Err(bad(field, "must be positive".into()));
+                    }
+                    Some(_) => {}
+                }
             }
+            CameraSpec::Estimate(EstimateSpec {
+                focal_px: [
+                    guess("camera.front", &c.front)?,
+                    guess("camera.profile", &c.profile)?,
+                ],
+                known_length,
+            })
         }
         other => {
             return Err(bad(
                 "camera.model",
-                format!("expected \"orthogonal-pair\" or \"calibrated-pair\", got \"{other}\""),
+                format!(
+                    "expected \"estimate\", \"orthogonal-pair\" or \"calibrated-pair\", got \"{other}\""
+                ),
             ));
         }
     };
@@ -304,13 +426,9 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
             }
         }
     }
-    let [front, profile] = points;
     Ok(ViewsFile {
-        views: Views {
-            rig,
-            front,
-            profile,
-        },
+        camera,
+        points,
         units,
         side,
         images: [
@@ -318,7 +436,6 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
             raw.profile.image.map(|i| dir.join(i)),
         ],
         sizes: [raw.front.size_px, raw.profile.size_px],
-        pair: orthogonal,
     })
 }
 
@@ -349,11 +466,14 @@ fn pinhole(p: &RawPinhole) -> Result<Camera, String> {
     })
 }
 
-/// A views file for an orthogonal pair (the inverse of [`parse_views`]):
-/// the marks of the front and profile photos, image sizes and names
-/// (relative to the file) where known. Coordinates are written exactly.
+/// A views file (the inverse of [`parse_views`]): the cameras as
+/// `camera` describes them, the marks of the front and profile photos,
+/// image sizes and names (relative to the file) where known. Numbers are
+/// written exactly.
 pub fn views_json(
-    camera: &PairCamera,
+    camera: &CameraSpec,
+    units: Units,
+    side: ProfileSide,
     points: [&BTreeMap<String, Point2<f64>>; 2],
     sizes: [Option<[u32; 2]>; 2],
     images: [Option<&str>; 2],
@@ -367,7 +487,7 @@ pub fn views_json(
             v.insert("size_px".into(), serde_json::json!(size));
         }
         if k == 1 {
-            let side = match camera.side {
+            let side = match side {
                 ProfileSide::Right => "right",
                 ProfileSide::Left => "left",
             };
@@ -380,16 +500,59 @@ pub fn views_json(
         v.insert("points".into(), serde_json::Value::Object(marks));
         serde_json::Value::Object(v)
     };
+    let camera = match camera {
+        CameraSpec::Pair(c) => serde_json::json!({
+            "model": "orthogonal-pair",
+            "focal_px": c.focal_px,
+            "baseline": c.baseline,
+            "units": units.name(),
+            "front_principal_px": c.principal_px[0],
+            "profile_principal_px": c.principal_px[1],
+        }),
+        CameraSpec::Calibrated(rig) => {
+            let pinhole = |c: &Camera| {
+                let r = c.rotation_matrix();
+                let centre = c.centre_in_rig();
+                serde_json::json!({
+                    "fx": c.fx, "fy": c.fy, "cx": c.cx, "cy": c.cy,
+                    "rotation": [
+                        [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
+                        [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
+                        [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+                    ],
+                    "centre": [centre.x, centre.y, centre.z],
+                })
+            };
+            serde_json::json!({
+                "model": "calibrated-pair",
+                "units": units.name(),
+                "front": pinhole(&rig.front),
+                "profile": pinhole(&rig.profile),
+            })
+        }
+        CameraSpec::Estimate(e) => {
+            let guess = |f: Option<f64>| match f {
+                Some(f) => serde_json::json!({ "focal_px": f }),
+                None => serde_json::json!({}),
+            };
+            let mut c = serde_json::json!({
+                "model": "estimate",
+                "units": units.name(),
+                "front": guess(e.focal_px[0]),
+                "profile": guess(e.focal_px[1]),
+            });
+            if let Some(k) = &e.known_length {
+                c["known_length"] = serde_json::json!({
+                    "between": [k.between[0], k.between[1]],
+                    "length": k.length,
+                });
+            }
+            c
+        }
+    };
     let v = serde_json::json!({
         "format": "face-views/1",
-        "camera": {
-            "model": "orthogonal-pair",
-            "focal_px": camera.focal_px,
-            "baseline": camera.baseline,
-            "units": camera.units.name(),
-            "front_principal_px": camera.principal_px[0],
-            "profile_principal_px": camera.principal_px[1],
-        },
+        "camera": camera,
         "front": view(0),
         "profile": view(1),
     });
@@ -414,10 +577,10 @@ mod tests {
     fn the_documented_example_parses() {
         let v = parse_views(EXAMPLE, Path::new("/data/views.json")).unwrap();
         assert_eq!(v.units, Units::Cm);
-        assert_eq!(v.views.front.len(), 2);
+        assert_eq!(v.points[0].len(), 2);
         assert_eq!(v.images[0].as_deref(), Some(Path::new("/data/front.jpg")));
         assert_eq!(
-            v.views.rig,
+            v.rig().unwrap(),
             Rig::orthogonal_pair(
                 2400.0,
                 100.0,
@@ -477,13 +640,13 @@ mod tests {
         );
         let v = parse_views(&text, &dir.join("views.json")).unwrap();
         // iBUG point 31 (1-based) is the nose tip: 900 + 30 - 1.
-        assert_eq!(v.views.front["nose_tip"], Point2::new(929.0, 1429.0));
+        assert_eq!(v.points[0]["nose_tip"], Point2::new(929.0, 1429.0));
         assert_eq!(
-            v.views.front.len(),
+            v.points[0].len(),
             super::super::pts::ibug68_names().len(),
             "every vocabulary feature with an iBUG index"
         );
-        assert_eq!(v.views.front.len(), 26);
+        assert_eq!(v.points[0].len(), 26);
         let both = EXAMPLE.replace(
             "\"size_px\": [2000, 3000],\n                   \"points\"",
             "\"size_px\": [2000, 3000], \"pts\": \"front.pts\",\n                   \"points\"",
@@ -517,10 +680,8 @@ mod tests {
             ProfileSide::Right,
         );
         let p = Point3::new(97.0, -4.0, 103.0);
-        for (a, b) in [
-            (v.views.rig.front, paper.front),
-            (v.views.rig.profile, paper.profile),
-        ] {
+        let rig = v.rig().unwrap();
+        for (a, b) in [(rig.front, paper.front), (rig.profile, paper.profile)] {
             assert!((a.project(&p).unwrap() - b.project(&p).unwrap()).norm() < 1e-9);
         }
         let bad = text.replace(
@@ -539,18 +700,88 @@ mod tests {
     #[test]
     fn written_views_read_back() {
         let v = parse_views(EXAMPLE, Path::new("v.json")).unwrap();
-        let pair = v.pair.unwrap();
-        assert_eq!(pair.rig(), v.views.rig);
-        let text = views_json(
-            &pair,
-            [&v.views.front, &v.views.profile],
-            v.sizes,
-            [Some("front.jpg"), Some("profile.jpg")],
-        );
-        let back = parse_views(&text, Path::new("v.json")).unwrap();
-        assert_eq!(back.views, v.views);
-        assert_eq!(back.pair, v.pair);
+        let write = |camera: &CameraSpec| {
+            let text = views_json(
+                camera,
+                v.units,
+                v.side,
+                [&v.points[0], &v.points[1]],
+                v.sizes,
+                [Some("front.jpg"), Some("profile.jpg")],
+            );
+            parse_views(&text, Path::new("v.json")).unwrap()
+        };
+        let back = write(&v.camera);
+        assert_eq!(back.camera, v.camera);
+        assert_eq!(back.points, v.points);
         assert_eq!(back.sizes, v.sizes);
         assert_eq!(back.images, v.images);
+        // The same rig written as a calibrated pair projects alike.
+        let rig = v.rig().unwrap();
+        let calibrated = write(&CameraSpec::Calibrated(rig)).rig().unwrap();
+        let p = Point3::new(97.0, -4.0, 103.0);
+        for view in [crate::camera::View::Front, crate::camera::View::Profile] {
+            let (a, b) = (rig.camera(view), calibrated.camera(view));
+            assert!((a.project(&p).unwrap() - b.project(&p).unwrap()).norm() < 1e-9);
+        }
+        let estimate = CameraSpec::Estimate(EstimateSpec {
+            focal_px: [Some(3028.0), None],
+            known_length: Some(KnownLength {
+                between: ["eye_r_outer".into(), "eye_l_outer".into()],
+                length: 9.8,
+            }),
+        });
+        assert_eq!(write(&estimate).camera, estimate);
+    }
+
+    const ESTIMATE: &str = r#"{
+      "format": "face-views/1",
+      "camera": {
+        "model": "estimate",
+        "units": "cm",
+        "front":   { "focal_px": 3028.0 },
+        "profile": { },
+        "known_length": { "between": ["eye_r_outer", "eye_l_outer"], "length": 9.8 }
+      },
+      "front":   { "size_px": [3024, 4032], "points": { "nose_tip": [1502.1, 2017.6] } },
+      "profile": { "size_px": [3024, 4032], "side": "right", "points": { "nose_tip": [1910.4, 2020.2] } }
+    }"#;
+
+    #[test]
+    fn the_estimate_camera_parses_as_documented() {
+        let v = parse_views(ESTIMATE, Path::new("v.json")).unwrap();
+        let CameraSpec::Estimate(e) = &v.camera else {
+            panic!("{:?}", v.camera)
+        };
+        assert_eq!(e.focal_px, [Some(3028.0), None]);
+        assert_eq!(e.known_length.as_ref().unwrap().length, 9.8);
+        assert!(v.rig().is_none() && v.views().is_none());
+        let check = |text: String, want: &str| {
+            let e = parse_views(&text, Path::new("v.json"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(want), "{e} (wanted {want})");
+        };
+        check(
+            ESTIMATE.replace("\"size_px\": [3024, 4032], \"side\"", "\"side\""),
+            "profile.size_px",
+        );
+        check(ESTIMATE.replace("3028.0", "-1"), "camera.front.focal_px");
+        check(
+            ESTIMATE.replace("\"length\": 9.8", "\"length\": 0"),
+            "camera.known_length.length",
+        );
+        check(
+            ESTIMATE.replace("[\"eye_r_outer\", \"eye_l_outer\"]", "[\"chin\", \"chin\"]"),
+            "camera.known_length.between",
+        );
+        check(
+            ESTIMATE.replace("{ \"focal_px\": 3028.0 }", "{ \"focal\": 3028.0 }"),
+            "camera.front",
+        );
+        check(
+            ESTIMATE.replace("\"estimate\"", "\"guess\""),
+            "camera.model",
+        );
     }
 }

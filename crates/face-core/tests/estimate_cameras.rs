@@ -1,0 +1,354 @@
+//! Both cameras estimated from the marks of phone-like photos of
+//! truth-known synthetic people (`../shared/data/ict-facekit`; each test
+//! skips without it): shape and size against the truth, no wrong minimum
+//! over 200 cases, a warm re-estimate, and degenerate input refused.
+// Test code: a failed unwrap is a failed test.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+use std::collections::BTreeMap;
+use std::sync::OnceLock;
+
+use face_core::adapt::{AdaptOptions, Views, adapt_with};
+use face_core::calibrate::{
+    CameraGuess, EstimateError, EstimateInput, EstimateOptions, EstimateWarning, KnownLength,
+    RigEstimate, SizeSource, estimate_rig, reestimate,
+};
+use face_core::camera::View;
+use face_core::io::ict::{IctData, locate};
+use face_core::model::Model;
+use face_core::surface::SurfaceIndex;
+use face_core::synthetic::{
+    DEFAULT_LAYOUT, PhoneParams, PhoneScene, Rng, SHIPPED_MODES, ict_model_with_modes, phone_scene,
+    similarity_error,
+};
+use nalgebra::Point2;
+
+struct Fixture {
+    data: IctData,
+    model: Model,
+}
+
+fn fixture() -> Option<&'static Fixture> {
+    static FIXTURE: OnceLock<Option<Fixture>> = OnceLock::new();
+    let f = FIXTURE.get_or_init(|| {
+        let data = IctData::load(&locate()?).expect("the ICT data loads");
+        let model = ict_model_with_modes(&data, DEFAULT_LAYOUT, SHIPPED_MODES).expect("model");
+        Some(Fixture { data, model })
+    });
+    if f.is_none() {
+        eprintln!("skipped: ../shared/data/ict-facekit not found (set FACEADAPT_ICT_DIR)");
+    }
+    f.as_ref()
+}
+
+const FACE: std::ops::Range<usize> = 0..9409;
+
+fn true_focal(scene: &PhoneScene) -> [f64; 2] {
+    [scene.views.rig.front.fx, scene.views.rig.profile.fx]
+}
+
+/// The input for `scene`'s marks `marks`, with focal guesses (the truth
+/// within about 3 %, as EXIF gives them) or none, and the outer eye
+/// corners' true distance or none.
+fn input<'a>(
+    scene: &PhoneScene,
+    marks: [&'a BTreeMap<String, Point2<f64>>; 2],
+    guess: Option<&mut Rng>,
+    length: bool,
+) -> EstimateInput<'a> {
+    let truth = true_focal(scene);
+    let guesses = match guess {
+        Some(rng) => truth.map(|f| Some(f * (0.03 * rng.normal()).exp())),
+        None => [None, None],
+    };
+    let v = |name: &str| {
+        let fx = fixture().unwrap();
+        fx.model.features[fx.model.feature_index(name).unwrap()].vertex as usize
+    };
+    EstimateInput {
+        marks,
+        cameras: std::array::from_fn(|k| CameraGuess {
+            size_px: scene.size_px,
+            focal_px: guesses[k],
+            locked: false,
+        }),
+        side: PhoneParams::default().side,
+        known_length: length.then(|| KnownLength {
+            between: ["eye_r_outer".into(), "eye_l_outer".into()],
+            length: (scene.truth_in_model[v("eye_r_outer")]
+                - scene.truth_in_model[v("eye_l_outer")])
+            .norm(),
+        }),
+        rig_per_model: 1.0,
+    }
+}
+
+fn marks(scene: &PhoneScene) -> [&BTreeMap<String, Point2<f64>>; 2] {
+    [&scene.views.front, &scene.views.profile]
+}
+
+#[test]
+fn phone_photos_give_the_shape_of_the_true_cameras_and_the_right_size() {
+    let Some(fx) = fixture() else { return };
+    let mut rng = Rng::new(11);
+    let mut guess_rng = Rng::new(12);
+    let people = 12;
+    // Shape (mm) and size error (fraction): true cameras; estimated with a
+    // guess and a known length; estimated from the marks alone.
+    let mut shape = [0.0; 3];
+    let mut size = [0.0; 3];
+    for _ in 0..people {
+        let scene = phone_scene(&fx.data, &mut rng, &PhoneParams::default());
+        let index = SurfaceIndex::new(&scene.truth_in_model, &fx.data.neutral.triangles);
+        let known = estimate_rig(
+            &fx.model,
+            &input(&scene, marks(&scene), Some(&mut guess_rng), true),
+            &EstimateOptions::default(),
+        )
+        .unwrap();
+        let alone = estimate_rig(
+            &fx.model,
+            &input(&scene, marks(&scene), None, false),
+            &EstimateOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(known.size_from, SizeSource::KnownLength);
+        assert!(
+            alone
+                .warnings
+                .iter()
+                .any(|w| matches!(w, EstimateWarning::SizeFromPrior { .. }))
+        );
+        for (k, rig) in [scene.views.rig, known.rig, alone.rig]
+            .into_iter()
+            .enumerate()
+        {
+            let views = Views {
+                rig,
+                ..scene.views.clone()
+            };
+            let a = adapt_with(&fx.model, &views, &AdaptOptions::default()).unwrap();
+            let (e, s) = similarity_error(&scene.truth_in_model, &index, &a.vertices, FACE);
+            shape[k] += e * 10.0 / people as f64;
+            size[k] += (s - 1.0).abs() / people as f64;
+        }
+    }
+    eprintln!("shape mm {shape:?}, size error {size:?}");
+    assert!(shape[0] < 1.2, "true cameras: {shape:?}");
+    for k in 1..3 {
+        assert!(
+            shape[k] <= 1.10 * shape[0],
+            "within 10 % of the true cameras: {shape:?}"
+        );
+    }
+    assert!(size[1] < 0.02, "with a known length: {size:?}");
+    assert!(size[2] < 0.06, "from the prior alone: {size:?}");
+}
+
+#[test]
+fn no_wrong_minimum_over_200_cases() {
+    let Some(fx) = fixture() else { return };
+    let mut rng = Rng::new(21);
+    let mut guess_rng = Rng::new(22);
+    let (mut worst_free, mut worst_guess) = (0.0f64, 0.0f64);
+    let mut false_alarms = 0;
+    for _ in 0..200 {
+        let scene = phone_scene(&fx.data, &mut rng, &PhoneParams::default());
+        let truth = true_focal(&scene);
+        for guess in [false, true] {
+            let i = input(
+                &scene,
+                marks(&scene),
+                guess.then_some(&mut guess_rng),
+                false,
+            );
+            let e = estimate_rig(&fx.model, &i, &EstimateOptions::default()).unwrap();
+            false_alarms += e
+                .warnings
+                .iter()
+                .filter(|w| matches!(w, EstimateWarning::FocalContradictsGuess { .. }))
+                .count();
+            for (c, t) in e.cameras.iter().zip(truth) {
+                let err = (c.focal_px / t - 1.0).abs();
+                if guess {
+                    worst_guess = worst_guess.max(err);
+                } else {
+                    worst_free = worst_free.max(err);
+                }
+            }
+            assert!(
+                (e.angle_deg - scene.side_deg).abs() < 15.0,
+                "{} vs {}",
+                e.angle_deg,
+                scene.side_deg
+            );
+        }
+    }
+    eprintln!(
+        "worst focal error: {worst_free:.3} without a guess, {worst_guess:.3} with one; {false_alarms} honest guesses called contradicted"
+    );
+    assert!(false_alarms <= 4, "{false_alarms} of 400 honest guesses called contradicted");
+    // A wrong minimum is a focal length off by a factor (the prototype's
+    // +190 %); the spread of a right one is its uncertainty, up to about
+    // 30 % for a long lens on the side photo (docs/accuracy.md).
+    assert!(worst_free < 0.45, "{worst_free}");
+    assert!(worst_guess < 0.10, "{worst_guess}");
+}
+
+#[test]
+fn a_warm_re_estimate_follows_a_drag() {
+    let Some(fx) = fixture() else { return };
+    let scene = phone_scene(&fx.data, &mut Rng::new(31), &PhoneParams::default());
+    let options = EstimateOptions::default();
+    let first = estimate_rig(
+        &fx.model,
+        &input(&scene, marks(&scene), None, false),
+        &options,
+    )
+    .unwrap();
+    let mut dragged = scene.views.front.clone();
+    dragged.get_mut("nose_tip").unwrap().x += 4.0;
+    let i = input(&scene, [&dragged, &scene.views.profile], None, false);
+    let warm = reestimate(&fx.model, &i, &options, &first.state).unwrap();
+    let cold = estimate_rig(&fx.model, &i, &options).unwrap();
+    assert_eq!(warm.starts, 1);
+    for v in 0..2 {
+        let (w, c) = (warm.cameras[v].focal_px, cold.cameras[v].focal_px);
+        assert!((w / c - 1.0).abs() < 0.01, "{w} vs {c}");
+    }
+    assert!((warm.angle_deg - cold.angle_deg).abs() < 0.5);
+}
+
+fn error_of(
+    scene: &PhoneScene,
+    front: &BTreeMap<String, Point2<f64>>,
+    profile: &BTreeMap<String, Point2<f64>>,
+) -> EstimateError {
+    let fx = fixture().unwrap();
+    estimate_rig(
+        &fx.model,
+        &input(scene, [front, profile], None, false),
+        &EstimateOptions::default(),
+    )
+    .unwrap_err()
+}
+
+#[test]
+fn degenerate_input_is_refused_or_warned() {
+    let Some(fx) = fixture() else { return };
+    let scene = phone_scene(&fx.data, &mut Rng::new(41), &PhoneParams::default());
+    // Two photos from the same side: the "profile" is a second frontal
+    // photo, 10 degrees round.
+    let near = phone_scene(
+        &fx.data,
+        &mut Rng::new(41),
+        &PhoneParams {
+            side_deg: (10.0, 10.0),
+            ..Default::default()
+        },
+    );
+    let e = estimate_rig(
+        &fx.model,
+        &input(&near, [&near.views.front, &near.views.front], None, false),
+        &EstimateOptions::default(),
+    );
+    assert!(matches!(e, Err(EstimateError::SameSide { .. })), "{e:?}");
+    // Too few marks in the profile.
+    let few: BTreeMap<_, _> = scene
+        .views
+        .profile
+        .iter()
+        .take(5)
+        .map(|(k, v)| (k.clone(), *v))
+        .collect();
+    let e = error_of(&scene, &scene.views.front, &few);
+    assert!(
+        matches!(
+            e,
+            EstimateError::TooFewPoints {
+                view: View::Profile,
+                marks: 5,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("profile view"), "{e}");
+    // Only the midline in the front: a line.
+    let midline: BTreeMap<_, _> = scene
+        .views
+        .front
+        .iter()
+        .filter(|(k, _)| {
+            [
+                "head_top",
+                "glabella",
+                "nasion",
+                "nose_tip",
+                "subnasale",
+                "lip_upper",
+                "lip_lower",
+                "chin",
+            ]
+            .contains(&k.as_str())
+        })
+        .map(|(k, v)| (k.clone(), Point2::new(1500.0 + 1e-3 * v.y, v.y)))
+        .collect();
+    let e = error_of(&scene, &midline, &scene.views.profile);
+    assert!(
+        matches!(e, EstimateError::Collinear { view: View::Front }),
+        "{e}"
+    );
+    // A focal guess the marks contradict: two and a half times the truth.
+    let mut i = input(&scene, marks(&scene), None, false);
+    i.cameras[0].focal_px = Some(2.5 * true_focal(&scene)[0]);
+    let e: RigEstimate = estimate_rig(&fx.model, &i, &EstimateOptions::default()).unwrap();
+    assert!(
+        e.warnings.iter().any(|w| matches!(
+            w,
+            EstimateWarning::FocalContradictsGuess {
+                view: View::Front,
+                ..
+            }
+        )),
+        "{:?}",
+        e.warnings
+    );
+    // An unknown feature in a known length.
+    let mut i = input(&scene, marks(&scene), None, true);
+    i.known_length.as_mut().unwrap().between[0] = "ear".into();
+    let e = estimate_rig(&fx.model, &i, &EstimateOptions::default()).unwrap_err();
+    assert!(
+        matches!(e, EstimateError::KnownLength(_)) && e.to_string().contains("ear"),
+        "{e}"
+    );
+}
+
+#[test]
+fn the_rig_is_in_the_views_units() {
+    let Some(fx) = fixture() else { return };
+    let scene = phone_scene(&fx.data, &mut Rng::new(51), &PhoneParams::default());
+    let options = EstimateOptions::default();
+    let cm = estimate_rig(
+        &fx.model,
+        &input(&scene, marks(&scene), None, false),
+        &options,
+    )
+    .unwrap();
+    let mut i = input(&scene, marks(&scene), None, false);
+    i.rig_per_model = 10.0;
+    let mm = estimate_rig(&fx.model, &i, &options).unwrap();
+    let (a, b) = (
+        cm.rig.profile.centre_in_rig(),
+        mm.rig.profile.centre_in_rig(),
+    );
+    assert!(
+        (b.coords - a.coords * 10.0).norm() < 1e-6 * b.coords.norm(),
+        "{a} {b}"
+    );
+    assert!((mm.cameras[0].distance / cm.cameras[0].distance - 10.0).abs() < 1e-6);
+    // The frontal camera is the rig frame.
+    assert_eq!(
+        cm.rig.front.camera_from_rig,
+        nalgebra::Isometry3::identity()
+    );
+}
