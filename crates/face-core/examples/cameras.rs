@@ -66,8 +66,15 @@ fn main() {
     let mut focal = [Vec::new(), Vec::new()];
     let mut angle = Vec::new();
     let mut times = Vec::new();
+    let mut unmarkable = 0;
     for person in 0..people {
         let scene = phone_scene(&data, &mut rng, &params);
+        if scene.views.front.len() < 6 || scene.views.profile.len() < 6 {
+            // Too far round the side: the profile shows the ear and the
+            // back of the head; the estimate refuses it.
+            unmarkable += 1;
+            continue;
+        }
         let index = SurfaceIndex::new(&scene.truth_in_model, &data.neutral.triangles);
         let truth_length = {
             let v =
@@ -142,7 +149,7 @@ fn main() {
         }
     }
     println!(
-        "{people} people, seed {seed}, {} span",
+        "{people} people, seed {seed}, {} span; {unmarkable} side photos show under six features (skipped)",
         if off { "off" } else { "in" }
     );
     println!(

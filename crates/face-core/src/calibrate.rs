@@ -103,6 +103,9 @@ pub struct EstimateOptions {
     pub cauchy_k: f64,
     /// Cap on reweighting rounds.
     pub max_rounds: usize,
+    /// How many of the best starts (posed with the mean head) are refined
+    /// with the modes.
+    pub refined_starts: usize,
 }
 
 impl Default for EstimateOptions {
@@ -115,6 +118,7 @@ impl Default for EstimateOptions {
             max_modes: usize::MAX,
             cauchy_k: 3.0,
             max_rounds: 4,
+            refined_starts: 1,
         }
     }
 }
@@ -780,16 +784,30 @@ fn solve_once(
         point_sd: options.point_sd * model.size(),
     };
     let n = 2 * PER_VIEW + modes;
-    let (mut params, starts, mut iterations) = match warm {
-        Some(state) => (Params::from_state(state, modes), 1, 0),
-        None => start(&problem, input)?,
-    };
-    // Rebase the rotations so the angles start at zero.
-    rebase(&mut params);
     let mut free = vec![true; n];
     for v in 0..2 {
         free[PER_VIEW * v + 6] = !input.cameras[v].locked || input.cameras[v].focal_px.is_none();
     }
+    let (candidates, starts, mut iterations) = match warm {
+        Some(state) => (vec![Params::from_state(state, modes)], 1, 0),
+        None => start(&problem, input)?,
+    };
+    // The best few starts refined with the modes; the lowest cost wins.
+    let ones = vec![1.0; problem.marks.len()];
+    let mut best: Option<(f64, Params)> = None;
+    for mut p in candidates.into_iter().take(options.refined_starts.max(1)) {
+        rebase(&mut p);
+        let sds = problem.mark_sds(&p);
+        let Some((cost, its)) = minimise(&problem, &mut p, &free, &sds, &ones, 100) else {
+            continue;
+        };
+        iterations += its;
+        if best.as_ref().is_none_or(|(c, _)| cost < *c) {
+            best = Some((cost, p));
+        }
+    }
+    let (_, mut params) = best.ok_or(EstimateError::NoSolution)?;
+    rebase(&mut params);
     // A warm start keeps the marks' trust and refines once.
     let (mut rho, rounds) = match warm {
         Some(state) if state.trust.len() == problem.marks.len() => (state.trust.clone(), 1),
@@ -857,7 +875,7 @@ fn robust_weights(problem: &Problem<'_>, p: &Params, options: &EstimateOptions) 
 fn start(
     problem: &Problem<'_>,
     input: &EstimateInput<'_>,
-) -> Result<(Params, usize, usize), EstimateError> {
+) -> Result<(Vec<Params>, usize, usize), EstimateError> {
     let n = 2 * PER_VIEW + problem.modes;
     let focals: [Vec<f64>; 2] = std::array::from_fn(|v| {
         let g = &input.cameras[v];
@@ -871,9 +889,11 @@ fn start(
     });
     let count = focals[0].len().max(focals[1].len());
     let ones = vec![1.0; problem.marks.len()];
-    let mut best: Option<(f64, Params)> = None;
+    let mut found: Vec<(f64, Params)> = Vec::new();
     let mut iterations = 0;
-    let mean_only: Vec<bool> = (0..n).map(|k| k < 2 * PER_VIEW).collect();
+    let mean_only: Vec<bool> = (0..n)
+        .map(|k| k < 2 * PER_VIEW && !(k % PER_VIEW == 6 && input.cameras[k / PER_VIEW].locked))
+        .collect();
     for s in 0..count {
         let mut p = Params {
             base: [
@@ -901,12 +921,17 @@ fn start(
             continue;
         };
         iterations += its;
-        if best.as_ref().is_none_or(|(c, _)| cost < *c) {
-            best = Some((cost, p));
-        }
+        found.push((cost, p));
     }
-    let (_, p) = best.ok_or(EstimateError::NoSolution)?;
-    Ok((p, count, iterations))
+    if found.is_empty() {
+        return Err(EstimateError::NoSolution);
+    }
+    found.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Ok((
+        found.into_iter().map(|(_, p)| p).collect(),
+        count,
+        iterations,
+    ))
 }
 
 fn summarise(

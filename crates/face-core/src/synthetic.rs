@@ -231,6 +231,8 @@ impl Default for PhoneParams {
 pub struct PhoneScene {
     /// The person's true vertices, model frame (cm).
     pub truth_in_model: Vec<Point3<f64>>,
+    /// The same in the frontal camera's frame (cm).
+    pub truth_in_rig: Vec<Point3<f64>>,
     /// The true cameras (frontal camera's frame, cm) and the marks.
     pub views: Views,
     /// Image sizes.
@@ -253,7 +255,7 @@ pub fn focal_px_of_lens(mm: f64, size_px: [u32; 2]) -> f64 {
 /// Draws a person and two phone photos of them: a frontal one and one from
 /// the side at an angle in `side_deg`, each with its own lens, distance,
 /// tilt, roll and aim, and noisy marks of the features each sees inside
-/// its frame.
+/// its frame (where the surface faces the camera).
 pub fn phone_scene(data: &IctData, rng: &mut Rng, params: &PhoneParams) -> PhoneScene {
     let weights: Vec<f64> = (0..data.mode_count)
         .map(|_| params.spread * rng.normal())
@@ -347,6 +349,16 @@ pub fn phone_scene(data: &IctData, rng: &mut Rng, params: &PhoneParams) -> Phone
     let noise_px = rng.range(params.noise_px.0, params.noise_px.1);
     let mut noisy = |p: Point2<f64>| p + Vector2::new(rng.normal(), rng.normal()) * noise_px;
     let inside = |p: &Point2<f64>| p.x >= 0.0 && p.y >= 0.0 && p.x < w && p.y < h;
+    // A feature is marked where the camera sees it: from far round the
+    // side the face's midline is hidden, from close up the jaw's angles.
+    let in_sight = |cam: &crate::camera::Camera, p: &Point3<f64>| {
+        !hidden(
+            p,
+            &cam.centre_in_rig(),
+            &truth_in_rig,
+            &data.neutral.triangles,
+        )
+    };
     let mut marks = [BTreeMap::new(), BTreeMap::new()];
     for f in data.features.iter().map(|f| &f.feature) {
         let p = truth_in_rig[f.vertex as usize];
@@ -356,6 +368,7 @@ pub fn phone_scene(data: &IctData, rng: &mut Rng, params: &PhoneParams) -> Phone
         {
             let cam = if k == 0 { &rig.front } else { &rig.profile };
             if sees
+                && in_sight(cam, &p)
                 && let Some(px) = cam.project(&p)
                 && inside(&px)
             {
@@ -366,6 +379,7 @@ pub fn phone_scene(data: &IctData, rng: &mut Rng, params: &PhoneParams) -> Phone
     let [front, profile] = marks;
     PhoneScene {
         truth_in_model,
+        truth_in_rig,
         views: Views {
             rig,
             front,
@@ -376,6 +390,44 @@ pub fn phone_scene(data: &IctData, rng: &mut Rng, params: &PhoneParams) -> Phone
         side_deg,
         noise_px,
     }
+}
+
+/// Whether the segment from `p` to the camera centre `eye` passes through
+/// the mesh further than 1.5 cm from `p`. Nearer, it is the point's own
+/// rounded surface: a midline point seen from a little behind the side
+/// (the nose tip at 100 degrees) lies just past the silhouette, and a user
+/// marks it there.
+fn hidden(
+    p: &Point3<f64>,
+    eye: &Point3<f64>,
+    positions: &[Point3<f64>],
+    triangles: &[[u32; 3]],
+) -> bool {
+    let along = eye - p;
+    let length = along.norm();
+    let d = along / length;
+    triangles.iter().any(|t| {
+        let [a, b, c] = t.map(|i| positions[i as usize]);
+        // Moller-Trumbore.
+        let (e1, e2) = (b - a, c - a);
+        let h = d.cross(&e2);
+        let det = e1.dot(&h);
+        if det.abs() < 1e-12 {
+            return false;
+        }
+        let s = p - a;
+        let u = s.dot(&h) / det;
+        if !(0.0..=1.0).contains(&u) {
+            return false;
+        }
+        let q = s.cross(&e1);
+        let v = d.dot(&q) / det;
+        if v < 0.0 || u + v > 1.0 {
+            return false;
+        }
+        let t = e2.dot(&q) / det;
+        t > 1.5 && t < length
+    })
 }
 
 /// Adds shape that no identity mode holds: eight bumps centred on random

@@ -12,7 +12,14 @@
 //! - `assets/examples/person-1/views.json`: a synthetic person photographed
 //!   by the paper's rig (seed 1, f 2400 px, b 100 cm, 0.5 px noise), for the
 //!   README's first command, with `front.jpg` and `profile.jpg`: renders of
-//!   that person's true head through the two cameras (for the app).
+//!   that person's true head through the two cameras (for the app);
+//! - `assets/examples/phone-1/`: another synthetic person taken by two
+//!   phone cameras ([`face_core::synthetic::phone_scene`], seed 1: lenses,
+//!   distances, a side photo 80-100 degrees from the front), its views file of camera
+//!   `estimate` with a known length (the outer eye corners' true distance
+//!   to a millimetre, as a tape measure gives it) and no focal guess, and
+//!   its two photos, whose EXIF holds each lens's 35 mm equivalent: what a
+//!   phone user has.
 //!
 //! `cargo run -p xtask -- assets` (from the repository root).
 use std::fmt::Write as _;
@@ -20,15 +27,16 @@ use std::path::Path;
 
 mod photo;
 
+use face_core::calibrate::KnownLength;
 use face_core::io::export::obj_text;
 use face_core::io::ict::{IctData, locate};
-use face_core::io::views::{CameraSpec, PairCamera, Units, views_json};
+use face_core::io::views::{CameraSpec, EstimateSpec, PairCamera, Units, views_json};
 use face_core::io::write::write_atomic;
 use face_core::layout::layout_parts;
 use face_core::model::Side;
 use face_core::synthetic::{
-    DEFAULT_LAYOUT, Rng, SHIPPED_MODES, SceneParams, front_sees, ict_part_specs, profile_sees,
-    random_scene,
+    DEFAULT_LAYOUT, PhoneParams, Rng, SHIPPED_MODES, SceneParams, front_sees, ict_part_specs,
+    phone_scene, profile_sees, random_scene,
 };
 
 /// What each feature marks, for the vocabulary.
@@ -309,6 +317,85 @@ fn run() -> Result<(), String> {
             .map_err(|e| e.to_string())?;
         write_atomic(&example.join(name), &jpeg).map_err(|e| e.to_string())?;
     }
+    phone_example(&data, &root.join("assets/examples/phone-1"))?;
     println!("assets written under {}", root.join("assets").display());
     Ok(())
+}
+
+/// The phone example: see the crate docs.
+fn phone_example(data: &IctData, dir: &Path) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
+    // A side photo within 10 degrees of the side, as most people take it.
+    let params = PhoneParams {
+        side_deg: (80.0, 100.0),
+        ..Default::default()
+    };
+    let scene = phone_scene(data, &mut Rng::new(1), &params);
+    let vertex = |name: &str| {
+        data.features
+            .iter()
+            .find(|f| f.feature.name == name)
+            .map(|f| f.feature.vertex as usize)
+            .ok_or_else(|| format!("no feature {name}"))
+    };
+    let eyes = (scene.truth_in_model[vertex("eye_r_outer")?]
+        - scene.truth_in_model[vertex("eye_l_outer")?])
+    .norm();
+    let camera = CameraSpec::Estimate(EstimateSpec {
+        focal_px: [None, None],
+        known_length: Some(KnownLength {
+            between: ["eye_r_outer".into(), "eye_l_outer".into()],
+            length: (eyes * 10.0).round() / 10.0,
+        }),
+    });
+    let rounded = |m: &std::collections::BTreeMap<String, nalgebra::Point2<f64>>| {
+        m.iter()
+            .map(|(k, p)| (k.clone(), p.map(|c| (c * 10.0).round() / 10.0)))
+            .collect()
+    };
+    let views = views_json(
+        &camera,
+        Units::Cm,
+        params.side,
+        [&rounded(&scene.views.front), &rounded(&scene.views.profile)],
+        [Some(scene.size_px); 2],
+        [Some("front.jpg"), Some("profile.jpg")],
+    );
+    write_atomic(&dir.join("views.json"), views.as_bytes()).map_err(|e| e.to_string())?;
+    for (name, cam, lens) in [
+        ("front.jpg", &scene.views.rig.front, scene.lenses_mm[0]),
+        ("profile.jpg", &scene.views.rig.profile, scene.lenses_mm[1]),
+    ] {
+        let img = photo::render(
+            cam,
+            &scene.truth_in_rig,
+            &data.neutral.triangles,
+            scene.size_px,
+        );
+        let mut jpeg = Vec::new();
+        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 80)
+            .encode_image(&img)
+            .map_err(|e| e.to_string())?;
+        write_atomic(&dir.join(name), &with_lens_exif(&jpeg, lens)?).map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+/// `jpeg` with an EXIF segment holding `FocalLengthIn35mmFilm`.
+fn with_lens_exif(jpeg: &[u8], lens_mm: f64) -> Result<Vec<u8>, String> {
+    let field = exif::Field {
+        tag: exif::Tag::FocalLengthIn35mmFilm,
+        ifd_num: exif::In::PRIMARY,
+        value: exif::Value::Short(vec![lens_mm.round() as u16]),
+    };
+    let mut writer = exif::experimental::Writer::new();
+    writer.push_field(&field);
+    let mut tiff = std::io::Cursor::new(Vec::new());
+    writer.write(&mut tiff, false).map_err(|e| e.to_string())?;
+    let tiff = tiff.into_inner();
+    let mut app1 = vec![0xFF, 0xE1];
+    app1.extend_from_slice(&((tiff.len() + 8) as u16).to_be_bytes());
+    app1.extend_from_slice(b"Exif\0\0");
+    app1.extend_from_slice(&tiff);
+    Ok([&jpeg[..2], &app1, &jpeg[2..]].concat())
 }
