@@ -561,3 +561,101 @@ fn a_users_head_brings_its_own_prior_and_the_stages_differ() {
     assert!(r.get("prior").is_none());
     assert_eq!(std::fs::read(d.join("plain.glb")).unwrap(), glb("rigid"));
 }
+
+fn phone_example() -> PathBuf {
+    root().join("assets/examples/phone-1/views.json")
+}
+
+#[test]
+fn phone_photos_with_no_numbers_give_a_head_and_their_cameras() {
+    let d = scratch("phone");
+    let (out, report, resolved) = (
+        d.join("head.glb"),
+        d.join("report.json"),
+        d.join("cameras.json"),
+    );
+    let o = run(&[
+        "adapt",
+        "--views",
+        phone_example().to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--resolved-views",
+        resolved.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("EXIF FocalLengthIn35mmFilm 26 mm"), "{err}");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let cameras = &r["cameras"];
+    assert_eq!(cameras["model"], "estimate");
+    assert_eq!(cameras["size_from"], "known-length");
+    // The example's photos: lenses of 26 and 52 mm on 3024 x 4032.
+    for (view, lens) in [("front", 26.0), ("profile", 52.0)] {
+        let f = cameras[view]["focal_px"].as_f64().unwrap();
+        let truth = lens / 43.267 * 5040.0;
+        assert!((f / truth - 1.0).abs() < 0.08, "{view}: {f} vs {truth}");
+        assert!(cameras[view]["focal_sd_px"].as_f64().unwrap() > 0.0);
+        assert!(
+            cameras[view]["guess_from"]
+                .as_str()
+                .unwrap()
+                .starts_with("EXIF")
+        );
+        assert!(cameras[view]["rms_px"].as_f64().unwrap() < 10.0);
+    }
+    let angle = cameras["angle_deg"].as_f64().unwrap();
+    assert!((60.0..120.0).contains(&angle), "{angle}");
+    // The resolved cameras are a calibrated pair that adapts to the same head.
+    let text = std::fs::read_to_string(&resolved).unwrap();
+    assert!(text.contains("\"calibrated-pair\""), "{text}");
+    let again = d.join("again.glb");
+    let o = run(&[
+        "adapt",
+        "--views",
+        resolved.to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+        "--report",
+        d.join("again.json").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let a: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("again.json")).unwrap()).unwrap();
+    let pos = |v: &serde_json::Value| v["points"][0]["position_rig"].clone();
+    let (p, q) = (pos(&r), pos(&a));
+    for k in 0..3 {
+        let (p, q) = (p[k].as_f64().unwrap(), q[k].as_f64().unwrap());
+        assert!((p - q).abs() < 1e-6, "{p} vs {q}");
+    }
+}
+
+#[test]
+fn a_profile_photo_from_the_front_is_refused() {
+    // The frontal marks given again as the profile's: views 0 degrees apart.
+    let text = std::fs::read_to_string(phone_example()).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let mut same = v.clone();
+    same["profile"]["points"] = v["front"]["points"].clone();
+    same["front"].as_object_mut().unwrap().remove("image");
+    same["profile"].as_object_mut().unwrap().remove("image");
+    expect_bad_views("same-side", &same.to_string(), "degrees apart");
+    let mut no_size = v.clone();
+    no_size["profile"]
+        .as_object_mut()
+        .unwrap()
+        .remove("size_px");
+    expect_bad_views("no-size", &no_size.to_string(), "profile.size_px");
+    let mut few = v.clone();
+    let points = few["profile"]["points"].as_object_mut().unwrap();
+    let keep: Vec<String> = points.keys().take(4).cloned().collect();
+    points.retain(|k, _| keep.contains(k));
+    expect_bad_views(
+        "few",
+        &few.to_string(),
+        "profile view: 4 features are marked",
+    );
+}
