@@ -8,15 +8,19 @@ use std::time::{Duration, Instant};
 
 use egui::{Color32, Pos2, TextureHandle};
 use face_core::adapt::{AdaptOptions, Adaptation, SUSPECT_WEIGHT, adapt_with};
+use face_core::calibrate::{
+    CameraGuess, EstimateInput, EstimateOptions, RigEstimate, estimate_rig, reestimate,
+};
 use face_core::camera::View;
+use face_core::camera::{ProfileSide, Rig};
 use face_core::io::definition::LoadedModel;
 use face_core::io::output::{Frame, MESH_EXTENSIONS, extension, shipped_head, write_mesh};
 use face_core::io::report::Report;
-use face_core::io::views::{CameraSpec, views_json};
+use face_core::io::views::{Units, views_json};
 use face_core::io::write::write_atomic;
 use nalgebra::Point2;
 
-use crate::document::{Document, Mark, VIEWS, default_camera, slot};
+use crate::document::{CameraMode, Document, Mark, VIEWS, default_camera, slot};
 use crate::edit::{Edit, History};
 use crate::layout::initial_marks;
 use crate::photo::read_photo;
@@ -61,6 +65,8 @@ pub enum Command {
     EndDrag,
     /// New camera settings (changes in one drag of a number are one undo step).
     Camera(face_core::io::views::PairCamera),
+    /// A new way the cameras are known, or new estimate settings.
+    Mode(CameraMode),
     /// Place a feature that was not placed.
     Place {
         /// The photo.
@@ -166,6 +172,15 @@ pub struct Derived {
     pub adapt_ms: f64,
     /// Features the prior's robust loss distrusts (probably misplaced).
     pub suspect: std::collections::BTreeSet<String>,
+    /// The cameras the adaptation ran on.
+    pub rig: Option<Rig>,
+    /// The camera estimate (in [`CameraMode::Estimate`]), or why there is none.
+    pub estimate: Option<Result<RigEstimate, String>>,
+    /// What the last estimate was made from, besides the marks: a warm
+    /// start needs the same.
+    estimate_key: Option<(CameraMode, [[u32; 2]; 2], Units, ProfileSide)>,
+    /// Time of the last camera estimate, milliseconds.
+    pub estimate_ms: f64,
 }
 
 /// Transient UI state: nothing here is saved or undone.
@@ -351,6 +366,7 @@ impl FaceApp {
                     .apply(Edit::Move { view, name, to }, Some(group));
             }
             Command::Camera(c) => self.history.apply(Edit::Camera(c), Some(CAMERA_GROUP)),
+            Command::Mode(m) => self.history.apply(Edit::Mode(m), Some(CAMERA_GROUP)),
             Command::MoveMarks {
                 view,
                 marks,
@@ -437,7 +453,7 @@ impl FaceApp {
             Command::ExportViews(path) => {
                 let doc = &self.history.doc;
                 let text = views_json(
-                    &CameraSpec::Pair(doc.camera),
+                    &doc.spec(),
                     doc.camera.units,
                     doc.camera.side,
                     [&doc.placed(View::Front), &doc.placed(View::Profile)],
@@ -546,6 +562,16 @@ impl FaceApp {
             },
             Some(group),
         );
+        // An estimate starts from the photo's EXIF focal length.
+        if let CameraMode::Estimate(setup) = &self.history.doc.mode
+            && setup.focal_px[k].is_none()
+            && let Some(f) = face_core::io::exif::focal_from_exif(path, size)
+        {
+            let mut setup = setup.clone();
+            setup.focal_px[k] = Some(f.focal_px);
+            self.history
+                .apply(Edit::Mode(CameraMode::Estimate(setup)), Some(group));
+        }
         self.history.end_group();
         self.ui.photos[k] = PhotoState::default();
         self.say(
@@ -556,7 +582,8 @@ impl FaceApp {
 
     fn initial_marks(&self, view: View, size: [u32; 2]) -> Vec<(String, Point2<f64>)> {
         let doc = &self.history.doc;
-        initial_marks(&self.model, &doc.camera, view, size, self.adaptation())
+        let adapted = self.adaptation().zip(self.derived.rig.as_ref());
+        initial_marks(&self.model, &doc.camera, view, size, adapted)
     }
 
     /// The texture of a photo, decoded once, and the photo's size. The
@@ -676,12 +703,22 @@ impl FaceApp {
         let before = self.derived.version;
         if before.map(|v| (v.0, v.1.adapted())) != Some((key.0, key.1.adapted())) {
             let t = Instant::now();
-            let views = self.history.doc.views();
+            let rig = match self.history.doc.given_rig() {
+                Some(rig) => {
+                    self.derived.estimate = None;
+                    Ok(rig)
+                }
+                None => self.estimate_cameras(),
+            };
+            self.derived.rig = rig.as_ref().ok().copied();
             let options = AdaptOptions {
                 stage: key.1.adapted(),
                 ..Default::default()
             };
-            let result = adapt_with(&self.model.model, &views, &options);
+            let result = rig.and_then(|rig| {
+                let views = self.history.doc.views(rig);
+                adapt_with(&self.model.model, &views, &options).map_err(|e| e.to_string())
+            });
             self.derived.suspect = match &result {
                 Ok(a) => a
                     .residuals
@@ -691,11 +728,52 @@ impl FaceApp {
                     .collect(),
                 Err(_) => Default::default(),
             };
-            self.derived.result = Some(result.map_err(|e| e.to_string()));
+            self.derived.result = Some(result);
             self.derived.adapt_ms = t.elapsed().as_secs_f64() * 1e3;
         }
         self.derived.version = Some(key);
         self.derive(key.0);
+    }
+
+    /// Both cameras estimated from the marks ([`CameraMode::Estimate`]),
+    /// warm-started from the last estimate where only the marks changed.
+    fn estimate_cameras(&mut self) -> Result<Rig, String> {
+        let doc = &self.history.doc;
+        let CameraMode::Estimate(setup) = &doc.mode else {
+            return Err("no estimate".into());
+        };
+        let t = Instant::now();
+        let sizes = VIEWS.map(|v| doc.size(v));
+        let key = (doc.mode.clone(), sizes, doc.camera.units, doc.camera.side);
+        let marks = VIEWS.map(|v| doc.placed(v));
+        let input = EstimateInput {
+            marks: [&marks[0], &marks[1]],
+            cameras: std::array::from_fn(|k| CameraGuess {
+                size_px: sizes[k],
+                focal_px: setup.focal_px[k],
+                locked: setup.locked[k],
+            }),
+            side: doc.camera.side,
+            known_length: setup.known_length.clone(),
+            rig_per_model: self.model.units.metres() / doc.camera.units.metres(),
+        };
+        let options = EstimateOptions::default();
+        let warm = match (&self.derived.estimate, &self.derived.estimate_key) {
+            (Some(Ok(e)), Some(k)) if *k == key => {
+                reestimate(&self.model.model, &input, &options, &e.state).ok()
+            }
+            _ => None,
+        };
+        let result = match warm {
+            Some(e) => Ok(e),
+            None => estimate_rig(&self.model.model, &input, &options),
+        }
+        .map_err(|e| format!("camera estimate: {e}"));
+        let rig = result.as_ref().map(|e| e.rig).map_err(Clone::clone);
+        self.derived.estimate = Some(result);
+        self.derived.estimate_key = Some(key);
+        self.derived.estimate_ms = t.elapsed().as_secs_f64() * 1e3;
+        rig
     }
 
     /// The shown mesh of the adaptation (rig frame).
@@ -709,7 +787,7 @@ impl FaceApp {
 
     fn derive(&mut self, version: u64) {
         let doc = &self.history.doc;
-        let rig = doc.camera.rig();
+        let rig = self.derived.rig.unwrap_or_else(|| doc.camera.rig());
         let mut residual_px: [BTreeMap<String, f64>; 2] = Default::default();
         let mut node_px: [BTreeMap<String, Point2<f64>>; 2] = Default::default();
         let mut frame = None;
@@ -930,7 +1008,10 @@ impl FaceApp {
                         .filter(|_| self.settings.wireframe)
                         .map(|vertices| {
                             wireframe(
-                                self.history.doc.camera.rig().camera(view),
+                                self.derived
+                                    .rig
+                                    .unwrap_or_else(|| self.history.doc.camera.rig())
+                                    .camera(view),
                                 vertices,
                                 &self.model.model.mesh.triangles,
                                 &self.edges,

@@ -4,8 +4,9 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use face_core::adapt::Views;
-use face_core::camera::{ProfileSide, View};
-use face_core::io::views::{PairCamera, Units};
+use face_core::calibrate::KnownLength;
+use face_core::camera::{ProfileSide, Rig, View};
+use face_core::io::views::{CameraSpec, EstimateSpec, PairCamera, Units};
 use nalgebra::Point2;
 
 /// What the user said of one feature in one photo. A feature with no mark
@@ -25,7 +26,10 @@ pub struct Document {
     pub photos: [Option<PathBuf>; 2],
     /// Their sizes in pixels (from the photo, or from the views file).
     pub sizes: [Option<[u32; 2]>; 2],
-    /// The rig of eq. (1).
+    /// How the cameras are known.
+    pub mode: CameraMode,
+    /// The rig of eq. (1) (used in [`CameraMode::Pair`]); its units and
+    /// profile side are the document's in every mode.
     pub camera: PairCamera,
     /// Per view, feature name -> mark.
     pub marks: [BTreeMap<String, Mark>; 2],
@@ -47,8 +51,48 @@ impl Default for Document {
         Document {
             photos: [None, None],
             sizes: [None, None],
+            mode: CameraMode::default(),
             camera: default_camera([None, None]),
             marks: [BTreeMap::new(), BTreeMap::new()],
+        }
+    }
+}
+
+/// How the document's cameras are known.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CameraMode {
+    /// Estimated from the marks: any two photos (the default).
+    Estimate(EstimateSetup),
+    /// The paper's orthogonal pair, [`Document::camera`].
+    Pair,
+    /// Two calibrated pinhole cameras, as a views file gave them.
+    Calibrated(Rig),
+}
+
+impl Default for CameraMode {
+    fn default() -> Self {
+        CameraMode::Estimate(EstimateSetup::default())
+    }
+}
+
+/// What the user knows of the cameras to estimate.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EstimateSetup {
+    /// Per view, a focal length guess in pixels (EXIF or typed).
+    pub focal_px: [Option<f64>; 2],
+    /// Per view, hold the focal length at the guess.
+    pub locked: [bool; 2],
+    /// A distance on the face the user knows.
+    pub known_length: Option<KnownLength>,
+}
+
+impl EstimateSetup {
+    /// As a views file's `estimate` camera.
+    pub fn spec(&self) -> EstimateSpec {
+        EstimateSpec {
+            focal_px: self.focal_px,
+            locked: std::array::from_fn(|k| self.locked[k] && self.focal_px[k].is_some()),
+            known_length: self.known_length.clone(),
         }
     }
 }
@@ -85,12 +129,30 @@ impl Document {
             .collect()
     }
 
-    /// What the core adapts to.
-    pub fn views(&self) -> Views {
+    /// What the core adapts to, on the cameras `rig`.
+    pub fn views(&self, rig: Rig) -> Views {
         Views {
-            rig: self.camera.rig(),
+            rig,
             front: self.placed(View::Front),
             profile: self.placed(View::Profile),
+        }
+    }
+
+    /// The cameras where the document gives them (not for an estimate).
+    pub fn given_rig(&self) -> Option<Rig> {
+        match &self.mode {
+            CameraMode::Estimate(_) => None,
+            CameraMode::Pair => Some(self.camera.rig()),
+            CameraMode::Calibrated(rig) => Some(*rig),
+        }
+    }
+
+    /// The cameras as a views file describes them.
+    pub fn spec(&self) -> CameraSpec {
+        match &self.mode {
+            CameraMode::Estimate(e) => CameraSpec::Estimate(e.spec()),
+            CameraMode::Pair => CameraSpec::Pair(self.camera),
+            CameraMode::Calibrated(rig) => CameraSpec::Calibrated(*rig),
         }
     }
 

@@ -5,7 +5,7 @@ use face_core::camera::View;
 use face_core::io::views::PairCamera;
 use nalgebra::Point2;
 
-use crate::document::{Document, Mark, slot};
+use crate::document::{CameraMode, Document, Mark, slot};
 
 /// One change of the document.
 #[derive(Clone, Debug, PartialEq)]
@@ -42,6 +42,8 @@ pub enum Edit {
     },
     /// New camera settings.
     Camera(PairCamera),
+    /// A new way the cameras are known.
+    Mode(CameraMode),
     /// A photo for a view, with its size and the marks to start from.
     Photo {
         /// The photo.
@@ -82,6 +84,7 @@ impl Edit {
                 doc.marks[slot(view)].insert(name, Mark::Hidden);
             }
             Edit::Camera(camera) => doc.camera = camera,
+            Edit::Mode(mode) => doc.mode = mode,
             Edit::Photo {
                 view,
                 path,

@@ -1,7 +1,7 @@
 //! Where a new photo's points start: the generic head (or the head adapted
 //! so far) projected into the photo, so the user only corrects them.
 use face_core::adapt::Adaptation;
-use face_core::camera::{ProfileSide, View};
+use face_core::camera::{ProfileSide, Rig, View};
 use face_core::io::definition::LoadedModel;
 use face_core::io::views::PairCamera;
 use face_core::model::Model;
@@ -18,21 +18,21 @@ pub fn expected(model: &Model, feature: usize, view: View, side: ProfileSide) ->
 }
 
 /// Marks for the features expected in `view` of an image of `size`: the
-/// adapted head's nodes projected by the rig where there is an adaptation,
-/// else the generic head facing the camera, fitted to the middle 40% of
-/// the image height.
+/// adapted head's nodes projected by the cameras it was adapted on where
+/// there is an adaptation, else the generic head facing the camera (of
+/// the pair `pair`), fitted to the middle 40% of the image height.
 pub fn initial_marks(
     head: &LoadedModel,
     pair: &PairCamera,
     view: View,
     size: [u32; 2],
-    adapted: Option<&Adaptation>,
+    adapted: Option<(&Adaptation, &Rig)>,
 ) -> Vec<(String, Point2<f64>)> {
     let model = &head.model;
-    let (rig, side) = (pair.rig(), pair.side);
-    let camera = rig.camera(view);
+    let side = pair.side;
     let wanted = (0..model.features.len()).filter(|&i| expected(model, i, view, side));
-    if let Some(a) = adapted {
+    if let Some((a, rig)) = adapted {
+        let camera = rig.camera(view);
         return wanted
             .filter_map(|i| {
                 let f = &model.features[i];
@@ -41,6 +41,8 @@ pub fn initial_marks(
             })
             .collect();
     }
+    let rig = pair.rig();
+    let camera = rig.camera(view);
     // The generic head upright at (b, 0, b): a baseline in front of both cameras.
     let b = rig.front.centre_in_rig().x;
     let centre = Point3::new(b, 0.0, b);

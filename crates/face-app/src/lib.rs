@@ -9,7 +9,7 @@
 //! The document and its history work without a window:
 //!
 //! ```
-//! use face_app::document::{Document, Mark, slot};
+//! use face_app::document::{CameraMode, Document, Mark, slot};
 //! use face_app::edit::{Edit, History};
 //! use face_core::camera::View;
 //! use nalgebra::Point2;
@@ -18,8 +18,13 @@
 //! let to = Point2::new(1002.0, 1517.5);
 //! history.apply(Edit::Move { view: View::Front, name: "nose_tip".into(), to }, None);
 //! assert_eq!(history.doc.marks[slot(View::Front)]["nose_tip"], Mark::At(to));
-//! let views = history.doc.views(); // what face_core::adapt::adapt takes
+//! // A new document's cameras are estimated from the marks; an
+//! // orthogonal pair gives them (what face_core::adapt::adapt takes).
+//! assert!(history.doc.given_rig().is_none());
+//! history.apply(Edit::Mode(CameraMode::Pair), None);
+//! let views = history.doc.views(history.doc.given_rig().unwrap());
 //! assert_eq!(views.front.len(), 1);
+//! assert!(history.undo());
 //! assert!(history.undo());
 //! assert!(history.doc.marks[slot(View::Front)].is_empty());
 //! ```

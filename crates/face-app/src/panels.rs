@@ -6,12 +6,13 @@ use face_core::camera::{ProfileSide, View};
 use face_core::io::views::Units;
 
 use crate::app::{CloseChoice, Command, FaceApp, Pick};
-use crate::document::{Mark, VIEWS, slot};
+use crate::document::{CameraMode, EstimateSetup, Mark, VIEWS, slot};
 use crate::layout::expected;
 use crate::photo_view::{SUSPECT, residual_colour};
 use crate::project::Shown;
 use crate::viewport::{Callback, Orbit};
 use face_core::adapt::SUSPECT_WEIGHT;
+use face_core::calibrate::KnownLength;
 
 /// The controls, for the Help menu.
 const HELP: &[&str] = &[
@@ -317,28 +318,63 @@ pub fn marks_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
 }
 
 fn camera_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
-    let old = app.document().camera;
-    let mut c = old;
-    // A drag of a number is one undo step: it ends when the drag stops.
-    let mut ended = false;
+    let doc = app.document();
+    let mut out = Vec::new();
     ui.heading("Camera");
+    let mut mode = doc.mode.clone();
+    ui.horizontal_wrapped(|ui| {
+        let estimating = matches!(mode, CameraMode::Estimate(_));
+        if ui
+            .selectable_label(estimating, "Estimate")
+            .on_hover_text("Both cameras from the marks: any two photos (phone photos)")
+            .clicked()
+            && !estimating
+        {
+            mode = CameraMode::Estimate(EstimateSetup {
+                focal_px: exif_guesses(doc),
+                ..Default::default()
+            });
+        }
+        if ui
+            .selectable_label(mode == CameraMode::Pair, "Orthogonal pair")
+            .on_hover_text("The paper's rig of eq. (1): focal length, baseline, principal points")
+            .clicked()
+        {
+            mode = CameraMode::Pair;
+        }
+        if let CameraMode::Calibrated(_) = &doc.mode {
+            let _ =
+                ui.selectable_label(matches!(mode, CameraMode::Calibrated(_)), "Calibrated pair");
+        }
+    });
+    let mut ended = false;
+    if let CameraMode::Estimate(setup) = &mut mode {
+        ended |= estimate_ui(ui, app, setup);
+    }
+    if mode != doc.mode {
+        out.push(Command::Mode(mode.clone()));
+    }
+    let old = doc.camera;
+    let mut c = old;
     egui::Grid::new("camera").num_columns(2).show(ui, |ui| {
-        let l = ui.label("focal length (px)");
-        let r = ui.add(
-            egui::DragValue::new(&mut c.focal_px)
-                .range(1.0..=1e6)
-                .speed(5.0),
-        );
-        ended |= r.labelled_by(l.id).drag_stopped();
-        ui.end_row();
-        let l = ui.label(format!("baseline ({})", c.units.name()));
-        let r = ui.add(
-            egui::DragValue::new(&mut c.baseline)
-                .range(1e-3..=1e6)
-                .speed(0.5),
-        );
-        ended |= r.labelled_by(l.id).drag_stopped();
-        ui.end_row();
+        if mode == CameraMode::Pair {
+            let l = ui.label("focal length (px)");
+            let r = ui.add(
+                egui::DragValue::new(&mut c.focal_px)
+                    .range(1.0..=1e6)
+                    .speed(5.0),
+            );
+            ended |= r.labelled_by(l.id).drag_stopped();
+            ui.end_row();
+            let l = ui.label(format!("baseline ({})", c.units.name()));
+            let r = ui.add(
+                egui::DragValue::new(&mut c.baseline)
+                    .range(1e-3..=1e6)
+                    .speed(0.5),
+            );
+            ended |= r.labelled_by(l.id).drag_stopped();
+            ui.end_row();
+        }
         let l = ui.label("units");
         egui::ComboBox::from_id_salt("units")
             .selected_text(c.units.name())
@@ -350,15 +386,17 @@ fn camera_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
             .response
             .labelled_by(l.id);
         ui.end_row();
-        for (k, view) in VIEWS.into_iter().enumerate() {
-            let l = ui.label(format!("{view} centre (px)"));
-            ui.horizontal(|ui| {
-                for v in &mut c.principal_px[k] {
-                    let r = ui.add(egui::DragValue::new(v).speed(1.0));
-                    ended |= r.labelled_by(l.id).drag_stopped();
-                }
-            });
-            ui.end_row();
+        if mode == CameraMode::Pair {
+            for (k, view) in VIEWS.into_iter().enumerate() {
+                let l = ui.label(format!("{view} centre (px)"));
+                ui.horizontal(|ui| {
+                    for v in &mut c.principal_px[k] {
+                        let r = ui.add(egui::DragValue::new(v).speed(1.0));
+                        ended |= r.labelled_by(l.id).drag_stopped();
+                    }
+                });
+                ui.end_row();
+            }
         }
         ui.label("profile shows");
         ui.horizontal(|ui| {
@@ -367,10 +405,21 @@ fn camera_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
         });
         ui.end_row();
     });
-    if ui.button("Defaults from the photos").clicked() {
-        c = crate::document::default_camera(app.document().sizes);
+    if let CameraMode::Calibrated(rig) = &mode {
+        for view in VIEWS {
+            let cam = rig.camera(view);
+            ui.label(format!(
+                "{view}: f {:.0} x {:.0} px, centre ({:.0}, {:.0})",
+                cam.fx, cam.fy, cam.cx, cam.cy
+            ));
+        }
+        ui.small(
+            "As the views file gives them; choose Estimate or Orthogonal pair to change them.",
+        );
     }
-    let mut out = Vec::new();
+    if mode == CameraMode::Pair && ui.button("Defaults from the photos").clicked() {
+        c = crate::document::default_camera(doc.sizes);
+    }
     if c != old {
         out.push(Command::Camera(c));
     }
@@ -378,6 +427,144 @@ fn camera_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
         out.push(Command::EndDrag);
     }
     out
+}
+
+/// The EXIF focal lengths of the document's photos, where they have one.
+pub fn exif_guesses(doc: &crate::document::Document) -> [Option<f64>; 2] {
+    std::array::from_fn(|k| {
+        let path = doc.photos[k].as_deref()?;
+        face_core::io::exif::focal_from_exif(path, doc.size(VIEWS[k])).map(|f| f.focal_px)
+    })
+}
+
+/// The estimate's settings and results; returns whether a drag of a
+/// number ended.
+fn estimate_ui(ui: &mut egui::Ui, app: &FaceApp, setup: &mut EstimateSetup) -> bool {
+    let mut ended = false;
+    let units = app.document().camera.units.name();
+    let estimate = app.derived.estimate.as_ref();
+    let ok = estimate.and_then(|e| e.as_ref().ok());
+    egui::Grid::new("estimate").num_columns(2).show(ui, |ui| {
+        for (k, view) in VIEWS.into_iter().enumerate() {
+            let l = ui.label(format!("{view} focal (px)"));
+            ui.horizontal(|ui| {
+                let mut guessed = setup.focal_px[k].is_some();
+                if ui
+                    .checkbox(&mut guessed, "guess")
+                    .on_hover_text(
+                        "A focal length to start from (EXIF or typed); off: from the marks alone",
+                    )
+                    .changed()
+                {
+                    setup.focal_px[k] = guessed
+                        .then(|| ok.map_or(1.0 * diagonal(app, view), |e| e.cameras[k].focal_px));
+                    ended = true;
+                }
+                if let Some(f) = &mut setup.focal_px[k] {
+                    let r = ui.add(egui::DragValue::new(f).range(1.0..=1e6).speed(5.0));
+                    ended |= r.labelled_by(l.id).drag_stopped();
+                    if ui
+                        .checkbox(&mut setup.locked[k], "lock")
+                        .on_hover_text("Hold the focal length at this value")
+                        .changed()
+                    {
+                        ended = true;
+                    }
+                }
+            });
+            ui.end_row();
+            if let Some(e) = ok {
+                let c = &e.cameras[k];
+                ui.label("");
+                ui.label(format!(
+                    "{:.0} ± {:.0} px ({:.0} mm lens), {:.1} ± {:.1} {units} away, rms {:.1} px",
+                    c.focal_px,
+                    c.focal_sd_px,
+                    c.focal_px / diagonal(app, view) * 43.267,
+                    c.distance,
+                    c.distance_sd,
+                    c.rms_px
+                ));
+                ui.end_row();
+            }
+        }
+        let l = ui.label("known length");
+        ui.horizontal(|ui| {
+            let mut known = setup.known_length.is_some();
+            if ui
+                .checkbox(&mut known, "measured")
+                .on_hover_text("A distance on the face you measured: the head gets its true size")
+                .changed()
+            {
+                setup.known_length = known.then(|| KnownLength {
+                    between: ["eye_r_outer".into(), "eye_l_outer".into()],
+                    length: 9.0 * 0.01 / app.document().camera.units.metres(),
+                });
+                ended = true;
+            }
+            if let Some(k) = &mut setup.known_length {
+                let names: Vec<&str> = app
+                    .model()
+                    .model
+                    .features
+                    .iter()
+                    .map(|f| f.name.as_str())
+                    .collect();
+                for (i, salt) in ["from", "to"].into_iter().enumerate() {
+                    egui::ComboBox::from_id_salt(("known length", salt))
+                        .selected_text(k.between[i].clone())
+                        .show_ui(ui, |ui| {
+                            for n in &names {
+                                if ui.selectable_label(k.between[i] == *n, *n).clicked() {
+                                    k.between[i] = n.to_string();
+                                    ended = true;
+                                }
+                            }
+                        })
+                        .response
+                        .labelled_by(l.id);
+                }
+                let r = ui.add(
+                    egui::DragValue::new(&mut k.length)
+                        .range(1e-3..=1e6)
+                        .speed(0.01)
+                        .suffix(format!(" {units}")),
+                );
+                ended |= r.labelled_by(l.id).drag_stopped();
+            }
+        });
+        ui.end_row();
+    });
+    match estimate {
+        Some(Ok(e)) => {
+            ui.label(format!(
+                "views {:.1} ± {:.1}° apart · head size {:.3} of the mean{} · {:.1} ms",
+                e.angle_deg,
+                e.angle_sd_deg,
+                e.size,
+                if e.size_sd > 0.0 {
+                    format!(" ± {:.1} %", 100.0 * e.size_sd)
+                } else {
+                    " (known length)".into()
+                },
+                app.derived.estimate_ms
+            ));
+            for w in &e.warnings {
+                ui.label(RichText::new(w.to_string()).color(Color32::from_rgb(230, 170, 60)));
+            }
+        }
+        Some(Err(e)) => {
+            ui.label(RichText::new(e).color(Color32::from_rgb(230, 90, 80)));
+        }
+        None => {}
+    }
+    ended
+}
+
+/// The diagonal of a view's image, pixels.
+fn diagonal(app: &FaceApp, view: View) -> f64 {
+    let [w, h] = app.document().size(view);
+    (w as f64).hypot(h as f64)
 }
 
 /// The 3D view, the residual table and the parts.

@@ -5,10 +5,11 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use face_core::io::resolve::focal_guesses;
 use face_core::io::views::{CameraSpec, parse_views, views_json};
 use serde::{Deserialize, Serialize};
 
-use crate::document::{Document, Mark, VIEWS, slot};
+use crate::document::{CameraMode, Document, EstimateSetup, Mark, VIEWS, default_camera, slot};
 
 /// App settings saved with a project.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -113,17 +114,25 @@ pub fn parse_project(text: &str, path: &Path) -> Result<Project, String> {
         }
     };
     let file = parse_views(&views, path).map_err(|e| e.to_string())?;
-    let camera = file.pair().ok_or_else(|| {
-        format!(
-            "{}: camera.model: the app edits \"orthogonal-pair\" rigs; adapt \"calibrated-pair\" views with face-cli",
-            path.display()
-        )
-    })?;
     let mut doc = Document {
         photos: file.images.clone(),
         sizes: file.sizes,
-        camera,
         ..Document::default()
+    };
+    doc.camera = file.pair().unwrap_or_else(|| default_camera(file.sizes));
+    doc.camera.units = file.units;
+    doc.camera.side = file.side;
+    doc.mode = match &file.camera {
+        CameraSpec::Pair(_) => CameraMode::Pair,
+        CameraSpec::Calibrated(rig) => CameraMode::Calibrated(*rig),
+        CameraSpec::Estimate(e) => {
+            let guesses = focal_guesses(&file);
+            CameraMode::Estimate(EstimateSetup {
+                focal_px: [guesses[0].0, guesses[1].0],
+                locked: e.locked,
+                known_length: e.known_length.clone(),
+            })
+        }
     };
     for view in VIEWS {
         let marks = &mut doc.marks[slot(view)];
@@ -162,7 +171,7 @@ pub fn project_json(
         .map(|p| p.as_deref().map(|p| relative(p, dir)))
         .collect();
     let views = views_json(
-        &CameraSpec::Pair(doc.camera),
+        &doc.spec(),
         doc.camera.units,
         doc.camera.side,
         [&doc.placed(VIEWS[0]), &doc.placed(VIEWS[1])],
@@ -230,7 +239,14 @@ mod tests {
         assert_eq!(back.settings, settings);
         assert_eq!(back.doc.marks, doc.marks);
         assert_eq!(back.doc.sizes, doc.sizes);
-        assert_eq!(back.doc.camera, doc.camera);
+        assert_eq!(back.doc.mode, doc.mode);
+        // The pair's numbers are saved where the pair is what is used.
+        let mut pair = doc.clone();
+        pair.mode = CameraMode::Pair;
+        pair.camera.focal_px = 1234.5;
+        let text = project_json(&pair, &settings, &path, None);
+        let again = parse_project(&text, &path).unwrap();
+        assert_eq!((again.doc.mode, again.doc.camera), (pair.mode, pair.camera));
         assert_eq!(
             back.doc.photos[0]
                 .as_deref()
@@ -238,8 +254,8 @@ mod tests {
                 .map(Result::unwrap),
             Some(dir.join("photos/front.jpg"))
         );
-        assert_eq!(back.doc.views().front.len(), 1);
-        assert!(back.doc.views().points(View::Profile).is_empty());
+        assert_eq!(back.doc.placed(View::Front).len(), 1);
+        assert!(back.doc.placed(View::Profile).is_empty());
     }
 
     #[test]

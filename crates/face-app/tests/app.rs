@@ -9,7 +9,7 @@ use std::sync::Arc;
 use egui::{Pos2, vec2};
 use egui_kittest::Harness;
 use face_app::app::Command;
-use face_app::document::Mark;
+use face_app::document::{CameraMode, Mark};
 use face_app::{FaceApp, Options};
 use face_core::adapt::{AdaptOptions, adapt_with};
 use face_core::camera::View;
@@ -632,4 +632,153 @@ fn the_prior_stage_shows_the_priors_mesh_and_a_misplaced_point_is_flagged() {
         "{:?}",
         a.warnings
     );
+}
+
+fn phone_example() -> PathBuf {
+    root().join("assets/examples/phone-1/views.json")
+}
+
+/// The phone example's lenses (mm, 35 mm equivalent) as focal lengths in
+/// pixels of its 3024 x 4032 photos.
+fn phone_focal(lens_mm: f64) -> f64 {
+    lens_mm / 43.267 * 5040.0
+}
+
+#[test]
+fn phone_photos_estimate_both_cameras_and_re_estimate_while_dragging() {
+    let dir = scratch("phone");
+    let mut h = app(Some(phone_example()), &dir);
+    let app = h.state();
+    assert!(app.last_error().is_none(), "{:?}", app.messages);
+    let CameraMode::Estimate(setup) = &app.document().mode else {
+        panic!("{:?}", app.document().mode)
+    };
+    // The guesses come from the photos' EXIF (26 and 52 mm).
+    for (k, lens) in [26.0, 52.0].into_iter().enumerate() {
+        let g = setup.focal_px[k].expect("an EXIF guess");
+        assert!((g / phone_focal(lens) - 1.0).abs() < 0.01, "{g}");
+    }
+    let e = app.derived.estimate.as_ref().unwrap().as_ref().unwrap();
+    for (k, lens) in [26.0, 52.0].into_iter().enumerate() {
+        let f = e.cameras[k].focal_px;
+        assert!((f / phone_focal(lens) - 1.0).abs() < 0.08, "{f}");
+    }
+    assert!(app.adaptation().is_some());
+    let first_angle = e.angle_deg;
+    // A drag re-estimates from the last estimate, inside a 60 Hz frame with
+    // the adaptation.
+    let at = h.state().mark_on_screen(View::Front, "chin").unwrap();
+    drag(&mut h, at, vec2(0.0, 10.0));
+    let app = h.state();
+    let e = app.derived.estimate.as_ref().unwrap().as_ref().unwrap();
+    assert_eq!(e.starts, 1, "warm-started");
+    let (est, total) = (app.derived.estimate_ms, app.derived.adapt_ms);
+    assert!(
+        est < 8.0 && total < 16.7,
+        "estimate {est:.1} ms of {total:.1} ms"
+    );
+    assert!((e.angle_deg - first_angle).abs() < 5.0);
+    // The residuals are measured through the estimated cameras: small but
+    // for the chin, dragged 10 screen px (about 100 photo px).
+    let worst = app.derived.residual_px[0]
+        .iter()
+        .filter(|(name, _)| name.as_str() != "chin")
+        .map(|(_, r)| *r)
+        .fold(0.0, f64::max);
+    assert!(worst < 30.0, "{worst} px: {:?}", app.derived.residual_px[0]);
+}
+
+#[test]
+fn a_locked_focal_length_is_held_and_a_known_length_sets_the_size() {
+    let dir = scratch("lock");
+    let mut h = app(Some(phone_example()), &dir);
+    let ctx = h.ctx.clone();
+    let CameraMode::Estimate(mut setup) = h.state().document().mode.clone() else {
+        panic!()
+    };
+    let base = h.state().derived.estimate.clone().unwrap().unwrap();
+    setup.focal_px[1] = Some(5000.0);
+    setup.locked[1] = true;
+    h.state_mut()
+        .run(&ctx, Command::Mode(CameraMode::Estimate(setup.clone())));
+    h.run_steps(2);
+    let e = h.state().derived.estimate.clone().unwrap().unwrap();
+    assert!(
+        (e.cameras[1].focal_px - 5000.0).abs() < 1e-6,
+        "{}",
+        e.cameras[1].focal_px
+    );
+    // Twice the known length: a head twice as large, cameras twice as far.
+    setup.locked[1] = false;
+    setup.focal_px[1] = None;
+    let mut length = setup.known_length.clone().unwrap();
+    length.length *= 2.0;
+    setup.known_length = Some(length);
+    h.state_mut()
+        .run(&ctx, Command::Mode(CameraMode::Estimate(setup)));
+    h.run_steps(2);
+    let e = h.state().derived.estimate.clone().unwrap().unwrap();
+    let ratio = e.cameras[0].distance / base.cameras[0].distance;
+    assert!((ratio - 2.0).abs() < 0.05, "{ratio}");
+    // One undo step at a time takes them back.
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run_steps(2);
+    assert_ne!(h.state().document().mode, CameraMode::default());
+}
+
+#[test]
+fn a_calibrated_pair_opens_and_adapts() {
+    let dir = scratch("calibrated");
+    // The phone example's cameras as face-cli resolves them.
+    let file = read_views(&phone_example()).unwrap();
+    let model = face_core::io::output::shipped_head().unwrap();
+    let resolved = face_core::io::resolve::resolve(
+        &file,
+        &model.model,
+        model.units,
+        &face_core::calibrate::EstimateOptions::default(),
+    )
+    .unwrap();
+    let text = face_core::io::views::views_json(
+        &face_core::io::views::CameraSpec::Calibrated(resolved.views.rig),
+        file.units,
+        file.side,
+        [&file.points[0], &file.points[1]],
+        file.sizes,
+        [None, None],
+    );
+    let path = dir.join("calibrated.json");
+    std::fs::write(&path, text).unwrap();
+    let h = app(Some(path), &dir);
+    let app = h.state();
+    assert!(app.last_error().is_none(), "{:?}", app.messages);
+    assert!(matches!(app.document().mode, CameraMode::Calibrated(_)));
+    let a = app.adaptation().expect("adapts");
+    let cli = adapt_with(&model.model, &resolved.views, &AdaptOptions::default()).unwrap();
+    // The rig read back from its rotation matrix differs in the last bits.
+    let worst = a
+        .vertices
+        .iter()
+        .zip(&cli.vertices)
+        .map(|(p, q)| (p - q).norm())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-6, "the CLI's head, within {worst}");
+}
+
+#[test]
+fn new_photos_start_in_estimate_mode_with_their_exif_focal_length() {
+    let dir = scratch("new-phone");
+    let mut h = app(None, &dir);
+    let front = root().join("assets/examples/phone-1/front.jpg");
+    let centre = h.state().ui.photos[0].rect.center();
+    drop_file(&mut h, &front, centre);
+    let CameraMode::Estimate(setup) = &h.state().document().mode else {
+        panic!()
+    };
+    let g = setup.focal_px[0].expect("from EXIF");
+    assert!((g / phone_focal(26.0) - 1.0).abs() < 0.01, "{g}");
+    assert_eq!(setup.focal_px[1], None);
+    // One photo: no estimate yet, and the app says why.
+    let e = h.state().derived.estimate.clone().unwrap().unwrap_err();
+    assert!(e.contains("profile view"), "{e}");
 }

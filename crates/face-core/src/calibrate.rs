@@ -642,11 +642,6 @@ fn check_input(model: &Model, input: &EstimateInput<'_>) -> Result<Vec<Mark>, Es
     let mut marks = Vec::new();
     for (v, view) in [View::Front, View::Profile].into_iter().enumerate() {
         let guess = &input.cameras[v];
-        if guess.size_px[0] == 0 || guess.size_px[1] == 0 {
-            return Err(EstimateError::Invalid(format!(
-                "{view} view: the image size is zero"
-            )));
-        }
         if let Some(f) = guess.focal_px
             && !(f.is_finite() && f > 0.0)
         {
@@ -683,6 +678,11 @@ fn check_input(model: &Model, input: &EstimateInput<'_>) -> Result<Vec<Mark>, Es
         }
         if flatness(&own) < 0.05 {
             return Err(EstimateError::Collinear { view });
+        }
+        if guess.size_px[0] == 0 || guess.size_px[1] == 0 {
+            return Err(EstimateError::Invalid(format!(
+                "{view} view: the image size is zero"
+            )));
         }
     }
     if let Some(k) = &input.known_length {

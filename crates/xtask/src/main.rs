@@ -343,6 +343,7 @@ fn phone_example(data: &IctData, dir: &Path) -> Result<(), String> {
     .norm();
     let camera = CameraSpec::Estimate(EstimateSpec {
         focal_px: [None, None],
+        locked: [false, false],
         known_length: Some(KnownLength {
             between: ["eye_r_outer".into(), "eye_l_outer".into()],
             length: (eyes * 10.0).round() / 10.0,

@@ -89,7 +89,7 @@ pub fn resolve(
     let cameras: [CameraGuess; 2] = std::array::from_fn(|v| CameraGuess {
         size_px: file.sizes[v].unwrap_or([0, 0]),
         focal_px: guesses[v].0,
-        locked: false,
+        locked: spec.locked[v] && guesses[v].1 == GuessFrom::ViewsFile,
     });
     let input = EstimateInput {
         marks: [&file.points[0], &file.points[1]],

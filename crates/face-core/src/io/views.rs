@@ -87,6 +87,9 @@ pub enum CameraSpec {
 pub struct EstimateSpec {
     /// Focal length guesses in pixels (frontal, profile), where given.
     pub focal_px: [Option<f64>; 2],
+    /// Per view, whether the focal length is held at `focal_px` (an
+    /// extension of the format: `"locked": true` beside it).
+    pub locked: [bool; 2],
     /// A known length on the face, in the file's units.
     pub known_length: Option<KnownLength>,
 }
@@ -179,6 +182,7 @@ struct RawCamera {
 #[serde(deny_unknown_fields)]
 struct RawGuess {
     focal_px: Option<f64>,
+    locked: Option<bool>,
 }
 
 #[derive(Deserialize)]
@@ -320,15 +324,24 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
             })
         }
         "estimate" => {
-            let guess =
-                |field: &str, p: &Option<serde_json::Value>| -> Result<Option<f64>, IoError> {
-                    let Some(p) = p else { return Ok(None) };
-                    let g = RawGuess::deserialize(p).map_err(|e| bad(field, e.to_string()))?;
-                    match g.focal_px {
-                        None => Ok(None),
-                        Some(f) => positive(&format!("{field}.focal_px"), Some(f)).map(Some),
-                    }
-                };
+            // A guess and whether it is held.
+            type Guess = (Option<f64>, bool);
+            let guess = |field: &str, p: &Option<serde_json::Value>| -> Result<Guess, IoError> {
+                let Some(p) = p else { return Ok((None, false)) };
+                let g = RawGuess::deserialize(p).map_err(|e| bad(field, e.to_string()))?;
+                let locked = g.locked.unwrap_or(false);
+                match g.focal_px {
+                    None if locked => Err(bad(
+                        &format!("{field}.locked"),
+                        "needs focal_px, the value to hold".into(),
+                    )),
+                    None => Ok((None, false)),
+                    Some(f) => Ok((
+                        Some(positive(&format!("{field}.focal_px"), Some(f))?),
+                        locked,
+                    )),
+                }
+            };
             let known_length = match &c.known_length {
                 None => None,
                 Some(k) => {
@@ -345,11 +358,13 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
                     })
                 }
             };
+            // A view with no marks yet (a project just begun) may lack it.
             for (field, view) in [
                 ("front.size_px", &raw.front),
                 ("profile.size_px", &raw.profile),
             ] {
                 match view.size_px {
+                    None if view.points.0.is_empty() && view.pts.is_none() => {}
                     None => {
                         return Err(bad(
                             field,
@@ -362,11 +377,13 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
                     Some(_) => {}
                 }
             }
+            let (front, profile) = (
+                guess("camera.front", &c.front)?,
+                guess("camera.profile", &c.profile)?,
+            );
             CameraSpec::Estimate(EstimateSpec {
-                focal_px: [
-                    guess("camera.front", &c.front)?,
-                    guess("camera.profile", &c.profile)?,
-                ],
+                focal_px: [front.0, profile.0],
+                locked: [front.1, profile.1],
                 known_length,
             })
         }
@@ -531,15 +548,16 @@ pub fn views_json(
             })
         }
         CameraSpec::Estimate(e) => {
-            let guess = |f: Option<f64>| match f {
+            let guess = |k: usize| match e.focal_px[k] {
+                Some(f) if e.locked[k] => serde_json::json!({ "focal_px": f, "locked": true }),
                 Some(f) => serde_json::json!({ "focal_px": f }),
                 None => serde_json::json!({}),
             };
             let mut c = serde_json::json!({
                 "model": "estimate",
                 "units": units.name(),
-                "front": guess(e.focal_px[0]),
-                "profile": guess(e.focal_px[1]),
+                "front": guess(0),
+                "profile": guess(1),
             });
             if let Some(k) = &e.known_length {
                 c["known_length"] = serde_json::json!({
@@ -726,6 +744,7 @@ mod tests {
         }
         let estimate = CameraSpec::Estimate(EstimateSpec {
             focal_px: [Some(3028.0), None],
+            locked: [true, false],
             known_length: Some(KnownLength {
                 between: ["eye_r_outer".into(), "eye_l_outer".into()],
                 length: 9.8,
