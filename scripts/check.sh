@@ -23,18 +23,22 @@ else
   echo "skipped: Xvfb, xdotool or ImageMagick is missing (.ci/run installs them)"
 fi
 
-echo "== glTF validator on the example head"
+echo "== glTF validator on the example heads (the paper's rig; two phone photos, cameras estimated)"
 out=$(mktemp -d)
 target/debug/face-cli adapt --views assets/examples/person-1/views.json --out "$out/head.glb"
+target/debug/face-cli adapt --views assets/examples/phone-1/views.json --out "$out/phone.glb"
 if command -v npm >/dev/null && npm install --silent --prefix "$out/npm" gltf-validator@2.0.0-dev.3.10 >/dev/null 2>&1; then
   NODE_PATH="$out/npm/node_modules" node scripts/validate-gltf.js "$out/head.glb"
+  NODE_PATH="$out/npm/node_modules" node scripts/validate-gltf.js "$out/phone.glb"
 else
   echo "skipped: npm could not install gltf-validator here"
 fi
 if command -v blender >/dev/null || { [ "$(id -u)" = 0 ] && timeout 300 apt-get update -qq >/dev/null 2>&1 && DEBIAN_FRONTEND=noninteractive timeout 600 apt-get install -y -qq --no-install-recommends blender python3-numpy >/dev/null 2>&1; }; then
   echo "== Blender import of the example head"
-  blender -b --python-exit-code 1 --python scripts/blender-check.py -- "$out/head.glb" 2>&1 | grep '^blender:'
-  test "${PIPESTATUS[0]}" -eq 0
+  for glb in head phone; do
+    blender -b --python-exit-code 1 --python scripts/blender-check.py -- "$out/$glb.glb" 2>&1 | grep '^blender:'
+    test "${PIPESTATUS[0]}" -eq 0
+  done
 else
   echo "skipped: Blender could not be installed here"
 fi
