@@ -1,5 +1,6 @@
-//! What one frame of a drag costs on the shipped head: the adaptation the
-//! drag triggers, and the whole CPU frame (adaptation, residuals, the 3D
+//! What one frame of a drag costs on the shipped head, on the paper's rig and
+//! on two phone photos whose cameras are re-estimated at each step: the
+//! adaptation the drag triggers (with the estimate), and the whole CPU frame (adaptation, residuals, the 3D
 //! view's vertices and normals, both wireframes, layout and tessellation).
 //! GPU time is not included (the headless harness does not render).
 //!
@@ -15,11 +16,15 @@ use face_app::{FaceApp, Options};
 use face_core::camera::View;
 use nalgebra::Vector2;
 
-fn drag(c: &mut Criterion) {
-    let example =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/examples/person-1/views.json");
+/// A drag of the nose tip in the example `dir` (`person-1`: the paper's
+/// rig; `phone-1`: both cameras estimated, warm-started at each step).
+fn drag_in(c: &mut Criterion, dir: &str, what: &str) {
+    let example = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../assets/examples")
+        .join(dir)
+        .join("views.json");
     let recovery =
-        std::env::temp_dir().join(format!("faceadapt-bench-{}.json", std::process::id()));
+        std::env::temp_dir().join(format!("faceadapt-bench-{dir}-{}.json", std::process::id()));
     let mut h = Harness::builder()
         .with_size(egui::vec2(1280.0, 800.0))
         .build_eframe(|cc| {
@@ -45,19 +50,27 @@ fn drag(c: &mut Criterion) {
             to: start + Vector2::new((k % 20) as f64 * 0.5, 0.0),
         }
     };
-    c.bench_function("app: adapt after a drag step", |b| {
+    c.bench_function(&format!("app, {what}: adapt after a drag step"), |b| {
         b.iter(|| {
             h.state_mut().run(&ctx, next());
             h.state_mut().refresh();
             black_box(h.state().adaptation().map(|a| a.vertices.len()));
         })
     });
-    c.bench_function("app: whole CPU frame of a drag step", |b| {
-        b.iter(|| {
-            h.state_mut().run(&ctx, next());
-            h.step();
-        })
-    });
+    c.bench_function(
+        &format!("app, {what}: whole CPU frame of a drag step"),
+        |b| {
+            b.iter(|| {
+                h.state_mut().run(&ctx, next());
+                h.step();
+            })
+        },
+    );
+}
+
+fn drag(c: &mut Criterion) {
+    drag_in(c, "person-1", "the paper's rig");
+    drag_in(c, "phone-1", "cameras estimated");
 }
 
 criterion_group!(benches, drag);

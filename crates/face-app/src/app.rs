@@ -20,7 +20,7 @@ use face_core::io::views::{Units, views_json};
 use face_core::io::write::write_atomic;
 use nalgebra::Point2;
 
-use crate::document::{CameraMode, Document, Mark, VIEWS, default_camera, slot};
+use crate::document::{CameraMode, Document, EstimateSetup, Mark, VIEWS, default_camera, slot};
 use crate::edit::{Edit, History};
 use crate::layout::initial_marks;
 use crate::photo::read_photo;
@@ -65,8 +65,10 @@ pub enum Command {
     EndDrag,
     /// New camera settings (changes in one drag of a number are one undo step).
     Camera(face_core::io::views::PairCamera),
-    /// A new way the cameras are known, or new estimate settings.
+    /// A new way the cameras are known.
     Mode(CameraMode),
+    /// New settings of the camera estimate.
+    Estimate(EstimateSetup),
     /// Place a feature that was not placed.
     Place {
         /// The photo.
@@ -178,7 +180,7 @@ pub struct Derived {
     pub estimate: Option<Result<RigEstimate, String>>,
     /// What the last estimate was made from, besides the marks: a warm
     /// start needs the same.
-    estimate_key: Option<(CameraMode, [[u32; 2]; 2], Units, ProfileSide)>,
+    estimate_key: Option<(EstimateSetup, [[u32; 2]; 2], Units, ProfileSide)>,
     /// Time of the last camera estimate, milliseconds.
     pub estimate_ms: f64,
 }
@@ -365,8 +367,24 @@ impl FaceApp {
                 self.history
                     .apply(Edit::Move { view, name, to }, Some(group));
             }
-            Command::Camera(c) => self.history.apply(Edit::Camera(c), Some(CAMERA_GROUP)),
+            Command::Camera(mut c) => {
+                // A new unit keeps every length's true size: the baseline
+                // and the known length are converted.
+                let old = self.history.doc.camera.units;
+                if c.units != old {
+                    let k = old.metres() / c.units.metres();
+                    c.baseline *= k;
+                    let mut setup = self.history.doc.estimate.clone();
+                    if let Some(l) = &mut setup.known_length {
+                        l.length *= k;
+                        self.history
+                            .apply(Edit::Estimate(setup), Some(CAMERA_GROUP));
+                    }
+                }
+                self.history.apply(Edit::Camera(c), Some(CAMERA_GROUP));
+            }
             Command::Mode(m) => self.history.apply(Edit::Mode(m), Some(CAMERA_GROUP)),
+            Command::Estimate(e) => self.history.apply(Edit::Estimate(e), Some(CAMERA_GROUP)),
             Command::MoveMarks {
                 view,
                 marks,
@@ -563,14 +581,11 @@ impl FaceApp {
             Some(group),
         );
         // An estimate starts from the photo's EXIF focal length.
-        if let CameraMode::Estimate(setup) = &self.history.doc.mode
-            && setup.focal_px[k].is_none()
-            && let Some(f) = face_core::io::exif::focal_from_exif(path, size)
-        {
-            let mut setup = setup.clone();
+        if let Some(f) = face_core::io::exif::focal_from_exif(path, size) {
+            let mut setup = self.history.doc.estimate.clone();
             setup.focal_px[k] = Some(f.focal_px);
-            self.history
-                .apply(Edit::Mode(CameraMode::Estimate(setup)), Some(group));
+            setup.locked[k] = false;
+            self.history.apply(Edit::Estimate(setup), Some(group));
         }
         self.history.end_group();
         self.ui.photos[k] = PhotoState::default();
@@ -739,12 +754,29 @@ impl FaceApp {
     /// warm-started from the last estimate where only the marks changed.
     fn estimate_cameras(&mut self) -> Result<Rig, String> {
         let doc = &self.history.doc;
-        let CameraMode::Estimate(setup) = &doc.mode else {
-            return Err("no estimate".into());
-        };
+        let setup = &doc.estimate;
+        // Not an error yet: a new document has no marks.
+        let few = VIEWS
+            .into_iter()
+            .filter(|&v| doc.placed(v).len() < 6)
+            .map(|v| v.to_string())
+            .collect::<Vec<_>>();
+        if few.len() == 2 {
+            self.derived.estimate = None;
+            self.derived.estimate_key = None;
+            return Err(
+                "open two photos and place at least six points in each: the cameras are then estimated from them"
+                    .into(),
+            );
+        }
         let t = Instant::now();
         let sizes = VIEWS.map(|v| doc.size(v));
-        let key = (doc.mode.clone(), sizes, doc.camera.units, doc.camera.side);
+        let key = (
+            doc.estimate.clone(),
+            sizes,
+            doc.camera.units,
+            doc.camera.side,
+        );
         let marks = VIEWS.map(|v| doc.placed(v));
         let input = EstimateInput {
             marks: [&marks[0], &marks[1]],
@@ -754,7 +786,7 @@ impl FaceApp {
                 locked: setup.locked[k],
             }),
             side: doc.camera.side,
-            known_length: setup.known_length.clone(),
+            known_length: setup.length(),
             rig_per_model: self.model.units.metres() / doc.camera.units.metres(),
         };
         let options = EstimateOptions::default();

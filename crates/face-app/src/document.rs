@@ -28,6 +28,9 @@ pub struct Document {
     pub sizes: [Option<[u32; 2]>; 2],
     /// How the cameras are known.
     pub mode: CameraMode,
+    /// What is known of the cameras to estimate (used in
+    /// [`CameraMode::Estimate`], kept in the others).
+    pub estimate: EstimateSetup,
     /// The rig of eq. (1) (used in [`CameraMode::Pair`]); its units and
     /// profile side are the document's in every mode.
     pub camera: PairCamera,
@@ -52,6 +55,7 @@ impl Default for Document {
             photos: [None, None],
             sizes: [None, None],
             mode: CameraMode::default(),
+            estimate: EstimateSetup::default(),
             camera: default_camera([None, None]),
             marks: [BTreeMap::new(), BTreeMap::new()],
         }
@@ -61,8 +65,9 @@ impl Default for Document {
 /// How the document's cameras are known.
 #[derive(Clone, Debug, PartialEq)]
 pub enum CameraMode {
-    /// Estimated from the marks: any two photos (the default).
-    Estimate(EstimateSetup),
+    /// Estimated from the marks: any two photos (the default), with
+    /// [`Document::estimate`].
+    Estimate,
     /// The paper's orthogonal pair, [`Document::camera`].
     Pair,
     /// Two calibrated pinhole cameras, as a views file gave them.
@@ -71,7 +76,7 @@ pub enum CameraMode {
 
 impl Default for CameraMode {
     fn default() -> Self {
-        CameraMode::Estimate(EstimateSetup::default())
+        CameraMode::Estimate
     }
 }
 
@@ -82,8 +87,11 @@ pub struct EstimateSetup {
     pub focal_px: [Option<f64>; 2],
     /// Per view, hold the focal length at the guess.
     pub locked: [bool; 2],
-    /// A distance on the face the user knows.
+    /// A distance on the face the user knows (kept while not used, so that
+    /// using it again brings it back).
     pub known_length: Option<KnownLength>,
+    /// Whether the known length is used.
+    pub use_known_length: bool,
 }
 
 impl EstimateSetup {
@@ -92,8 +100,16 @@ impl EstimateSetup {
         EstimateSpec {
             focal_px: self.focal_px,
             locked: std::array::from_fn(|k| self.locked[k] && self.focal_px[k].is_some()),
-            known_length: self.known_length.clone(),
+            known_length: self.known_length.clone().filter(|_| self.use_known_length),
         }
+    }
+
+    /// The known length where it is used and valid (two different
+    /// features, a positive length).
+    pub fn length(&self) -> Option<KnownLength> {
+        self.known_length
+            .clone()
+            .filter(|k| self.use_known_length && k.between[0] != k.between[1] && k.length > 0.0)
     }
 }
 
@@ -141,7 +157,7 @@ impl Document {
     /// The cameras where the document gives them (not for an estimate).
     pub fn given_rig(&self) -> Option<Rig> {
         match &self.mode {
-            CameraMode::Estimate(_) => None,
+            CameraMode::Estimate => None,
             CameraMode::Pair => Some(self.camera.rig()),
             CameraMode::Calibrated(rig) => Some(*rig),
         }
@@ -150,7 +166,7 @@ impl Document {
     /// The cameras as a views file describes them.
     pub fn spec(&self) -> CameraSpec {
         match &self.mode {
-            CameraMode::Estimate(e) => CameraSpec::Estimate(e.spec()),
+            CameraMode::Estimate => CameraSpec::Estimate(self.estimate.spec()),
             CameraMode::Pair => CameraSpec::Pair(self.camera),
             CameraMode::Calibrated(rig) => CameraSpec::Calibrated(*rig),
         }

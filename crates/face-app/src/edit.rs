@@ -5,7 +5,7 @@ use face_core::camera::View;
 use face_core::io::views::PairCamera;
 use nalgebra::Point2;
 
-use crate::document::{CameraMode, Document, Mark, slot};
+use crate::document::{CameraMode, Document, EstimateSetup, Mark, slot};
 
 /// One change of the document.
 #[derive(Clone, Debug, PartialEq)]
@@ -44,6 +44,8 @@ pub enum Edit {
     Camera(PairCamera),
     /// A new way the cameras are known.
     Mode(CameraMode),
+    /// New settings of the camera estimate.
+    Estimate(EstimateSetup),
     /// A photo for a view, with its size and the marks to start from.
     Photo {
         /// The photo.
@@ -85,6 +87,7 @@ impl Edit {
             }
             Edit::Camera(camera) => doc.camera = camera,
             Edit::Mode(mode) => doc.mode = mode,
+            Edit::Estimate(setup) => doc.estimate = setup,
             Edit::Photo {
                 view,
                 path,

@@ -220,15 +220,26 @@ pub fn status_ui(ui: &mut egui::Ui, app: &FaceApp) {
     });
 }
 
-/// Features per view, and the camera.
+/// The camera, and the features per view.
 pub fn marks_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
     let mut out = Vec::new();
+    // Wide enough for the camera's numbers, and of one width: a panel that
+    // grows with its content moves the photos under the pointer.
     egui::Panel::left("features")
-        .default_size(230.0)
+        .exact_size(300.0)
         .show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 let doc = app.document();
                 let model = &app.model().model;
+                let camera = match &doc.mode {
+                    CameraMode::Estimate => "Camera: estimated from the marks",
+                    CameraMode::Pair => "Camera: orthogonal pair",
+                    CameraMode::Calibrated(_) => "Camera: calibrated pair",
+                };
+                egui::CollapsingHeader::new(camera)
+                    .id_salt("camera")
+                    .default_open(true)
+                    .show(ui, |ui| out.extend(camera_ui(ui, app)));
                 for view in VIEWS {
                     let k = slot(view);
                     let wanted: Vec<usize> = (0..model.features.len())
@@ -310,8 +321,6 @@ pub fn marks_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
                     });
                     ui.small("Arrow keys nudge by 1 px (Shift: 10 px).");
                 }
-                ui.separator();
-                out.extend(camera_ui(ui, app));
             });
         });
     out
@@ -320,42 +329,31 @@ pub fn marks_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
 fn camera_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
     let doc = app.document();
     let mut out = Vec::new();
-    ui.heading("Camera");
     let mut mode = doc.mode.clone();
     ui.horizontal_wrapped(|ui| {
-        let estimating = matches!(mode, CameraMode::Estimate(_));
-        if ui
-            .selectable_label(estimating, "Estimate")
-            .on_hover_text("Both cameras from the marks: any two photos (phone photos)")
-            .clicked()
-            && !estimating
-        {
-            mode = CameraMode::Estimate(EstimateSetup {
-                focal_px: exif_guesses(doc),
-                ..Default::default()
-            });
-        }
-        if ui
-            .selectable_label(mode == CameraMode::Pair, "Orthogonal pair")
-            .on_hover_text("The paper's rig of eq. (1): focal length, baseline, principal points")
-            .clicked()
-        {
-            mode = CameraMode::Pair;
-        }
-        if let CameraMode::Calibrated(_) = &doc.mode {
-            let _ =
-                ui.selectable_label(matches!(mode, CameraMode::Calibrated(_)), "Calibrated pair");
+        ui.selectable_value(&mut mode, CameraMode::Estimate, "Estimate")
+            .on_hover_text("Both cameras from the marks: any two photos (phone photos)");
+        ui.selectable_value(&mut mode, CameraMode::Pair, "Orthogonal pair")
+            .on_hover_text("The paper's rig of eq. (1): focal length, baseline, principal points");
+        if let CameraMode::Calibrated(rig) = &doc.mode {
+            ui.selectable_value(&mut mode, CameraMode::Calibrated(*rig), "Calibrated pair")
+                .on_hover_text("The two cameras as the views file gives them");
         }
     });
-    let mut ended = false;
-    if let CameraMode::Estimate(setup) = &mut mode {
-        ended |= estimate_ui(ui, app, setup);
-    }
     if mode != doc.mode {
         out.push(Command::Mode(mode.clone()));
+        out.push(Command::EndDrag);
     }
+    let mut ended = false;
     let old = doc.camera;
     let mut c = old;
+    if mode == CameraMode::Estimate {
+        let mut setup = doc.estimate.clone();
+        ended |= estimate_ui(ui, app, &mut setup);
+        if setup != doc.estimate {
+            out.push(Command::Estimate(setup));
+        }
+    }
     egui::Grid::new("camera").num_columns(2).show(ui, |ui| {
         if mode == CameraMode::Pair {
             let l = ui.label("focal length (px)");
@@ -420,6 +418,7 @@ fn camera_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
     if mode == CameraMode::Pair && ui.button("Defaults from the photos").clicked() {
         c = crate::document::default_camera(doc.sizes);
     }
+    ended |= c.units != old.units;
     if c != old {
         out.push(Command::Camera(c));
     }
@@ -438,125 +437,159 @@ pub fn exif_guesses(doc: &crate::document::Document) -> [Option<f64>; 2] {
 }
 
 /// The estimate's settings and results; returns whether a drag of a
-/// number ended.
+/// number (or a click) ended.
 fn estimate_ui(ui: &mut egui::Ui, app: &FaceApp, setup: &mut EstimateSetup) -> bool {
     let mut ended = false;
-    let units = app.document().camera.units.name();
+    let doc = app.document();
+    let units = doc.camera.units;
     let estimate = app.derived.estimate.as_ref();
     let ok = estimate.and_then(|e| e.as_ref().ok());
-    egui::Grid::new("estimate").num_columns(2).show(ui, |ui| {
-        for (k, view) in VIEWS.into_iter().enumerate() {
-            let l = ui.label(format!("{view} focal (px)"));
-            ui.horizontal(|ui| {
-                let mut guessed = setup.focal_px[k].is_some();
-                if ui
-                    .checkbox(&mut guessed, "guess")
-                    .on_hover_text(
-                        "A focal length to start from (EXIF or typed); off: from the marks alone",
-                    )
-                    .changed()
-                {
-                    setup.focal_px[k] = guessed
-                        .then(|| ok.map_or(1.0 * diagonal(app, view), |e| e.cameras[k].focal_px));
-                    ended = true;
-                }
-                if let Some(f) = &mut setup.focal_px[k] {
-                    let r = ui.add(egui::DragValue::new(f).range(1.0..=1e6).speed(5.0));
-                    ended |= r.labelled_by(l.id).drag_stopped();
-                    if ui
-                        .checkbox(&mut setup.locked[k], "lock")
-                        .on_hover_text("Hold the focal length at this value")
-                        .changed()
-                    {
-                        ended = true;
-                    }
-                }
-            });
-            ui.end_row();
-            if let Some(e) = ok {
-                let c = &e.cameras[k];
-                ui.label("");
-                ui.label(format!(
-                    "{:.0} ± {:.0} px ({:.0} mm lens), {:.1} ± {:.1} {units} away, rms {:.1} px",
-                    c.focal_px,
-                    c.focal_sd_px,
-                    c.focal_px / diagonal(app, view) * 43.267,
-                    c.distance,
-                    c.distance_sd,
-                    c.rms_px
-                ));
-                ui.end_row();
-            }
-        }
-        let l = ui.label("known length");
+    for (k, view) in VIEWS.into_iter().enumerate() {
         ui.horizontal(|ui| {
-            let mut known = setup.known_length.is_some();
+            let l = ui.label(format!("{view} focal"));
+            let mut guessed = setup.focal_px[k].is_some();
             if ui
-                .checkbox(&mut known, "measured")
-                .on_hover_text("A distance on the face you measured: the head gets its true size")
+                .checkbox(&mut guessed, "guess")
+                .on_hover_text(
+                    "A focal length in px to start from (the photo's EXIF, or typed); off: from the marks alone",
+                )
                 .changed()
             {
-                setup.known_length = known.then(|| KnownLength {
-                    between: ["eye_r_outer".into(), "eye_l_outer".into()],
-                    length: 9.0 * 0.01 / app.document().camera.units.metres(),
+                setup.focal_px[k] = guessed.then(|| {
+                    exif_guesses(doc)[k]
+                        .or(ok.map(|e| e.cameras[k].focal_px))
+                        .unwrap_or_else(|| diagonal(app, view))
                 });
+                setup.locked[k] &= guessed;
                 ended = true;
             }
-            if let Some(k) = &mut setup.known_length {
-                let names: Vec<&str> = app
-                    .model()
-                    .model
-                    .features
-                    .iter()
-                    .map(|f| f.name.as_str())
-                    .collect();
-                for (i, salt) in ["from", "to"].into_iter().enumerate() {
-                    egui::ComboBox::from_id_salt(("known length", salt))
-                        .selected_text(k.between[i].clone())
-                        .show_ui(ui, |ui| {
-                            for n in &names {
-                                if ui.selectable_label(k.between[i] == *n, *n).clicked() {
-                                    k.between[i] = n.to_string();
-                                    ended = true;
-                                }
-                            }
-                        })
-                        .response
-                        .labelled_by(l.id);
-                }
+            if let Some(f) = &mut setup.focal_px[k] {
                 let r = ui.add(
-                    egui::DragValue::new(&mut k.length)
-                        .range(1e-3..=1e6)
-                        .speed(0.01)
-                        .suffix(format!(" {units}")),
+                    egui::DragValue::new(f)
+                        .range(1.0..=1e6)
+                        .speed(5.0)
+                        .suffix(" px"),
                 );
                 ended |= r.labelled_by(l.id).drag_stopped();
+                if ui
+                    .checkbox(&mut setup.locked[k], "lock")
+                    .on_hover_text("Hold the focal length at this value")
+                    .changed()
+                {
+                    ended = true;
+                }
             }
         });
-        ui.end_row();
-    });
+        if let Some(e) = ok {
+            let c = &e.cameras[k];
+            let focal = if setup.locked[k] && setup.focal_px[k].is_some() {
+                format!("{:.0} px (locked)", c.focal_px)
+            } else {
+                format!("{:.0} ± {:.0} px", c.focal_px, c.focal_sd_px)
+            };
+            ui.add(
+                egui::Label::new(
+                    RichText::new(format!(
+                        "{focal} ({:.0} mm lens), {:.1} ± {:.1} {} away, rms {:.1} px",
+                        c.focal_px / diagonal(app, view) * 43.267,
+                        c.distance,
+                        c.distance_sd,
+                        units.name(),
+                        c.rms_px
+                    ))
+                    .weak(),
+                )
+                .wrap(),
+            );
+        }
+    }
+    let l = ui
+        .checkbox(
+            &mut setup.use_known_length,
+            "known length (measured on the face)",
+        )
+        .on_hover_text("A distance on the face you measured: the head gets its true size");
+    if l.changed() {
+        if setup.known_length.is_none() {
+            // The outer eye corners of an average adult: about 9 cm.
+            setup.known_length = Some(KnownLength {
+                between: ["eye_r_outer".into(), "eye_l_outer".into()],
+                length: 0.09 / units.metres(),
+            });
+        }
+        ended = true;
+    }
+    if let Some(k) = setup
+        .known_length
+        .as_mut()
+        .filter(|_| setup.use_known_length)
+    {
+        let model = &app.model().model;
+        for (i, what) in ["from", "to"].into_iter().enumerate() {
+            ui.horizontal(|ui| {
+                ui.label(what);
+                let other = k.between[1 - i].clone();
+                egui::ComboBox::from_id_salt(("known length", what))
+                    .selected_text(k.between[i].clone())
+                    .show_ui(ui, |ui| {
+                        for f in model.features.iter().filter(|f| f.name != other) {
+                            if ui
+                                .selectable_label(k.between[i] == f.name, &f.name)
+                                .clicked()
+                            {
+                                k.between[i] = f.name.clone();
+                                ended = true;
+                            }
+                        }
+                    })
+                    .response
+                    .labelled_by(l.id);
+                if i == 1 {
+                    let r = ui.add(
+                        egui::DragValue::new(&mut k.length)
+                            .range(1e-3..=1e6)
+                            .speed(0.01)
+                            .suffix(format!(" {}", units.name())),
+                    );
+                    ended |= r.labelled_by(l.id).drag_stopped();
+                }
+            });
+        }
+    }
     match estimate {
         Some(Ok(e)) => {
-            ui.label(format!(
-                "views {:.1} ± {:.1}° apart · head size {:.3} of the mean{} · {:.1} ms",
-                e.angle_deg,
-                e.angle_sd_deg,
-                e.size,
-                if e.size_sd > 0.0 {
-                    format!(" ± {:.1} %", 100.0 * e.size_sd)
-                } else {
-                    " (known length)".into()
-                },
-                app.derived.estimate_ms
-            ));
+            ui.add(
+                egui::Label::new(format!(
+                    "views {:.1} ± {:.1}° apart · head size {:.3} of the mean{} · {:.1} ms",
+                    e.angle_deg,
+                    e.angle_sd_deg,
+                    e.size,
+                    if e.size_sd > 0.0 {
+                        format!(" ± {:.1} %", 100.0 * e.size_sd)
+                    } else {
+                        " (known length)".into()
+                    },
+                    app.derived.estimate_ms
+                ))
+                .wrap(),
+            );
             for w in &e.warnings {
-                ui.label(RichText::new(w.to_string()).color(Color32::from_rgb(230, 170, 60)));
+                ui.add(
+                    egui::Label::new(
+                        RichText::new(w.to_string()).color(Color32::from_rgb(230, 170, 60)),
+                    )
+                    .wrap(),
+                );
             }
         }
         Some(Err(e)) => {
-            ui.label(RichText::new(e).color(Color32::from_rgb(230, 90, 80)));
+            ui.add(egui::Label::new(RichText::new(e).color(Color32::from_rgb(230, 90, 80))).wrap());
         }
-        None => {}
+        None => {
+            if let Some(Err(why)) = &app.derived.result {
+                ui.add(egui::Label::new(RichText::new(why).weak()).wrap());
+            }
+        }
     }
     ended
 }

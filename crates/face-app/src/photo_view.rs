@@ -295,7 +295,10 @@ pub fn photo_ui(
         }
     }
     if let Some(mesh) = overlay.wireframe {
-        painter.add(Shape::mesh(mesh));
+        // Only over the photo: the head may reach past its edges.
+        painter
+            .with_clip_rect(image_rect.intersect(rect))
+            .add(Shape::mesh(mesh));
     }
     let hovered = response
         .hover_pos()

@@ -122,16 +122,19 @@ pub fn parse_project(text: &str, path: &Path) -> Result<Project, String> {
     doc.camera = file.pair().unwrap_or_else(|| default_camera(file.sizes));
     doc.camera.units = file.units;
     doc.camera.side = file.side;
+    let guesses = focal_guesses(&file);
+    doc.estimate.focal_px = [guesses[0].0, guesses[1].0];
     doc.mode = match &file.camera {
         CameraSpec::Pair(_) => CameraMode::Pair,
         CameraSpec::Calibrated(rig) => CameraMode::Calibrated(*rig),
         CameraSpec::Estimate(e) => {
-            let guesses = focal_guesses(&file);
-            CameraMode::Estimate(EstimateSetup {
-                focal_px: [guesses[0].0, guesses[1].0],
+            doc.estimate = EstimateSetup {
+                focal_px: doc.estimate.focal_px,
                 locked: e.locked,
                 known_length: e.known_length.clone(),
-            })
+                use_known_length: e.known_length.is_some(),
+            };
+            CameraMode::Estimate
         }
     };
     for view in VIEWS {

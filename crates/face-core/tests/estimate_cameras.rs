@@ -124,6 +124,14 @@ fn phone_photos_give_the_shape_of_the_true_cameras_and_the_right_size() {
         .unwrap();
         assert_eq!(known.size_from, SizeSource::KnownLength);
         assert!(
+            !known
+                .warnings
+                .iter()
+                .any(|w| matches!(w, EstimateWarning::ImplausibleLength { .. })),
+            "a true length called implausible: {:?}",
+            known.warnings
+        );
+        assert!(
             alone
                 .warnings
                 .iter()
@@ -260,6 +268,29 @@ fn a_warm_re_estimate_follows_a_drag() {
         assert!((w / c - 1.0).abs() < 0.01, "{w} vs {c}");
     }
     assert!((warm.angle_deg - cold.angle_deg).abs() < 0.5);
+    // The drag undone: the first numbers come back.
+    let back = reestimate(
+        &fx.model,
+        &input(&scene, marks(&scene), None, false),
+        &options,
+        &warm.state,
+    )
+    .unwrap();
+    for v in 0..2 {
+        let (b, f) = (&back.cameras[v], &first.cameras[v]);
+        assert!(
+            (b.focal_px / f.focal_px - 1.0).abs() < 0.005,
+            "{} vs {}",
+            b.focal_px,
+            f.focal_px
+        );
+        assert!(
+            (b.rms_px - f.rms_px).abs() < 0.2,
+            "{} vs {}",
+            b.rms_px,
+            f.rms_px
+        );
+    }
 }
 
 fn error_of(
@@ -357,6 +388,24 @@ fn degenerate_input_is_refused_or_warned() {
         "{:?}",
         e.warnings
     );
+    // A known length far off the head's kind (a unit mixed up: mm as cm).
+    let mut i = input(&scene, marks(&scene), None, true);
+    i.known_length.as_mut().unwrap().length *= 1.5;
+    let e = estimate_rig(&fx.model, &i, &EstimateOptions::default()).unwrap();
+    assert!(
+        e.warnings
+            .iter()
+            .any(|w| matches!(w, EstimateWarning::ImplausibleLength { .. })),
+        "{:?}",
+        e.warnings
+    );
+    let honest = estimate_rig(
+        &fx.model,
+        &input(&scene, marks(&scene), None, true),
+        &EstimateOptions::default(),
+    )
+    .unwrap();
+    assert!(honest.warnings.is_empty(), "{:?}", honest.warnings);
     // An unknown feature in a known length.
     let mut i = input(&scene, marks(&scene), None, true);
     i.known_length.as_mut().unwrap().between[0] = "ear".into();

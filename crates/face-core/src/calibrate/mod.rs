@@ -172,6 +172,12 @@ pub enum EstimateWarning {
         /// The angle between them, degrees.
         degrees: f64,
     },
+    /// The known length makes the head far larger or smaller than the
+    /// marks' shape says a head of its kind is.
+    ImplausibleLength {
+        /// The head's size by the known length over its size by the shape.
+        size: f64,
+    },
     /// The marks contradict a focal guess: it was not used.
     FocalContradictsGuess {
         /// The view.
@@ -199,6 +205,12 @@ impl std::fmt::Display for EstimateWarning {
             EstimateWarning::NarrowViews { degrees } => write!(
                 f,
                 "the photos are only {degrees:.0} degrees apart: the depth of the face is poorly measured (a side view near 90 degrees is best)"
+            ),
+            EstimateWarning::ImplausibleLength { size } => write!(
+                f,
+                "the known length makes the head {:.0} % {} than its shape suggests, far outside the population: check the two features and the length (and its unit)",
+                100.0 * (size - 1.0).abs(),
+                if *size > 1.0 { "larger" } else { "smaller" }
             ),
             EstimateWarning::FocalContradictsGuess {
                 view,
@@ -304,9 +316,6 @@ pub struct EstimateState {
     pub(super) log_focal: [f64; 2],
     /// The mode weights.
     pub(super) weights: Vec<f64>,
-    /// The marks' robust weights, frontal marks then profile marks in
-    /// name order.
-    pub(super) trust: Vec<f64>,
 }
 
 /// Views closer than this show the face from the same side: refused.
@@ -502,12 +511,14 @@ fn solve_once(
     }
     let (_, mut params) = best.ok_or(EstimateError::NoSolution)?;
     rebase(&mut params);
-    // A warm start keeps the marks' trust and refines once.
-    let (mut rho, rounds) = match warm {
-        Some(state) if state.trust.len() == problem.marks.len() => (state.trust.clone(), 1),
-        _ => (vec![1.0; problem.marks.len()], options.max_rounds.max(1)),
+    // A warm start weighs the marks by their residuals where it starts
+    // (the marks moved a little since), so that it stops where a start
+    // from scratch would (an undone drag gives the numbers back).
+    let mut rho = match warm {
+        Some(_) => robust_weights(&problem, &params, options),
+        None => vec![1.0; problem.marks.len()],
     };
-    for round in 0..rounds {
+    for round in 0..options.max_rounds.max(1) {
         let sds = problem.mark_sds(&params);
         let (_, its) = minimise(&problem, &mut params, &free, &sds, &rho, 100)
             .ok_or(EstimateError::NoSolution)?;
@@ -519,10 +530,8 @@ fn solve_once(
             .zip(&rho)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        if rounds > 1 {
-            rho = new_rho;
-        }
-        if change < 0.05 && round > 0 {
+        rho = new_rho;
+        if change < 0.05 && (round > 0 || warm.is_some()) {
             break;
         }
     }

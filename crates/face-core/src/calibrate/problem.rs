@@ -61,7 +61,6 @@ impl Params {
             translation: [self.translation(0), self.translation(1)],
             log_focal: [self.x[6], self.x[PER_VIEW + 6]],
             weights: self.x.rows(2 * PER_VIEW, m).iter().copied().collect(),
-            trust: Vec::new(),
         }
     }
 

@@ -3,9 +3,7 @@
 use nalgebra::{DVector, Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use super::problem::{PER_VIEW, Params, Problem};
-use super::{
-    CameraEstimate, EstimateInput, EstimateState, EstimateWarning, RigEstimate, SizeSource,
-};
+use super::{CameraEstimate, EstimateInput, EstimateWarning, RigEstimate, SizeSource};
 use crate::camera::{Camera, Rig, View};
 use crate::model::Model;
 
@@ -124,22 +122,25 @@ pub(super) fn summarise(
     let size = size_now / rms_size(&problem.nodes) * scale;
     // d size / d w_k = sum_i (p_i - c) . B_ik / (n size): the centroid's
     // own change sums to zero against the offsets.
+    let size_grad = {
+        let c = shaped.iter().map(|p| p.coords).sum::<Vector3<f64>>() / count as f64;
+        let mut grad = DVector::zeros(p.x.len());
+        for (i, q) in shaped.iter().enumerate() {
+            let d = q.coords - c;
+            for k in 0..m {
+                grad[2 * PER_VIEW + k] += d.x * problem.blocks[3 * i * m + k]
+                    + d.y * problem.blocks[(3 * i + 1) * m + k]
+                    + d.z * problem.blocks[(3 * i + 2) * m + k];
+            }
+        }
+        grad / (count as f64 * size_now)
+    };
     let size_sd = match size_from {
         SizeSource::KnownLength => 0.0,
-        SizeSource::Prior => {
-            let c = shaped.iter().map(|p| p.coords).sum::<Vector3<f64>>() / count as f64;
-            let mut grad = DVector::zeros(p.x.len());
-            for (i, q) in shaped.iter().enumerate() {
-                let d = q.coords - c;
-                for k in 0..m {
-                    grad[2 * PER_VIEW + k] += d.x * problem.blocks[3 * i * m + k]
-                        + d.y * problem.blocks[(3 * i + 1) * m + k]
-                        + d.z * problem.blocks[(3 * i + 2) * m + k];
-                }
-            }
-            sd_of_gradient(&(grad / (count as f64 * size_now))) / size_now
-        }
+        SizeSource::Prior => sd_of_gradient(&size_grad) / size_now,
     };
+    // The population's spread of sizes (weights of unit variance).
+    let population_sd = size_grad.norm() / size_now;
     let all: Vec<usize> = (0..p.x.len()).collect();
     let cameras: [CameraEstimate; 2] = std::array::from_fn(|v| {
         let marks: Vec<usize> = (0..problem.marks.len())
@@ -194,6 +195,8 @@ pub(super) fn summarise(
     }
     if size_from == SizeSource::Prior {
         warnings.push(EstimateWarning::SizeFromPrior { sd: size_sd });
+    } else if scale.ln().abs() > 4.0 * population_sd.max(0.01) {
+        warnings.push(EstimateWarning::ImplausibleLength { size: scale });
     }
     RigEstimate {
         rig,
@@ -205,10 +208,7 @@ pub(super) fn summarise(
         size_from,
         weights: w,
         warnings,
-        state: EstimateState {
-            trust: rho.to_vec(),
-            ..p.state()
-        },
+        state: p.state(),
         starts,
         iterations,
     }
