@@ -63,21 +63,16 @@ impl Default for Document {
 }
 
 /// How the document's cameras are known.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub enum CameraMode {
     /// Estimated from the marks: any two photos (the default), with
     /// [`Document::estimate`].
+    #[default]
     Estimate,
     /// The paper's orthogonal pair, [`Document::camera`].
     Pair,
     /// Two calibrated pinhole cameras, as a views file gave them.
     Calibrated(Rig),
-}
-
-impl Default for CameraMode {
-    fn default() -> Self {
-        CameraMode::Estimate
-    }
 }
 
 /// What the user knows of the cameras to estimate.
