@@ -72,7 +72,9 @@ pub fn mesh_files(
             .unwrap_or_default();
         let frame_text = match frame {
             Frame::Model => "model (x to the subject's left, y up, z out of the face)",
-            Frame::World => "world: the rig of Sarris & Strintzis eq. (1) (y down)",
+            Frame::World => {
+                "world: the views file's rig frame (eq. (1)'s, the calibrated pair's, or for an estimate the frontal camera's; y down)"
+            }
         };
         let comment = format!(
             "{generator} adaptation of {source}\nunits: {} (OBJ has no units field)\nframe: {frame_text}",
