@@ -44,8 +44,8 @@ sleep 1
 import -window root "$out/before.png"
 # The nose tip of the example, where the app frames the marks in a
 # 1280 x 800 window (the same layout as the kittest snapshot).
-xdotool mousemove 428 424 sleep 0.3 mousedown 1 sleep 0.2
-for dx in 4 8 12 16 20 24 28 32; do xdotool mousemove $((428 + dx)) $((424 + dx / 2)) sleep 0.05; done
+xdotool mousemove 451 424 sleep 0.3 mousedown 1 sleep 0.2
+for dx in 4 8 12 16 20 24 28 32; do xdotool mousemove $((451 + dx)) $((424 + dx / 2)) sleep 0.05; done
 xdotool mouseup 1
 sleep 4 # the autosave waits 2 s between writes
 import -window root "$out/app-window.png"
