@@ -15,9 +15,9 @@
 //! `rho` are Cauchy weights (IRLS) so that one misplaced mark pulls little.
 //! `g_v` is the focal guess (EXIF or typed) with `sd_g` = 5 %, or, without
 //! one, the image diagonal (a 43 mm lens) with `sd_g` = 0.5, the spread of
-//! the lenses that take portraits. The head is metric (the model's units), so the distance between
-//! the cameras follows from the prior's size of a head, or from a known
-//! length on the face.
+//! the lenses that take portraits. The head is metric (the model's units),
+//! so the distance between the cameras follows from the prior's size of a
+//! head, or from a known length on the face.
 //!
 //! The start is what keeps it out of wrong minima: each view is first posed
 //! on its own with the mean head from several focal lengths, the pairs are
