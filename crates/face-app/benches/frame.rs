@@ -31,7 +31,7 @@ fn drag_in(c: &mut Criterion, dir: &str, what: &str) {
             FaceApp::new(
                 cc,
                 Options {
-                    open: Some(example),
+                    open: vec![example],
                     recovery: Some(recovery),
                 },
             )

@@ -32,8 +32,9 @@ use crate::wireframe::{Edges, wireframe};
 /// How the app starts.
 #[derive(Clone, Debug, Default)]
 pub struct Options {
-    /// A project, views file or photo to open.
-    pub open: Option<PathBuf>,
+    /// Files to open, in order: a project or views file, or photos (the
+    /// first for the front view, the second for the profile).
+    pub open: Vec<PathBuf>,
     /// Where unsaved work is kept (default: the user's state directory).
     pub recovery: Option<PathBuf>,
 }
@@ -281,7 +282,7 @@ impl FaceApp {
                 false,
             );
         }
-        if let Some(path) = options.open {
+        for path in options.open {
             app.run(&cc.egui_ctx, Command::Open(path));
         }
         app

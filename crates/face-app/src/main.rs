@@ -1,12 +1,14 @@
-//! `face-app [PROJECT | VIEWS | PHOTO]`: the faceadapt desktop app.
+//! `face-app [PROJECT | VIEWS | FRONT_PHOTO [PROFILE_PHOTO]]`: the faceadapt desktop app.
 use face_app::{FaceApp, Options};
 
 fn main() -> eframe::Result {
-    let mut args = std::env::args_os().skip(1);
-    let open = args.next().map(std::path::PathBuf::from);
-    if open.as_ref().is_some_and(|p| p == "--help" || p == "-h") {
+    let open: Vec<std::path::PathBuf> = std::env::args_os()
+        .skip(1)
+        .map(std::path::PathBuf::from)
+        .collect();
+    if open.iter().any(|p| p == "--help" || p == "-h") {
         println!(
-            "usage: face-app [PROJECT.json | VIEWS.json | PHOTO]\n\nOpens the faceadapt app, optionally on a project, views file or photo."
+            "usage: face-app [PROJECT.json | VIEWS.json | FRONT.jpg [PROFILE.jpg]]\n\nOpens the faceadapt app, optionally on a project, a views file, or the frontal and the\nprofile photo (their cameras are then estimated from the points you place)."
         );
         return Ok(());
     }

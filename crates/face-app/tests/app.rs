@@ -40,7 +40,7 @@ fn app(open: Option<PathBuf>, dir: &Path) -> Harness<'static, FaceApp> {
             FaceApp::new(
                 cc,
                 Options {
-                    open,
+                    open: open.into_iter().collect(),
                     recovery: Some(recovery),
                 },
             )
@@ -794,4 +794,33 @@ fn new_photos_start_in_estimate_mode_with_their_exif_focal_length() {
     // One photo: no estimate yet, and the app says why.
     let e = h.state().derived.estimate.clone().unwrap().unwrap_err();
     assert!(e.contains("profile view"), "{e}");
+}
+
+#[test]
+fn two_photos_on_the_command_line_open_as_front_and_profile() {
+    let dir = scratch("two-photos");
+    let recovery = dir.join("recovery.faceproj.json");
+    let photos =
+        ["front.jpg", "profile.jpg"].map(|n| root().join("assets/examples/phone-1").join(n));
+    let open = photos.to_vec();
+    let mut h = Harness::builder()
+        .with_size(vec2(1280.0, 800.0))
+        .wgpu()
+        .build_eframe(move |cc| {
+            FaceApp::new(
+                cc,
+                Options {
+                    open,
+                    recovery: Some(recovery),
+                },
+            )
+        });
+    h.run_steps(3);
+    let doc = h.state().document();
+    assert_eq!(doc.photos[0].as_deref(), Some(photos[0].as_path()));
+    assert_eq!(doc.photos[1].as_deref(), Some(photos[1].as_path()));
+    assert_eq!(doc.mode, CameraMode::Estimate);
+    // Both EXIF focal lengths became the estimate's guesses.
+    assert!(doc.estimate.focal_px.iter().all(Option::is_some));
+    assert!(!doc.placed(View::Front).is_empty() && !doc.placed(View::Profile).is_empty());
 }
