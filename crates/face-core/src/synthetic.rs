@@ -120,20 +120,22 @@ pub fn rig_from_model_axes() -> Matrix3<f64> {
     Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0))
 }
 
+/// A person: weights `N(0, spread^2)` on every mode, then (for
+/// `off_span_cm > 0`) the shape no mode holds ([`off_span_bumps`]).
+fn random_person(data: &IctData, rng: &mut Rng, spread: f64, off_span_cm: f64) -> Vec<Point3<f64>> {
+    let weights: Vec<f64> = (0..data.mode_count)
+        .map(|_| spread * rng.normal())
+        .collect();
+    let mut person = data.person(&weights);
+    if off_span_cm > 0.0 {
+        off_span_bumps(&mut person, &data.neutral.triangles, off_span_cm, rng);
+    }
+    person
+}
+
 /// Draws a scene.
 pub fn random_scene(data: &IctData, rng: &mut Rng, params: &SceneParams) -> Scene {
-    let weights: Vec<f64> = (0..data.mode_count)
-        .map(|_| params.spread * rng.normal())
-        .collect();
-    let mut truth_in_model = data.person(&weights);
-    if params.off_span_cm > 0.0 {
-        off_span_bumps(
-            &mut truth_in_model,
-            &data.neutral.triangles,
-            params.off_span_cm,
-            rng,
-        );
-    }
+    let truth_in_model = random_person(data, rng, params.spread, params.off_span_cm);
     let focal = rng.range(params.focal_px.0, params.focal_px.1);
     let b = rng.range(params.baseline_cm.0, params.baseline_cm.1);
     let axis = Unit::new_normalize(Vector3::new(rng.normal(), rng.normal(), rng.normal()));
@@ -257,18 +259,7 @@ pub fn focal_px_of_lens(mm: f64, size_px: [u32; 2]) -> f64 {
 /// tilt, roll and aim, and noisy marks of the features each sees inside
 /// its frame (where the surface faces the camera).
 pub fn phone_scene(data: &IctData, rng: &mut Rng, params: &PhoneParams) -> PhoneScene {
-    let weights: Vec<f64> = (0..data.mode_count)
-        .map(|_| params.spread * rng.normal())
-        .collect();
-    let mut truth_in_model = data.person(&weights);
-    if params.off_span_cm > 0.0 {
-        off_span_bumps(
-            &mut truth_in_model,
-            &data.neutral.triangles,
-            params.off_span_cm,
-            rng,
-        );
-    }
+    let truth_in_model = random_person(data, rng, params.spread, params.off_span_cm);
     let [w, h] = params.size_px.map(|v| v as f64);
     let node = |name: &str| {
         data.features
