@@ -429,7 +429,7 @@ fn camera_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
 }
 
 /// The EXIF focal lengths of the document's photos, where they have one.
-pub fn exif_guesses(doc: &crate::document::Document) -> [Option<f64>; 2] {
+fn exif_guesses(doc: &crate::document::Document) -> [Option<f64>; 2] {
     std::array::from_fn(|k| {
         let path = doc.photos[k].as_deref()?;
         face_core::io::exif::focal_from_exif(path, doc.size(VIEWS[k])).map(|f| f.focal_px)
@@ -458,7 +458,11 @@ fn estimate_ui(ui: &mut egui::Ui, app: &FaceApp, setup: &mut EstimateSetup) -> b
                 setup.focal_px[k] = guessed.then(|| {
                     exif_guesses(doc)[k]
                         .or(ok.map(|e| e.cameras[k].focal_px))
-                        .unwrap_or_else(|| diagonal(app, view))
+                        .unwrap_or_else(|| {
+                            // The image diagonal: a 43 mm lens.
+                            let [w, h] = doc.size(view);
+                            (w as f64).hypot(h as f64)
+                        })
                 });
                 setup.locked[k] &= guessed;
                 ended = true;
@@ -491,7 +495,7 @@ fn estimate_ui(ui: &mut egui::Ui, app: &FaceApp, setup: &mut EstimateSetup) -> b
                 egui::Label::new(
                     RichText::new(format!(
                         "{focal} ({:.0} mm lens), {:.1} ± {:.1} {} away, rms {:.1} px",
-                        c.focal_px / diagonal(app, view) * 43.267,
+                        face_core::io::exif::lens_mm_of_focal(c.focal_px, doc.size(view)),
                         c.distance,
                         c.distance_sd,
                         units.name(),
@@ -592,12 +596,6 @@ fn estimate_ui(ui: &mut egui::Ui, app: &FaceApp, setup: &mut EstimateSetup) -> b
         }
     }
     ended
-}
-
-/// The diagonal of a view's image, pixels.
-fn diagonal(app: &FaceApp, view: View) -> f64 {
-    let [w, h] = app.document().size(view);
-    (w as f64).hypot(h as f64)
 }
 
 /// The 3D view, the residual table and the parts.

@@ -247,13 +247,6 @@ pub struct PhoneScene {
     pub noise_px: f64,
 }
 
-/// The focal length in pixels of a lens of `mm` (35 mm equivalent) on an
-/// image of `size_px`: the 35 mm frame's diagonal (43.27 mm) spans the
-/// image's diagonal.
-pub fn focal_px_of_lens(mm: f64, size_px: [u32; 2]) -> f64 {
-    mm / 43.267 * (size_px[0] as f64).hypot(size_px[1] as f64)
-}
-
 /// Draws a person and two phone photos of them: a frontal one and one from
 /// the side at an angle in `side_deg`, each with its own lens, distance,
 /// tilt, roll and aim, and noisy marks of the features each sees inside
@@ -277,7 +270,7 @@ pub fn phone_scene(data: &IctData, rng: &mut Rng, params: &PhoneParams) -> Phone
         params.lenses_mm.get(k).copied().unwrap_or(26.0)
     };
     let lenses_mm = [pick(rng), pick(rng)];
-    let focal = lenses_mm.map(|mm| focal_px_of_lens(mm, params.size_px));
+    let focal = lenses_mm.map(|mm| crate::io::exif::focal_px_of_lens(mm, params.size_px));
     let distance =
         |rng: &mut Rng, f: f64| f * height / (rng.range(params.fill.0, params.fill.1) * h);
     let small = |rng: &mut Rng, deg: f64| rng.range(-deg, deg).to_radians();

@@ -21,7 +21,7 @@ pub(super) struct Problem<'a> {
     pub(super) modes: usize,
     pub(super) marks: Vec<Mark>,
     pub(super) centres: [[f64; 2]; 2],
-    /// Prior on `ln f`: centre and width, per view; `None`: held fixed.
+    /// Prior on `ln f`: centre and width, per view.
     pub(super) focal_prior: [(f64, f64); 2],
     pub(super) options: &'a EstimateOptions,
     pub(super) point_sd: f64,

@@ -14,6 +14,18 @@ pub struct FocalFromExif {
 /// The diagonal of the 35 mm film frame (36 x 24 mm).
 const FILM_DIAGONAL_MM: f64 = 43.267;
 
+/// The focal length in pixels of a lens of `mm` (35 mm equivalent) on an
+/// image of `size_px`: the film frame's diagonal spans the image's.
+pub fn focal_px_of_lens(mm: f64, size_px: [u32; 2]) -> f64 {
+    mm / FILM_DIAGONAL_MM * (size_px[0] as f64).hypot(size_px[1] as f64)
+}
+
+/// The inverse of [`focal_px_of_lens`]: the 35 mm equivalent of a focal
+/// length in pixels.
+pub fn lens_mm_of_focal(focal_px: f64, size_px: [u32; 2]) -> f64 {
+    focal_px / (size_px[0] as f64).hypot(size_px[1] as f64) * FILM_DIAGONAL_MM
+}
+
 /// The focal length of `path`'s image of `size_px` (upright or not: the
 /// diagonal is the same), from `FocalLengthIn35mmFilm`, or from
 /// `FocalLength` and the sensor's resolution (`FocalPlaneXResolution`,
@@ -33,12 +45,11 @@ fn focal_of(exif: &exif::Exif, size_px: [u32; 2]) -> Option<FocalFromExif> {
         exif::Value::Rational(v) => v.first().map(|r| r.to_f64()),
         _ => None,
     };
-    let diagonal = (size_px[0] as f64).hypot(size_px[1] as f64);
     if let Some(mm) = field(exif::Tag::FocalLengthIn35mmFilm).and_then(|f| f.value.get_uint(0))
         && mm > 0
     {
         return Some(FocalFromExif {
-            focal_px: mm as f64 / FILM_DIAGONAL_MM * diagonal,
+            focal_px: focal_px_of_lens(mm as f64, size_px),
             source: format!("EXIF FocalLengthIn35mmFilm {mm} mm"),
         });
     }
