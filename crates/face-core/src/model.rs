@@ -8,6 +8,22 @@ use crate::border::BorderWeights;
 use crate::modes::Modes;
 use crate::symmetry::{Plane, model_plane};
 
+/// The RMS distance of points from their centroid (0 for none).
+pub(crate) fn rms_radius(points: &[Point3<f64>]) -> f64 {
+    let n = points.len().max(1) as f64;
+    let c = points
+        .iter()
+        .map(|p| p.coords)
+        .sum::<nalgebra::Vector3<f64>>()
+        / n;
+    (points
+        .iter()
+        .map(|p| (p.coords - c).norm_squared())
+        .sum::<f64>()
+        / n)
+        .sqrt()
+}
+
 /// A triangle mesh in the model's own frame and units.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Mesh {
@@ -395,12 +411,8 @@ impl Model {
     /// The head's size: the RMS distance of the feature nodes from their
     /// centre, model units.
     pub fn size(&self) -> f64 {
-        let nodes: Vec<_> = (0..self.features.len())
-            .map(|i| self.node(i).coords)
-            .collect();
-        let n = nodes.len().max(1) as f64;
-        let c = nodes.iter().sum::<nalgebra::Vector3<f64>>() / n;
-        (nodes.iter().map(|p| (p - c).norm_squared()).sum::<f64>() / n).sqrt()
+        let nodes: Vec<_> = (0..self.features.len()).map(|i| self.node(i)).collect();
+        rms_radius(&nodes)
     }
 
     /// Index of the feature called `name`.

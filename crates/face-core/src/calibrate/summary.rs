@@ -5,7 +5,7 @@ use nalgebra::{DVector, Isometry3, Point3, Rotation3, Translation3, UnitQuaterni
 use super::problem::{PER_VIEW, Params, Problem};
 use super::{CameraEstimate, EstimateInput, EstimateWarning, RigEstimate, SizeSource};
 use crate::camera::{Camera, Rig, View};
-use crate::model::Model;
+use crate::model::{Model, rms_radius};
 
 pub(super) fn summarise(
     model: &Model,
@@ -118,8 +118,8 @@ pub(super) fn summarise(
             .angle()
             .to_degrees()
     };
-    let size_now = rms_size(&shaped);
-    let size = size_now / rms_size(&problem.nodes) * scale;
+    let size_now = rms_radius(&shaped);
+    let size = size_now / model.size() * scale;
     // d size / d w_k = sum_i (p_i - c) . B_ik / (n size): the centroid's
     // own change sums to zero against the offsets.
     let size_grad = {
@@ -230,15 +230,4 @@ fn contradicted(c: &CameraEstimate, guess: f64, guess_sd: f64) -> Option<f64> {
     let said = mu + (mu - g) * data_var / (guess_sd * guess_sd);
     let apart = (said - g).abs() / (data_var + guess_sd * guess_sd).sqrt();
     (apart > 3.0).then(|| said.exp())
-}
-
-fn rms_size(points: &[Point3<f64>]) -> f64 {
-    let n = points.len().max(1) as f64;
-    let c = points.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n;
-    (points
-        .iter()
-        .map(|p| (p.coords - c).norm_squared())
-        .sum::<f64>()
-        / n)
-        .sqrt()
 }
