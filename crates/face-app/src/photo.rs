@@ -106,21 +106,7 @@ mod tests {
             ifd_num: exif::In::PRIMARY,
             value: exif::Value::Short(vec![6]),
         };
-        let mut writer = exif::experimental::Writer::new();
-        writer.push_field(&field);
-        let mut tiff = std::io::Cursor::new(Vec::new());
-        writer.write(&mut tiff, false).unwrap();
-        let tiff = tiff.into_inner();
-        let mut app1 = vec![0xFF, 0xE1];
-        app1.extend_from_slice(&((tiff.len() + 8) as u16).to_be_bytes());
-        app1.extend_from_slice(b"Exif\0\0");
-        app1.extend_from_slice(&tiff);
-        let with_exif: Vec<u8> = jpeg[..2]
-            .iter()
-            .chain(&app1)
-            .chain(&jpeg[2..])
-            .copied()
-            .collect();
+        let with_exif = face_core::io::exif::with_exif(&jpeg, &[field]).unwrap();
         assert_eq!(orientation(&with_exif), 6);
         let img = decode_photo(&with_exif).unwrap();
         assert_eq!(img.dimensions(), (20, 30));

@@ -389,14 +389,5 @@ fn with_lens_exif(jpeg: &[u8], lens_mm: f64) -> Result<Vec<u8>, String> {
         ifd_num: exif::In::PRIMARY,
         value: exif::Value::Short(vec![lens_mm.round() as u16]),
     };
-    let mut writer = exif::experimental::Writer::new();
-    writer.push_field(&field);
-    let mut tiff = std::io::Cursor::new(Vec::new());
-    writer.write(&mut tiff, false).map_err(|e| e.to_string())?;
-    let tiff = tiff.into_inner();
-    let mut app1 = vec![0xFF, 0xE1];
-    app1.extend_from_slice(&((tiff.len() + 8) as u16).to_be_bytes());
-    app1.extend_from_slice(b"Exif\0\0");
-    app1.extend_from_slice(&tiff);
-    Ok([&jpeg[..2], &app1, &jpeg[2..]].concat())
+    face_core::io::exif::with_exif(jpeg, &[field])
 }

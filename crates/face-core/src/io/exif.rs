@@ -39,6 +39,27 @@ pub fn focal_from_exif(path: &Path, size_px: [u32; 2]) -> Option<FocalFromExif> 
     focal_of(&exif, size_px)
 }
 
+/// `jpeg` with an EXIF segment (APP1) of `fields` right after its start
+/// marker: how the example photos carry their lens, and what tests read.
+pub fn with_exif(jpeg: &[u8], fields: &[exif::Field]) -> Result<Vec<u8>, String> {
+    if !jpeg.starts_with(&[0xFF, 0xD8]) {
+        return Err("not a JPEG (no start-of-image marker)".into());
+    }
+    let mut writer = exif::experimental::Writer::new();
+    for f in fields {
+        writer.push_field(f);
+    }
+    let mut tiff = std::io::Cursor::new(Vec::new());
+    writer.write(&mut tiff, false).map_err(|e| e.to_string())?;
+    let tiff = tiff.into_inner();
+    let length = u16::try_from(tiff.len() + 8).map_err(|_| "the EXIF data is too long")?;
+    let mut app1 = vec![0xFF, 0xE1];
+    app1.extend_from_slice(&length.to_be_bytes());
+    app1.extend_from_slice(b"Exif\0\0");
+    app1.extend_from_slice(&tiff);
+    Ok([&jpeg[..2], &app1, &jpeg[2..]].concat())
+}
+
 fn focal_of(exif: &exif::Exif, size_px: [u32; 2]) -> Option<FocalFromExif> {
     let field = |tag| exif.get_field(tag, exif::In::PRIMARY);
     let rational = |tag| match &field(tag)?.value {
@@ -89,18 +110,7 @@ mod tests {
     /// The markers of a JPEG (start, an APP1 segment with the given EXIF
     /// fields, end): what the EXIF reader looks at.
     fn jpeg_with(fields: &[exif::Field]) -> Vec<u8> {
-        let mut writer = exif::experimental::Writer::new();
-        for f in fields {
-            writer.push_field(f);
-        }
-        let mut tiff = std::io::Cursor::new(Vec::new());
-        writer.write(&mut tiff, false).unwrap();
-        let tiff = tiff.into_inner();
-        let mut app1 = vec![0xFF, 0xE1];
-        app1.extend_from_slice(&((tiff.len() + 8) as u16).to_be_bytes());
-        app1.extend_from_slice(b"Exif\0\0");
-        app1.extend_from_slice(&tiff);
-        [&[0xFF, 0xD8][..], &app1, &[0xFF, 0xD9]].concat()
+        with_exif(&[0xFF, 0xD8, 0xFF, 0xD9], fields).unwrap()
     }
 
     fn field(tag: exif::Tag, value: exif::Value) -> exif::Field {
