@@ -564,15 +564,8 @@ fn estimate_ui(ui: &mut egui::Ui, app: &FaceApp, setup: &mut EstimateSetup) -> b
         Some(Ok(e)) => {
             ui.add(
                 egui::Label::new(format!(
-                    "views {:.1} ± {:.1}° apart · head size {:.3} of the mean{} · {:.1} ms",
-                    e.angle_deg,
-                    e.angle_sd_deg,
-                    e.size,
-                    if e.size_sd > 0.0 {
-                        format!(" ± {:.1} %", 100.0 * e.size_sd)
-                    } else {
-                        " (known length)".into()
-                    },
+                    "{} · {:.1} ms",
+                    e.summary(),
                     app.derived.estimate_ms
                 ))
                 .wrap(),

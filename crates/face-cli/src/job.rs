@@ -63,17 +63,7 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
                 u = views.units.name()
             );
         }
-        eprintln!(
-            "views {:.1} +- {:.1} degrees apart; head size {:.3} of the mean head{}",
-            est.angle_deg,
-            est.angle_sd_deg,
-            est.size,
-            if est.size_sd > 0.0 {
-                format!(" +- {:.1} %", 100.0 * est.size_sd)
-            } else {
-                " (known length)".into()
-            }
-        );
+        eprintln!("{}", est.summary());
         for w in &est.warnings {
             eprintln!("warning: {w}");
         }

@@ -304,6 +304,22 @@ pub struct RigEstimate {
     pub iterations: usize,
 }
 
+impl RigEstimate {
+    /// The angle between the views and the head's size, in words (what
+    /// the CLI prints and the app shows).
+    pub fn summary(&self) -> String {
+        let size = if self.size_from == SizeSource::KnownLength {
+            " (known length)".to_string()
+        } else {
+            format!(" ± {:.1} %", 100.0 * self.size_sd)
+        };
+        format!(
+            "views {:.1} ± {:.1} degrees apart, head size {:.3} of the mean head{size}",
+            self.angle_deg, self.angle_sd_deg, self.size
+        )
+    }
+}
+
 /// The estimate's parameters, in model units: a re-estimate (during a
 /// drag) starts from them.
 #[derive(Clone, Debug, PartialEq)]
