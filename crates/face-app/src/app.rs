@@ -756,13 +756,9 @@ impl FaceApp {
     fn estimate_cameras(&mut self) -> Result<Rig, String> {
         let doc = &self.history.doc;
         let setup = &doc.estimate;
+        let marks = VIEWS.map(|v| doc.placed(v));
         // Not an error yet: a new document has no marks.
-        let few = VIEWS
-            .into_iter()
-            .filter(|&v| doc.placed(v).len() < 6)
-            .map(|v| v.to_string())
-            .collect::<Vec<_>>();
-        if few.len() == 2 {
+        if marks.iter().all(|m| m.len() < 6) {
             self.derived.estimate = None;
             self.derived.estimate_key = None;
             return Err(
@@ -778,7 +774,6 @@ impl FaceApp {
             doc.camera.units,
             doc.camera.side,
         );
-        let marks = VIEWS.map(|v| doc.placed(v));
         let input = EstimateInput {
             marks: [&marks[0], &marks[1]],
             cameras: std::array::from_fn(|k| CameraGuess {
