@@ -11,10 +11,9 @@ mkdir -p "$out"
 state=$(mktemp -d)
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp/xdg-$UID}
 mkdir -p -m 700 "$XDG_RUNTIME_DIR"
-# A display no other X server holds (a stale one would take the app's window).
-for n in $(seq 97 130); do [ -e "/tmp/.X$n-lock" ] || break; done
-export DISPLAY=:$n
-Xvfb "$DISPLAY" -screen 0 1280x800x24 -nolisten tcp >"$out/xvfb.log" 2>&1 &
+# Xvfb picks a free display itself and writes its number to fd 3 once it
+# accepts connections (its first start on a fresh machine can take seconds).
+Xvfb -displayfd 3 -screen 0 1280x800x24 -nolisten tcp 3>"$out/display" >"$out/xvfb.log" 2>&1 &
 xvfb=$!
 app=
 cleanup() {
@@ -23,14 +22,19 @@ cleanup() {
   rm -rf "$state"
 }
 trap cleanup EXIT
-# Wait for the X server (its first start on a fresh machine can take seconds).
-for _ in $(seq 20); do xdotool getdisplaygeometry >/dev/null 2>&1 && break; sleep 0.5; done
-kill -0 "$xvfb" 2>/dev/null || { echo "app-smoke: Xvfb did not start on $DISPLAY"; cat "$out/xvfb.log"; exit 1; }
+for _ in $(seq 120); do
+  [ -s "$out/display" ] && break
+  kill -0 "$xvfb" 2>/dev/null || break
+  sleep 0.5
+done
+[ -s "$out/display" ] || { echo "app-smoke: Xvfb did not start"; cat "$out/xvfb.log"; exit 1; }
+export DISPLAY=:$(head -n1 "$out/display")
+xdotool getdisplaygeometry >/dev/null || { echo "app-smoke: cannot reach the X server on $DISPLAY"; cat "$out/xvfb.log"; exit 1; }
 XDG_STATE_HOME="$state" target/debug/face-app assets/examples/person-1/views.json >"$out/app.log" 2>&1 &
 app=$!
 for _ in $(seq 60); do
   xdotool search --name 'faceadapt$' >/dev/null 2>&1 && break
-  kill -0 "$app" 2>/dev/null || { echo "app-smoke: the app exited"; cat "$out/app.log"; exit 1; }
+  kill -0 "$app" 2>/dev/null || { echo "app-smoke: the app exited (DISPLAY=$DISPLAY)"; cat "$out/app.log" "$out/xvfb.log"; exit 1; }
   sleep 1
 done
 # Wait for the first frame (the photos upload, the software renderer starts).
