@@ -153,6 +153,7 @@ mod tests {
                 name: n.to_string(),
                 vertex: *v,
                 side: Side::Mid,
+                seen_in: Default::default(),
             })
             .collect()
     }

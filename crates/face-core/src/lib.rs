@@ -25,7 +25,7 @@
 //!     triangles: vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
 //!     uvs: None,
 //! };
-//! let features = (0..4).map(|i| Feature { name: format!("f{i}"), vertex: i, side: Side::Mid }).collect();
+//! let features = (0..4).map(|i| Feature { name: format!("f{i}"), vertex: i, side: Side::Mid, seen_in: Default::default() }).collect();
 //! let model = Model::new(mesh, features, vec![]).unwrap();
 //!
 //! // The paper's rig, and the model seen 10% larger, moved in front of both cameras.

@@ -5,6 +5,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use nalgebra::Point3;
 
 use crate::border::BorderWeights;
+use crate::camera::{ProfileSide, View};
 use crate::modes::Modes;
 use crate::symmetry::{Plane, model_plane};
 
@@ -64,6 +65,47 @@ pub struct Feature {
     pub vertex: u32,
     /// Where it lies on the face.
     pub side: Side,
+    /// The views it can be seen in at all (the vocabulary's `seen_in`).
+    pub seen_in: SeenIn,
+}
+
+/// The views a feature can be seen in at all: the back of the head has
+/// no place in a frontal photo.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SeenIn {
+    /// In a frontal photo.
+    pub front: bool,
+    /// In a profile photo (of its side, or either for a midline point).
+    pub profile: bool,
+}
+
+impl Default for SeenIn {
+    fn default() -> Self {
+        SeenIn {
+            front: true,
+            profile: true,
+        }
+    }
+}
+
+impl Feature {
+    /// Whether a photo of `view` normally shows the feature: a frontal one
+    /// every point it can be seen in; a profile one on `side` the midline
+    /// and that side's points.
+    pub fn visible(&self, view: View, side: ProfileSide) -> bool {
+        match view {
+            View::Front => self.seen_in.front,
+            View::Profile => {
+                self.seen_in.profile
+                    && matches!(
+                        (self.side, side),
+                        (Side::Mid, _)
+                            | (Side::Right, ProfileSide::Right)
+                            | (Side::Left, ProfileSide::Left)
+                    )
+            }
+        }
+    }
 }
 
 /// A face part as defined by a user: its feature nodes and its vertices.
@@ -467,6 +509,7 @@ pub(crate) mod tests {
             name: name.into(),
             vertex,
             side: Side::Mid,
+            seen_in: SeenIn::default(),
         }
     }
 
@@ -548,6 +591,7 @@ pub(crate) mod tests {
             name: "eye_r".into(),
             vertex: 0,
             side: Side::Right,
+            seen_in: SeenIn::default(),
         }];
         assert!(matches!(err(vec![], sided), ModelError::MissingMirror(..)));
     }

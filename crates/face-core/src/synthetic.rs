@@ -12,10 +12,10 @@ use nalgebra::{Matrix3, Point2, Point3, Rotation3, Unit, Vector2, Vector3};
 
 use crate::adapt::Views;
 use crate::border::Affine;
-use crate::camera::{ProfileSide, Rig};
+use crate::camera::{ProfileSide, Rig, View};
 use crate::io::ict::IctData;
 use crate::layout::{Layout, PartSpec, layout_parts};
-use crate::model::{Feature, Model, ModelError, Side};
+use crate::model::{Model, ModelError};
 
 /// SplitMix64: a small, seedable, portable random stream.
 #[derive(Clone, Debug)]
@@ -101,19 +101,6 @@ pub struct Scene {
     pub noise_px: f64,
 }
 
-/// Whether the frontal camera sees a feature.
-pub fn front_sees(feature: &Feature) -> bool {
-    feature.name != "head_back"
-}
-
-/// Whether a profile camera on `side` sees a feature.
-pub fn profile_sees(feature: &Feature, side: ProfileSide) -> bool {
-    matches!(
-        (feature.side, side),
-        (Side::Mid, _) | (Side::Right, ProfileSide::Right) | (Side::Left, ProfileSide::Left)
-    )
-}
-
 /// The model frame (x to the subject's left, y up, z out of the face) to
 /// the rig frame (y down, the face looking at the frontal camera, i.e. -z).
 pub fn rig_from_model_axes() -> Matrix3<f64> {
@@ -161,12 +148,12 @@ pub fn random_scene(data: &IctData, rng: &mut Rng, params: &SceneParams) -> Scen
     let mut profile = BTreeMap::new();
     for f in data.features.iter().map(|f| &f.feature) {
         let p = truth_in_rig[f.vertex as usize];
-        if front_sees(f)
+        if f.visible(View::Front, params.side)
             && let Some(px) = rig.front.project(&p)
         {
             front.insert(f.name.clone(), noisy(px));
         }
-        if profile_sees(f, params.side)
+        if f.visible(View::Profile, params.side)
             && let Some(px) = rig.profile.project(&p)
         {
             profile.insert(f.name.clone(), noisy(px));
@@ -346,7 +333,8 @@ pub fn phone_scene(data: &IctData, rng: &mut Rng, params: &PhoneParams) -> Phone
     let mut marks = [BTreeMap::new(), BTreeMap::new()];
     for f in data.features.iter().map(|f| &f.feature) {
         let p = truth_in_rig[f.vertex as usize];
-        for (k, sees) in [front_sees(f), profile_sees(f, params.side)]
+        for (k, sees) in [View::Front, View::Profile]
+            .map(|v| f.visible(v, params.side))
             .into_iter()
             .enumerate()
         {

@@ -35,8 +35,8 @@ use face_core::io::write::write_atomic;
 use face_core::layout::layout_parts;
 use face_core::model::Side;
 use face_core::synthetic::{
-    DEFAULT_LAYOUT, PhoneParams, Rng, SHIPPED_MODES, SceneParams, front_sees, ict_part_specs,
-    phone_scene, profile_sees, random_scene,
+    DEFAULT_LAYOUT, PhoneParams, Rng, SHIPPED_MODES, SceneParams, ict_part_specs, phone_scene,
+    random_scene,
 };
 
 /// What each feature marks, for the vocabulary.
@@ -200,15 +200,20 @@ fn run() -> Result<(), String> {
     );
     let _ = writeln!(
         toml,
-        "# name = {{ vertex = index into head.obj's v lines (0-based), side = mid | r | l (the subject's own) }}"
+        "# name = {{ vertex = index into head.obj's v lines (0-based), side = mid | r | l (the subject's own),\n# seen_in = the views it can be seen in where not both }}"
     );
     for f in &features {
         let _ = writeln!(
             toml,
-            "{} = {{ vertex = {}, side = \"{}\" }}  # {}",
+            "{} = {{ vertex = {}, side = \"{}\"{} }}  # {}",
             f.name,
             f.vertex,
             side_name(f.side),
+            if f.seen_in.front {
+                ""
+            } else {
+                ", seen_in = [\"profile\"]"
+            },
             meaning(&f.name)
         );
     }
@@ -249,12 +254,8 @@ fn run() -> Result<(), String> {
     for f in &data.features {
         let feature = &f.feature;
         let seen: Vec<&str> = [
-            (front_sees(feature), "\"front\""),
-            (
-                profile_sees(feature, face_core::camera::ProfileSide::Right)
-                    || profile_sees(feature, face_core::camera::ProfileSide::Left),
-                "\"profile\"",
-            ),
+            (feature.seen_in.front, "\"front\""),
+            (feature.seen_in.profile, "\"profile\""),
         ]
         .iter()
         .filter(|(s, _)| *s)

@@ -8,7 +8,7 @@ use serde::Deserialize;
 use super::views::Units;
 use super::{IoError, read_to_string};
 use crate::layout::{Layout, PartSpec, layout_parts};
-use crate::model::{Feature, Mesh, Model, PartDef, Side};
+use crate::model::{Feature, Mesh, Model, PartDef, SeenIn, Side};
 use crate::modes::Modes;
 
 /// A model loaded from its definition.
@@ -41,6 +41,7 @@ struct Raw {
 struct RawFeature {
     vertex: u32,
     side: String,
+    seen_in: Option<Vec<String>>,
 }
 
 #[derive(Deserialize)]
@@ -124,10 +125,29 @@ pub fn parse_model(
                 ));
             }
         };
+        let seen_in = match &f.seen_in {
+            None => SeenIn::default(),
+            Some(views) => {
+                if let Some(v) = views
+                    .iter()
+                    .find(|v| !["front", "profile"].contains(&v.as_str()))
+                {
+                    return Err(bad(
+                        &format!("features.{name}.seen_in"),
+                        format!("expected \"front\" and/or \"profile\", got \"{v}\""),
+                    ));
+                }
+                SeenIn {
+                    front: views.iter().any(|v| v == "front"),
+                    profile: views.iter().any(|v| v == "profile"),
+                }
+            }
+        };
         features.push(Feature {
             name: name.clone(),
             vertex: f.vertex,
             side,
+            seen_in,
         });
     }
     let mut parts: Vec<PartDef> = Vec::new();
@@ -315,6 +335,12 @@ mod tests {
         check(
             &format!("{head}[features]\nchin = {{ vertex = 0, sidee = \"mid\" }}\n"),
             "sidee",
+        );
+        check(
+            &format!(
+                "{head}[features]\nchin = {{ vertex = 0, side = \"mid\", seen_in = [\"back\"] }}\n"
+            ),
+            "features.chin.seen_in",
         );
         check(
             &format!("{head}[[parts]]\nname = \"p\"\nfeatures = [\"a\"]\nvertices = [[3, 1]]\n"),

@@ -7,7 +7,7 @@ use nalgebra::Point3;
 use serde::Deserialize;
 
 use super::{IoError, read_to_string};
-use crate::model::{Feature, Mesh, Side};
+use crate::model::{Feature, Mesh, SeenIn, Side};
 
 /// Vertices covered by the shape modes: face (0..=9408), head and neck (9409..=11247).
 pub const MODE_VERTICES: usize = 11248;
@@ -109,11 +109,18 @@ impl IctData {
                         ));
                     }
                 };
+                let back = e.name == "head_back";
                 Ok(IctFeature {
                     feature: Feature {
                         name: e.name,
                         vertex: e.ict_vertex,
                         side,
+                        // The upstream vocabulary has no `seen_in`: the back
+                        // of the skull is the one point a frontal photo hides.
+                        seen_in: SeenIn {
+                            front: !back,
+                            profile: true,
+                        },
                     },
                     ibug68: e.ibug68,
                 })
