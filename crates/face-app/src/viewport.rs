@@ -187,7 +187,13 @@ impl Renderer {
                 compilation_options: Default::default(),
                 buffers: &[Some(vertex_layout)],
             },
-            primitive: wgpu::PrimitiveState::default(),
+            // Both sides: the inside, seen through the mouth and the eyes, is
+            // drawn dark by `fs_mesh` (the front is counter-clockwise).
+            primitive: wgpu::PrimitiveState {
+                front_face: wgpu::FrontFace::Ccw,
+                cull_mode: None,
+                ..Default::default()
+            },
             depth_stencil: Some(wgpu::DepthStencilState {
                 format: DEPTH_FORMAT,
                 depth_write_enabled: Some(true),

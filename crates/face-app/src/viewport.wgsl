@@ -14,9 +14,14 @@ struct MeshOut { @builtin(position) position: vec4<f32>, @location(0) normal: ve
 }
 
 // A key light from `u.light` and a soft fill from the front; skin albedo.
+// The head is an open surface (mouth, eye and neck openings; the triangles
+// wound counter-clockwise seen from outside), so what is seen through an
+// opening is its inside: drawn dark and unlit, as the xtask's photos draw it.
+// Lit with the normal flipped, it showed as bands of skin between the lips
+// and in the eyes.
 @fragment fn fs_mesh(i: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    var n = normalize(i.normal);
-    if (!front) { n = -n; }
+    if (!front) { return vec4<f32>(0.235, 0.137, 0.137, 1.0); }
+    let n = normalize(i.normal);
     let key = max(dot(n, normalize(u.light.xyz)), 0.0);
     let fill = max(dot(n, vec3<f32>(0.0, 0.3, 1.0)), 0.0);
     let skin = vec3<f32>(0.86, 0.72, 0.63);
