@@ -22,9 +22,11 @@ pub struct Vertex {
     pub normal: [f32; 3],
 }
 
-/// The mesh of one frame; `version` tells the GPU copy when to refresh.
+/// The mesh of one frame. The GPU copy is refreshed for each new `Frame`
+/// (by identity, not by `version`: the rigid and the full stage's meshes
+/// come from one document version).
 pub struct Frame {
-    /// Changes whenever `vertices` do.
+    /// The document version the mesh was made from.
     pub version: u64,
     /// The vertices.
     pub vertices: Vec<Vertex>,
@@ -100,7 +102,8 @@ pub struct Renderer {
     uniform_group: wgpu::BindGroup,
     indices: wgpu::Buffer,
     index_count: u32,
-    vertices: Option<(u64, usize, wgpu::Buffer)>,
+    /// The frame last copied to the GPU, and its copy.
+    vertices: Option<(Arc<Frame>, wgpu::Buffer)>,
     target: Option<Target>,
 }
 
@@ -357,27 +360,25 @@ impl egui_wgpu::CallbackTrait for Callback {
         let fresh = r
             .vertices
             .as_ref()
-            .is_some_and(|(v, len, _)| *v == self.frame.version && *len == n);
+            .is_some_and(|(f, _)| Arc::ptr_eq(f, &self.frame));
         if !fresh {
             let bytes: &[u8] = bytemuck::cast_slice(&self.frame.vertices);
-            match &r.vertices {
-                Some((_, len, buffer)) if *len == n => queue.write_buffer(buffer, 0, bytes),
-                _ => {
-                    let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                        label: Some("faceadapt vertices"),
-                        contents: bytes,
-                        usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
-                    });
-                    r.vertices = Some((self.frame.version, n, buffer));
+            let buffer = match r.vertices.take() {
+                Some((old, buffer)) if old.vertices.len() == n => {
+                    queue.write_buffer(&buffer, 0, bytes);
+                    buffer
                 }
-            }
-            if let Some(v) = &mut r.vertices {
-                v.0 = self.frame.version;
-            }
+                _ => device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("faceadapt vertices"),
+                    contents: bytes,
+                    usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                }),
+            };
+            r.vertices = Some((self.frame.clone(), buffer));
         }
         let size = [self.size_px[0].max(1), self.size_px[1].max(1)];
         r.target(device, size);
-        let (Some(target), Some((_, _, vertices))) = (&r.target, &r.vertices) else {
+        let (Some(target), Some((_, vertices))) = (&r.target, &r.vertices) else {
             return Vec::new();
         };
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
