@@ -3,7 +3,9 @@
 # drag the front photo's nose tip with xdotool, take a screenshot, and
 # check that the screenshot is not blank, that the window changed, and that
 # the drag reached the document (the autosaved recovery file holds the
-# moved point). Usage: scripts/app-smoke.sh [OUT_DIR]
+# moved point); then export the head through the typed-path prompt (no
+# file dialog can open under a bare Xvfb) and check the GLB.
+# Usage: scripts/app-smoke.sh [OUT_DIR]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-$(mktemp -d)}
@@ -48,19 +50,19 @@ sleep 1
 import -window root "$out/before.png"
 # The nose tip of the example, where the app frames the marks in a
 # 1280 x 800 window (the same layout as the kittest snapshot).
-xdotool mousemove 451 424 sleep 0.3 mousedown 1 sleep 0.2
-for dx in 4 8 12 16 20 24 28 32; do xdotool mousemove $((451 + dx)) $((424 + dx / 2)) sleep 0.05; done
+xdotool mousemove 456 424 sleep 0.3 mousedown 1 sleep 0.2
+for dx in 4 8 12 16 20 24 28 32; do xdotool mousemove $((456 + dx)) $((424 + dx / 2)) sleep 0.05; done
 xdotool mouseup 1
 sleep 4 # the autosave waits 2 s between writes
 import -window root "$out/app-window.png"
 kill -0 "$app" 2>/dev/null || { echo "app-smoke: the app died during the drag"; cat "$out/app.log"; exit 1; }
 spread=$(spread "$out/app-window.png")
 changed=$(compare -metric AE "$out/before.png" "$out/app-window.png" null: 2>&1 || true)
-recovery="$state/faceadapt/recovery.faceproj.json"
+recovery=$(ls "$state"/faceadapt/session-*.faceproj.json 2>/dev/null | head -n1 || true)
 echo "app-smoke: screenshot grey spread $spread, $changed pixels changed by the drag"
 awk -v s="$spread" 'BEGIN { exit !(s > 0.05) }' || { echo "app-smoke: the screenshot is blank"; exit 1; }
 awk -v c="${changed%% *}" 'BEGIN { exit !(c + 0 > 500) }' || { echo "app-smoke: the drag changed nothing on screen"; exit 1; }
-[ -f "$recovery" ] || { echo "app-smoke: no autosave after the drag"; exit 1; }
+[ -n "$recovery" ] && [ -f "$recovery" ] || { echo "app-smoke: no autosave after the drag"; exit 1; }
 python3 - "$recovery" <<'PY'
 import json, sys
 rec = json.load(open(sys.argv[1]))["views"]["front"]["points"]["nose_tip"]
@@ -69,4 +71,20 @@ dx, dy = rec[0] - ex[0], rec[1] - ex[1]
 print(f"app-smoke: nose tip moved by ({dx:.1f}, {dy:.1f}) image px")
 sys.exit(0 if dx > 5 and dy > 2 else 1)
 PY
+# Export as: the native dialog cannot open here, so the app asks for a path.
+glb="$out/typed-head.glb"
+# No window manager gives the window the keyboard: give it.
+xdotool search --name 'faceadapt' windowfocus --sync 2>/dev/null || true
+sleep 0.5
+xdotool key ctrl+shift+e
+sleep 3
+import -window root "$out/prompt.png"
+xdotool key ctrl+a
+xdotool type --delay 20 "$glb"
+xdotool key Return
+for _ in $(seq 20); do [ -s "$glb" ] && break; sleep 0.5; done
+import -window root "$out/exported.png"
+[ -s "$glb" ] || { echo "app-smoke: the typed-path export wrote nothing ($out/prompt.png)"; cat "$out/app.log"; exit 1; }
+head -c 4 "$glb" | grep -q glTF || { echo "app-smoke: $glb is not a GLB"; exit 1; }
+echo "app-smoke: exported $(stat -c %s "$glb") bytes through the typed path"
 echo "app-smoke: ok ($out/app-window.png)"

@@ -23,8 +23,9 @@ fn drag_in(c: &mut Criterion, dir: &str, what: &str) {
         .join("../../assets/examples")
         .join(dir)
         .join("views.json");
+    // A recovery folder of its own, so no earlier session's work is offered.
     let recovery =
-        std::env::temp_dir().join(format!("faceadapt-bench-{dir}-{}.json", std::process::id()));
+        std::env::temp_dir().join(format!("faceadapt-bench-{dir}-{}", std::process::id()));
     let mut h = Harness::builder()
         .with_size(egui::vec2(1280.0, 800.0))
         .build_eframe(|cc| {

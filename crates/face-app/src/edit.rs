@@ -46,7 +46,7 @@ pub enum Edit {
     Mode(CameraMode),
     /// New settings of the camera estimate.
     Estimate(EstimateSetup),
-    /// A photo for a view, with its size and the marks to start from.
+    /// A photo for a view, with its size.
     Photo {
         /// The photo.
         view: View,
@@ -54,8 +54,6 @@ pub enum Edit {
         path: PathBuf,
         /// Its size in pixels.
         size: [u32; 2],
-        /// Marks for features not placed yet (e.g. the generic head's projection).
-        layout: Vec<(String, Point2<f64>)>,
     },
     /// Place the given unplaced features.
     Layout {
@@ -88,16 +86,10 @@ impl Edit {
             Edit::Camera(camera) => doc.camera = camera,
             Edit::Mode(mode) => doc.mode = mode,
             Edit::Estimate(setup) => doc.estimate = setup,
-            Edit::Photo {
-                view,
-                path,
-                size,
-                layout,
-            } => {
+            Edit::Photo { view, path, size } => {
                 let k = slot(view);
                 doc.photos[k] = Some(path);
                 doc.sizes[k] = Some(size);
-                place(doc, view, layout);
             }
             Edit::Layout { view, marks } => place(doc, view, marks),
         }
@@ -111,15 +103,30 @@ fn place(doc: &mut Document, view: View, marks: Vec<(String, Point2<f64>)>) {
     }
 }
 
+/// Which edits undo as one step: consecutive edits of the same group.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Group {
+    /// One mouse drag (numbered: the next drag is another step).
+    Drag(u64),
+    /// A run of camera settings (one drag of a number).
+    Camera,
+    /// A run of wheel scalings of a view's points.
+    Scale(View),
+    /// A run of arrow-key nudges of one point.
+    Nudge(View, String),
+    /// One user action made of several edits (numbered).
+    Action(u64),
+}
+
 /// The document with its undo and redo stacks. Edits that share a
-/// `group` (one mouse drag, one run of arrow-key nudges) undo as one.
+/// [`Group`] undo as one.
 #[derive(Default)]
 pub struct History {
     /// The current document.
     pub doc: Document,
     undo: Vec<Document>,
     redo: Vec<Document>,
-    group: Option<u64>,
+    group: Option<Group>,
     /// Bumped by every change, undo and redo included.
     pub version: u64,
 }
@@ -135,7 +142,7 @@ impl History {
 
     /// Applies `edit`; an edit in the same `group` as the previous one
     /// joins its undo step. An edit that changes nothing records nothing.
-    pub fn apply(&mut self, edit: Edit, group: Option<u64>) {
+    pub fn apply(&mut self, edit: Edit, group: Option<Group>) {
         let before = self.doc.clone();
         edit.apply(&mut self.doc);
         if self.doc == before {
@@ -208,7 +215,7 @@ mod tests {
         let mut h = History::default();
         h.apply(mv(1.0), None);
         for x in 2..10 {
-            h.apply(mv(x as f64), Some(7));
+            h.apply(mv(x as f64), Some(Group::Drag(7)));
         }
         h.end_group();
         h.apply(mv(20.0), None);

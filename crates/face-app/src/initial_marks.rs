@@ -1,82 +1,170 @@
-//! Where a new photo's points start: the generic head (or the head adapted
-//! so far) projected into the photo, so the user only corrects them.
-use face_core::adapt::Adaptation;
+//! Where a photo's points start. The user clicks a few anchors (the outer
+//! eye corners and the chin in the front photo, the nose tip and the chin in
+//! the profile); every other point is the head as a phone would photograph
+//! it, moved, turned and scaled onto those clicks. The user then only
+//! corrects them.
 use face_core::camera::{ProfileSide, Rig, View};
-use face_core::io::definition::LoadedModel;
-use face_core::io::views::PairCamera;
 use face_core::model::Model;
-use face_core::synthetic::{front_sees, profile_sees, rig_from_model_axes};
-use nalgebra::{Point2, Point3};
+use nalgebra::{Matrix3, Point2, Point3, Vector2, Vector3};
 
-/// Whether a feature is normally visible in a view (the vocabulary's `seen_in`).
-pub fn expected(model: &Model, feature: usize, view: View, side: ProfileSide) -> bool {
-    let f = &model.features[feature];
+/// The features clicked first in a view, in order, with how to find them.
+pub fn anchors(view: View) -> &'static [(&'static str, &'static str)] {
     match view {
-        View::Front => front_sees(f),
-        View::Profile => profile_sees(f, side),
+        View::Front => &[
+            (
+                "eye_r_outer",
+                "the outer corner of the subject's right eye (on the image's left)",
+            ),
+            (
+                "eye_l_outer",
+                "the outer corner of the subject's left eye (on the image's right)",
+            ),
+            ("chin", "the lowest point of the chin"),
+        ],
+        View::Profile => &[
+            ("nose_tip", "the tip of the nose"),
+            ("chin", "the lowest point of the chin"),
+        ],
     }
 }
 
-/// Marks for the features expected in `view` of an image of `size`: the
-/// adapted head's nodes projected by the cameras it was adapted on where
-/// there is an adaptation, else the generic head facing the camera (of
-/// the pair `pair`), fitted to the middle 40% of the image height.
-pub fn initial_marks(
-    head: &LoadedModel,
-    pair: &PairCamera,
-    view: View,
-    size: [u32; 2],
-    adapted: Option<(&Adaptation, &Rig)>,
+/// The features normally visible in a view, as indices into the model's.
+pub fn expected(model: &Model, view: View, side: ProfileSide) -> impl Iterator<Item = usize> + '_ {
+    (0..model.features.len()).filter(move |&i| model.features[i].visible(view, side))
+}
+
+/// A photo: which view, its size, its lens (pixels) and the profile's side.
+#[derive(Clone, Copy, Debug)]
+pub struct Photo {
+    /// The view.
+    pub view: View,
+    /// Width and height in pixels.
+    pub size: [u32; 2],
+    /// The focal length in pixels.
+    pub focal_px: f64,
+    /// The side the profile shows.
+    pub side: ProfileSide,
+}
+
+/// The expected features of `head` (model frame: x to the subject's left,
+/// y up, z out of the face) as `photo` shows them: looking at the face or
+/// at its side, from the distance at which the head fills 40% of the
+/// image's height, through the photo's lens.
+pub fn photographed(
+    model: &Model,
+    head: &[Point3<f64>],
+    photo: &Photo,
 ) -> Vec<(String, Point2<f64>)> {
-    let model = &head.model;
-    let side = pair.side;
-    let wanted = (0..model.features.len()).filter(|&i| expected(model, i, view, side));
-    if let Some((a, rig)) = adapted {
-        let camera = rig.camera(view);
-        return wanted
-            .filter_map(|i| {
-                let f = &model.features[i];
-                let p = camera.project(&a.vertices[f.vertex as usize])?;
-                Some((f.name.clone(), p))
-            })
-            .collect();
-    }
-    let rig = pair.rig();
-    let camera = rig.camera(view);
-    // The generic head upright at (b, 0, b): a baseline in front of both cameras.
-    let b = rig.front.centre_in_rig().x;
-    let centre = Point3::new(b, 0.0, b);
-    let scale = head.units.metres() / pair.units.metres();
-    let axes = rig_from_model_axes();
-    let projected: Vec<(String, Point2<f64>)> = wanted
-        .filter_map(|i| {
-            let f = &model.features[i];
-            let v = model.mesh.positions[f.vertex as usize];
-            let p = centre + axes * (v.coords * scale);
-            Some((f.name.clone(), camera.project(&p)?))
-        })
-        .collect();
-    fit(projected, size)
-}
-
-/// Scales and moves 2D points so their box is 40% of the image height,
-/// centred across and a little above the middle.
-fn fit(points: Vec<(String, Point2<f64>)>, [w, h]: [u32; 2]) -> Vec<(String, Point2<f64>)> {
-    let (mut lo, mut hi) = (
-        Point2::new(f64::MAX, f64::MAX),
-        Point2::new(f64::MIN, f64::MIN),
-    );
-    for (_, p) in &points {
+    let (mut lo, mut hi) = (Point3::from([f64::MAX; 3]), Point3::from([f64::MIN; 3]));
+    for p in head {
         lo = lo.inf(p);
         hi = hi.sup(p);
     }
-    let height = (hi.y - lo.y).max(hi.x - lo.x).max(1e-9);
-    let s = 0.4 * h as f64 / height;
-    let mid = nalgebra::center(&lo, &hi);
-    let to = Point2::new(0.5 * w as f64, 0.45 * h as f64);
-    points
-        .into_iter()
-        .map(|(n, p)| (n, to + (p - mid) * s))
+    let centre = nalgebra::center(&lo, &hi);
+    let [w, h] = photo.size.map(f64::from);
+    let f = photo.focal_px;
+    let distance = f * (hi.y - lo.y).max(1e-9) / (0.4 * h);
+    // Camera axes (right, down, forward) in the model frame.
+    let (right, forward) = match (photo.view, photo.side) {
+        (View::Front, _) => (Vector3::x(), -Vector3::z()),
+        (View::Profile, ProfileSide::Right) => (Vector3::z(), Vector3::x()),
+        (View::Profile, ProfileSide::Left) => (-Vector3::z(), -Vector3::x()),
+    };
+    let camera = Matrix3::from_rows(&[
+        right.transpose(),
+        -Vector3::y().transpose(),
+        forward.transpose(),
+    ]);
+    expected(model, photo.view, photo.side)
+        .map(|i| {
+            let f_ = &model.features[i];
+            let c = camera * (head[f_.vertex as usize] - centre) + Vector3::z() * distance;
+            let p = Point2::new(f * c.x / c.z + w / 2.0, f * c.y / c.z + h / 2.0);
+            (f_.name.clone(), p)
+        })
+        .collect()
+}
+
+/// Whether a layout may turn the head in the image: a front photo's eye
+/// corners fix its roll; two profile anchors do not (the line from nose tip
+/// to chin leans with the person's profile), and a phone is held upright.
+pub fn may_turn(view: View) -> bool {
+    view == View::Front
+}
+
+/// `points` moved by the 2D similarity (scale, rotation where `turn`,
+/// shift) that best takes their features named in `to` onto those pixels
+/// (least squares); those features land exactly on `to`. None with fewer
+/// than two matches.
+pub fn onto(
+    points: Vec<(String, Point2<f64>)>,
+    to: &[(String, Point2<f64>)],
+    turn: bool,
+) -> Option<Vec<(String, Point2<f64>)>> {
+    let pairs: Vec<(Point2<f64>, Point2<f64>)> = to
+        .iter()
+        .filter_map(|(n, q)| Some((points.iter().find(|(m, _)| m == n)?.1, *q)))
+        .collect();
+    if pairs.len() < 2 {
+        return None;
+    }
+    let k = pairs.len() as f64;
+    let a0 = pairs
+        .iter()
+        .fold(Vector2::zeros(), |s, (a, _)| s + a.coords)
+        / k;
+    let b0 = pairs
+        .iter()
+        .fold(Vector2::zeros(), |s, (_, b)| s + b.coords)
+        / k;
+    // The similarity as a complex number z = c + i s: b - b0 = z (a - a0).
+    let (mut c, mut s, mut norm) = (0.0, 0.0, 0.0);
+    for (a, b) in &pairs {
+        let (a, b) = (a.coords - a0, b.coords - b0);
+        c += a.x * b.x + a.y * b.y;
+        s += a.x * b.y - a.y * b.x;
+        norm += a.norm_squared();
+    }
+    if norm < 1e-12 {
+        return None;
+    }
+    let (c, s) = if turn {
+        (c / norm, s / norm)
+    } else {
+        (c / norm, 0.0)
+    };
+    let map = |p: Point2<f64>| {
+        let d = p.coords - a0;
+        Point2::from(b0 + Vector2::new(c * d.x - s * d.y, s * d.x + c * d.y))
+    };
+    Some(
+        points
+            .into_iter()
+            .map(|(n, p)| match to.iter().find(|(m, _)| *m == n) {
+                Some((_, q)) => (n, *q),
+                None => (n, map(p)),
+            })
+            .collect(),
+    )
+}
+
+/// The expected features of a view where an adapted head and the cameras
+/// it was adapted on exist: its nodes projected.
+pub fn projected(
+    model: &Model,
+    vertices: &[Point3<f64>],
+    rig: &Rig,
+    photo: &Photo,
+) -> Vec<(String, Point2<f64>)> {
+    let camera = rig.camera(photo.view);
+    expected(model, photo.view, photo.side)
+        .filter_map(|i| {
+            let f = &model.features[i];
+            Some((
+                f.name.clone(),
+                camera.project(&vertices[f.vertex as usize])?,
+            ))
+        })
         .collect()
 }
 
@@ -84,37 +172,82 @@ fn fit(points: Vec<(String, Point2<f64>)>, [w, h]: [u32; 2]) -> Vec<(String, Poi
 mod tests {
     use super::*;
     use face_core::io::output::shipped_head;
-    use face_core::io::views::Units;
+
+    fn get(marks: &[(String, Point2<f64>)], n: &str) -> Point2<f64> {
+        marks.iter().find(|(k, _)| k == n).map(|(_, p)| *p).unwrap()
+    }
 
     #[test]
-    fn a_new_photo_gets_every_expected_feature_inside_the_image() {
+    fn a_photographed_head_is_upright_inside_the_image_and_faces_its_way() {
         let head = shipped_head().unwrap();
         let m = &head.model;
-        let pair = PairCamera {
-            focal_px: 2400.0,
-            baseline: 100.0,
-            units: Units::Cm,
-            side: ProfileSide::Right,
-            principal_px: [[500.0, 700.0]; 2],
-        };
-        for view in [View::Front, View::Profile] {
-            let marks = initial_marks(&head, &pair, view, [1000, 1400], None);
-            let n = (0..m.features.len())
-                .filter(|&i| expected(m, i, view, ProfileSide::Right))
-                .count();
-            assert_eq!(marks.len(), n, "{view}");
-            for (name, p) in &marks {
+        for side in [ProfileSide::Right, ProfileSide::Left] {
+            for view in [View::Front, View::Profile] {
+                let photo = Photo {
+                    view,
+                    size: [1000, 1400],
+                    focal_px: 1200.0,
+                    side,
+                };
+                let marks = photographed(m, &m.mesh.positions, &photo);
+                assert_eq!(marks.len(), expected(m, view, side).count(), "{view}");
+                for (name, p) in &marks {
+                    assert!(
+                        p.x > 0.0 && p.x < 1000.0 && p.y > 0.0 && p.y < 1400.0,
+                        "{view} {name} {p}"
+                    );
+                }
                 assert!(
-                    p.x > 0.0 && p.x < 1000.0 && p.y > 0.0 && p.y < 1400.0,
-                    "{view} {name} {p}"
+                    get(&marks, "chin").y > get(&marks, "nose_tip").y,
+                    "{view}: upright"
                 );
-            }
-            let get = |n: &str| marks.iter().find(|(k, _)| k == n).map(|(_, p)| *p).unwrap();
-            assert!(get("chin").y > get("nose_tip").y, "{view}: upright");
-            if view == View::Profile {
-                // Seen from the subject's right, the face looks to the image's right.
-                assert!(get("nose_tip").x > get("jaw_r_angle").x, "{view}");
+                let span = get(&marks, "chin").y - get(&marks, "head_top").y;
+                assert!(
+                    span > 0.25 * 1400.0 && span < 0.45 * 1400.0,
+                    "{view}: {span}"
+                );
+                match (view, side) {
+                    (View::Front, _) => assert!(
+                        get(&marks, "eye_r_outer").x < get(&marks, "eye_l_outer").x,
+                        "the subject's right eye is on the image's left"
+                    ),
+                    (View::Profile, ProfileSide::Right) => {
+                        assert!(get(&marks, "nose_tip").x > get(&marks, "jaw_r_angle").x)
+                    }
+                    (View::Profile, ProfileSide::Left) => {
+                        assert!(get(&marks, "nose_tip").x < get(&marks, "jaw_l_angle").x)
+                    }
+                }
             }
         }
+    }
+
+    #[test]
+    fn the_anchors_carry_every_point_by_one_similarity() {
+        let named = |v: &[(f64, f64)]| -> Vec<(String, Point2<f64>)> {
+            v.iter()
+                .enumerate()
+                .map(|(i, (x, y))| (format!("p{i}"), Point2::new(*x, *y)))
+                .collect()
+        };
+        let points = named(&[(0.0, 0.0), (10.0, 0.0), (0.0, 10.0), (5.0, 5.0)]);
+        // Scaled 2x, turned 90 degrees, moved by (100, 50): (x, y) -> (100 - 2y, 50 + 2x).
+        let to = vec![
+            ("p0".to_string(), Point2::new(100.0, 50.0)),
+            ("p1".to_string(), Point2::new(100.0, 70.0)),
+        ];
+        let moved = onto(points.clone(), &to, true).unwrap();
+        assert!((get(&moved, "p2") - Point2::new(80.0, 50.0)).norm() < 1e-9);
+        assert!((get(&moved, "p3") - Point2::new(90.0, 60.0)).norm() < 1e-9);
+        assert!(
+            onto(points.clone(), &to[..1], true).is_none(),
+            "one anchor fixes no scale"
+        );
+        // Three anchors that disagree: least squares, and the anchors exact.
+        let mut three = to.clone();
+        three.push(("p2".to_string(), Point2::new(81.0, 49.0)));
+        let moved = onto(points, &three, true).unwrap();
+        assert_eq!(get(&moved, "p2"), Point2::new(81.0, 49.0));
+        assert!((get(&moved, "p3") - Point2::new(90.0, 60.0)).norm() < 1.0);
     }
 }

@@ -31,7 +31,9 @@
 pub mod app;
 pub mod document;
 pub mod edit;
-pub mod layout;
+pub mod file_prompt;
+pub mod guide;
+pub mod initial_marks;
 pub mod panels;
 pub mod photo;
 pub mod photo_view;

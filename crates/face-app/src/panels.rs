@@ -7,24 +7,12 @@ use face_core::io::views::Units;
 
 use crate::app::{CloseChoice, Command, FaceApp, Pick};
 use crate::document::{CameraMode, EstimateSetup, Mark, VIEWS, slot};
-use crate::layout::expected;
+use crate::initial_marks::expected;
 use crate::photo_view::{SUSPECT, residual_colour};
 use crate::project::Shown;
 use crate::viewport::{Callback, Orbit};
 use face_core::adapt::SUSPECT_WEIGHT;
 use face_core::calibrate::KnownLength;
-
-/// The controls, for the Help menu.
-const HELP: &[&str] = &[
-    "Photos: wheel zooms, right or middle drag pans, double click frames the face.",
-    "Drag a point to move it; click one to select it.",
-    "Selected point: arrow keys nudge 1 px (Shift: 10 px), Delete unplaces it, H marks it not visible.",
-    "Not placed yet: select it in the list, then click on the photo.",
-    "Shift+drag moves all of a photo's points, Shift+wheel scales them.",
-    "Ctrl+Z undo, Ctrl+Shift+Z (or Ctrl+Y) redo, Ctrl+S save, Ctrl+O open.",
-    "Drop photos on a view, or a project or views file anywhere.",
-    "3D view: drag orbits, wheel zooms; dots are the 3D points (green < 1 mm from their node).",
-];
 
 /// Keyboard shortcuts: undo / redo, save, open, and the selected point.
 pub fn shortcuts(ctx: &egui::Context, selected: bool) -> Vec<Command> {
@@ -34,6 +22,8 @@ pub fn shortcuts(ctx: &egui::Context, selected: bool) -> Vec<Command> {
     let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
     let save = KeyboardShortcut::new(Modifiers::COMMAND, Key::S);
     let open = KeyboardShortcut::new(Modifiers::COMMAND, Key::O);
+    let export_as = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::E);
+    let export = KeyboardShortcut::new(Modifiers::COMMAND, Key::E);
     let typing = ctx.memory(|m| m.focused().is_some());
     ctx.input_mut(|i| {
         if i.consume_shortcut(&redo) || i.consume_shortcut(&redo_y) {
@@ -47,6 +37,12 @@ pub fn shortcuts(ctx: &egui::Context, selected: bool) -> Vec<Command> {
         }
         if i.consume_shortcut(&open) {
             out.push(Command::Pick(Pick::Open));
+        }
+        if i.consume_shortcut(&export_as) {
+            out.push(Command::Pick(Pick::ExportMesh));
+        }
+        if i.consume_shortcut(&export) {
+            out.push(Command::ExportDefault);
         }
         if selected && !typing {
             let step = if i.modifiers.shift { 10.0 } else { 1.0 };
@@ -80,37 +76,64 @@ pub fn menu_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
     egui::Panel::top("menu").show(ui, |ui| {
         egui::MenuBar::new().ui(ui, |ui| {
             ui.menu_button("File", |ui| {
-                let mut item = |ui: &mut egui::Ui, text: &str, c: Command| {
-                    if ui.button(text).clicked() {
-                        out.push(c);
+                let ready = app.adaptation().is_some();
+                let why = crate::guide::no_head_reason(app);
+                let item = |ui: &mut egui::Ui, text: &str, c: Command, enabled: bool| {
+                    let r = ui.add_enabled(enabled, egui::Button::new(text));
+                    if r.on_disabled_hover_text(&why).clicked() {
+                        Some(c)
+                    } else {
+                        None
                     }
                 };
-                item(ui, "Open project or views…", Command::Pick(Pick::Open));
-                item(
-                    ui,
-                    "Open front photo…",
-                    Command::Pick(Pick::Photo(View::Front)),
-                );
-                item(
-                    ui,
-                    "Open profile photo…",
-                    Command::Pick(Pick::Photo(View::Profile)),
-                );
+                let mut wants = vec![
+                    item(
+                        ui,
+                        "Open project or views…",
+                        Command::Pick(Pick::Open),
+                        true,
+                    ),
+                    item(
+                        ui,
+                        "Open front photo…",
+                        Command::Pick(Pick::Photo(View::Front)),
+                        true,
+                    ),
+                    item(
+                        ui,
+                        "Open profile photo…",
+                        Command::Pick(Pick::Photo(View::Profile)),
+                        true,
+                    ),
+                    item(ui, "Open a typed path…", Command::Prompt(Pick::Open), true),
+                ];
                 ui.separator();
-                item(ui, "Save", Command::Save);
-                item(ui, "Save as…", Command::Pick(Pick::SaveAs));
+                wants.push(item(ui, "Save", Command::Save, true));
+                wants.push(item(ui, "Save as…", Command::Pick(Pick::SaveAs), true));
                 ui.separator();
-                item(
+                wants.push(crate::guide::export_button(ui, app));
+                wants.push(item(
                     ui,
-                    "Export head (GLB / OBJ)…",
+                    "Export head as… (GLB / OBJ)",
                     Command::Pick(Pick::ExportMesh),
-                );
-                item(ui, "Export report…", Command::Pick(Pick::ExportReport));
-                item(
+                    ready,
+                ));
+                wants.push(item(
+                    ui,
+                    "Export report…",
+                    Command::Pick(Pick::ExportReport),
+                    ready,
+                ));
+                wants.push(item(
                     ui,
                     "Export views for face-cli…",
                     Command::Pick(Pick::ExportViews),
-                );
+                    true,
+                ));
+                if !ready {
+                    ui.label(RichText::new(&why).small().weak());
+                }
+                out.extend(wants.into_iter().flatten());
             });
             ui.menu_button("Edit", |ui| {
                 if ui
@@ -129,8 +152,17 @@ pub fn menu_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
                     out.push(Command::Redo);
                 }
             });
+            ui.menu_button("View", |ui| {
+                let mut open = app.ui.panels;
+                ui.checkbox(&mut open.left, "Points and camera panel");
+                ui.checkbox(&mut open.right, "3D view panel");
+                if open != app.ui.panels {
+                    out.push(Command::Panels(open));
+                }
+            });
             ui.menu_button("Help", |ui| {
-                for line in HELP {
+                ui.set_max_width(520.0);
+                for line in crate::guide::HELP {
                     ui.label(*line);
                 }
             });
@@ -170,6 +202,9 @@ pub fn menu_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
     out
 }
 
+/// How long a message that is not an error stays in the status bar.
+const MESSAGE_FOR: std::time::Duration = std::time::Duration::from_secs(10);
+
 /// The status line: the adaptation's state and the last message.
 pub fn status_ui(ui: &mut egui::Ui, app: &FaceApp) {
     egui::Panel::bottom("status").show(ui, |ui| {
@@ -202,12 +237,20 @@ pub fn status_ui(ui: &mut egui::Ui, app: &FaceApp) {
                         );
                     }
                 }
+                // Before the points are laid out, the steps say what to do.
+                Some(Err(_)) | None if crate::guide::step(app) < crate::guide::Step::Correct => {
+                    ui.label(RichText::new(crate::guide::no_head_reason(app)).weak());
+                }
                 Some(Err(e)) => {
                     ui.label(RichText::new(format!("not adapted: {e}")).color(Color32::LIGHT_RED));
                 }
                 None => {}
             }
-            if let Some(m) = app.messages.last() {
+            if let Some(m) = app
+                .messages
+                .last()
+                .filter(|m| m.error || m.at.elapsed() < MESSAGE_FOR)
+            {
                 ui.separator();
                 let colour = if m.error {
                     Color32::LIGHT_RED
@@ -223,12 +266,18 @@ pub fn status_ui(ui: &mut egui::Ui, app: &FaceApp) {
 /// The camera, and the features per view.
 pub fn marks_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
     let mut out = Vec::new();
-    // Wide enough for the camera's numbers, and of one width: a panel that
-    // grows with its content moves the photos under the pointer.
+    // Resizable, not growing with its content (that would move the photos
+    // under the pointer); by default the photos keep at least 300 px each.
+    let (left, _) = panel_sizes(ui.ctx().content_rect().width());
+    let mut open = app.ui.panels;
     egui::Panel::left("features")
-        .exact_size(300.0)
-        .show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| {
+        .resizable(true)
+        .default_size(left)
+        .size_range(160.0..=520.0)
+        .show_collapsible(ui, &mut open.left, |ui| {
+            egui::ScrollArea::both().show(ui, |ui| {
+                out.extend(crate::guide::steps_ui(ui, app));
+                ui.separator();
                 let doc = app.document();
                 let model = &app.model().model;
                 let camera = match &doc.mode {
@@ -242,9 +291,17 @@ pub fn marks_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
                     .show(ui, |ui| out.extend(camera_ui(ui, app)));
                 for view in VIEWS {
                     let k = slot(view);
-                    let wanted: Vec<usize> = (0..model.features.len())
-                        .filter(|&i| expected(model, i, view, doc.camera.side))
-                        .collect();
+                    // The list waits for the anchors: until then it is names only.
+                    if doc.marks[k].is_empty() || app.next_anchor(view).is_some() {
+                        ui.label(
+                            RichText::new(format!(
+                                "{view}: the points appear once its anchors are clicked"
+                            ))
+                            .weak(),
+                        );
+                        continue;
+                    }
+                    let wanted: Vec<usize> = expected(model, view, doc.camera.side).collect();
                     let placed = wanted
                         .iter()
                         .filter(|&&i| {
@@ -323,7 +380,19 @@ pub fn marks_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
                 }
             });
         });
+    if open != app.ui.panels {
+        out.push(Command::Panels(open));
+    }
     out
+}
+
+/// The default widths of the left and right panels in a window this wide:
+/// what is left beside two photos of 300 px, the left panel first (up to
+/// 300 px), the 3D view the rest (up to 360 px).
+fn panel_sizes(window: f32) -> (f32, f32) {
+    let spare = (window - 2.0 * 300.0 - 40.0).max(0.0);
+    let left = (0.55 * spare).clamp(160.0, 300.0);
+    (left, (spare - left).clamp(140.0, 360.0))
 }
 
 fn camera_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
@@ -594,17 +663,24 @@ fn estimate_ui(ui: &mut egui::Ui, app: &FaceApp, setup: &mut EstimateSetup) -> b
 /// The 3D view, the residual table and the parts.
 pub fn result_ui(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
     let mut out = Vec::new();
+    let (_, right) = panel_sizes(ui.ctx().content_rect().width());
+    let mut open = app.ui.panels;
     egui::Panel::right("result")
-        .default_size(360.0)
-        .show(ui, |ui| {
+        .resizable(true)
+        .default_size(right)
+        .size_range(140.0..=700.0)
+        .show_collapsible(ui, &mut open.right, |ui| {
             out.extend(view_3d_ui(ui, app, gpu));
             ui.separator();
-            egui::ScrollArea::vertical().show(ui, |ui| {
+            egui::ScrollArea::both().show(ui, |ui| {
                 residuals_ui(ui, app);
                 ui.separator();
                 parts_ui(ui, app);
             });
         });
+    if open != app.ui.panels {
+        out.push(Command::Panels(open));
+    }
     out
 }
 
@@ -623,7 +699,7 @@ fn view_3d_ui(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
         ProfileSide::Right => -std::f32::consts::FRAC_PI_2,
         ProfileSide::Left => std::f32::consts::FRAC_PI_2,
     };
-    ui.horizontal(|ui| {
+    ui.horizontal_wrapped(|ui| {
         ui.label("3D view:");
         if ui.button("Front").clicked() {
             orbit = Orbit {
@@ -654,7 +730,8 @@ fn view_3d_ui(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
         orbit.distance = (orbit.distance * (-scroll * 0.002).exp()).clamp(1.2, 20.0);
     }
     match (&app.derived.frame, gpu) {
-        (Some((frame, centre, radius)), true) => {
+        (Some(shown), true) => {
+            let (frame, centre, radius) = (&shown.frame, &shown.centre, &shown.radius);
             let ppp = ui.ctx().pixels_per_point();
             let callback = Callback {
                 frame: frame.clone(),

@@ -1,8 +1,7 @@
-//! One photo with its marks: zoom (wheel), pan (right or middle drag, or
-//! a left drag off the points), drag a point, Shift+drag / Shift+wheel to
-//! move / scale all points (to fit a new photo's layout to the face), click
-//! to select or to place the selected unplaced point. Draws the wireframe
-//! and the residuals.
+//! One photo with its marks: zoom (wheel), pan (right or middle drag),
+//! drag a point, Shift+drag / Shift+wheel to move / scale all points about
+//! the pointer, click to select, to place the selected unplaced point or
+//! the next anchor. Draws the wireframe and the residuals.
 use std::collections::BTreeMap;
 
 use egui::{Color32, Pos2, Rect, Sense, Shape, Stroke, Vec2, epaint::Mesh as EguiMesh};
@@ -80,6 +79,9 @@ pub struct Overlay<'a> {
     pub suspect: &'a std::collections::BTreeSet<String>,
     /// Write every name.
     pub names: bool,
+    /// The next anchor to click, and where to find it, while the view is
+    /// waiting for its anchors.
+    pub anchor: Option<(&'a str, &'a str)>,
 }
 
 const PICK_RADIUS: f32 = 10.0;
@@ -176,8 +178,9 @@ pub fn photo_ui(
             && let Some(q) = pointer
             && let Some(p) = state.to_image(q)
         {
-            let factor = (scroll * 0.003).exp();
             if shift {
+                // Fine: a wheel notch scales the points by about 2%.
+                let factor = (scroll * 0.0005).exp();
                 let marks = in_image
                     .iter()
                     .map(|(n, m)| (n.clone(), p + (m - p) * factor as f64))
@@ -188,7 +191,7 @@ pub fn photo_ui(
                     scaling: true,
                 });
             } else {
-                let zoom = (state.zoom * factor).clamp(0.2, 40.0);
+                let zoom = (state.zoom * (scroll * 0.003).exp()).clamp(0.2, 40.0);
                 let new_scale = scale / state.zoom * zoom;
                 let centre = Pos2::new(p.x as f32, p.y as f32) - (q - rect.center()) / new_scale;
                 state.zoom = zoom;
@@ -238,13 +241,15 @@ pub fn photo_ui(
                     scaling: false,
                 });
             }
-            _ => {
+            _ if !primary => {
                 let d = response.drag_delta() / scale;
                 let c = state
                     .centre
                     .unwrap_or(Pos2::new(w as f32 / 2.0, h as f32 / 2.0));
                 state.centre = Some(c - d);
             }
+            // A left drag that misses the points does nothing.
+            _ => {}
         }
     }
     if response.drag_stopped() && state.drag.take().is_some() {
@@ -255,6 +260,11 @@ pub fn photo_ui(
     {
         match nearest(q) {
             Some((name, _, _)) => out.push(Command::Select(Some((view, name.clone())))),
+            None if overlay.anchor.is_some() && overlay.texture.is_some() => {
+                if let Some(to) = state.to_image(q) {
+                    out.push(Command::Anchor { view, to });
+                }
+            }
             None => match overlay.selected {
                 Some(name) if !matches!(marks.get(name), Some(Mark::At(_))) => {
                     if let Some(to) = state.to_image(q) {
@@ -285,13 +295,6 @@ pub fn photo_ui(
         }
         None => {
             painter.rect_filled(image_rect, 0.0, Color32::from_gray(48));
-            painter.text(
-                rect.center(),
-                egui::Align2::CENTER_CENTER,
-                format!("Drop a {view} photo here\nor use File > Open {view} photo…"),
-                egui::FontId::proportional(15.0),
-                Color32::from_gray(190),
-            );
         }
     }
     if let Some(mesh) = overlay.wireframe {
@@ -304,6 +307,13 @@ pub fn photo_ui(
         .hover_pos()
         .and_then(nearest)
         .map(|(n, _, _)| n.clone());
+    // The selected and hovered point's labels first: other labels that
+    // would cover a drawn one are left out.
+    let mut drawn: Vec<Rect> = Vec::new();
+    let mut order: Vec<&(&String, Pos2)> = placed.iter().collect();
+    order.sort_by_key(|(n, _)| {
+        !(overlay.selected == Some(n.as_str()) || hovered.as_deref() == Some(n.as_str()))
+    });
     for (name, p) in &placed {
         let residual = overlay.residual_px.get(*name).copied();
         let colour = residual_colour(residual);
@@ -314,11 +324,15 @@ pub fn photo_ui(
         if selected {
             painter.circle_stroke(*p, 9.0, Stroke::new(2.0, Color32::WHITE));
         }
-        let suspect = overlay.suspect.contains(*name);
-        if suspect {
+        if overlay.suspect.contains(*name) {
             painter.circle_stroke(*p, 7.0, Stroke::new(2.0, SUSPECT));
         }
         painter.circle(*p, 4.5, colour, Stroke::new(1.0, Color32::BLACK));
+    }
+    for (name, p) in order {
+        let residual = overlay.residual_px.get(*name).copied();
+        let selected = overlay.selected == Some(name.as_str());
+        let suspect = overlay.suspect.contains(*name);
         if overlay.names || selected || hovered.as_deref() == Some(name.as_str()) {
             let text = match residual {
                 Some(e) => format!("{name}  {e:.1} px"),
@@ -331,21 +345,52 @@ pub fn photo_ui(
             };
             let galley =
                 painter.layout_no_wrap(text, egui::FontId::proportional(13.0), Color32::WHITE);
-            let at = *p + Vec2::new(8.0, -8.0 - galley.size().y);
-            painter.rect_filled(
-                Rect::from_min_size(at, galley.size()).expand(2.0),
-                3.0,
-                Color32::from_black_alpha(170),
-            );
-            painter.galley(at, galley, Color32::WHITE);
+            // Inside the view: a label past its right edge goes to the left.
+            let mut at = *p + Vec2::new(8.0, -8.0 - galley.size().y);
+            if at.x + galley.size().x > rect.right() - 2.0 {
+                at.x = (p.x - 8.0 - galley.size().x).max(rect.left() + 2.0);
+            }
+            at.y = at.y.max(rect.top() + 2.0);
+            let bounds = Rect::from_min_size(at, galley.size()).expand(3.0);
+            if drawn.iter().any(|r| r.intersects(bounds)) {
+                continue;
+            }
+            drawn.push(bounds);
+            label(&painter, at, galley);
         }
     }
-    painter.text(
-        rect.left_top() + Vec2::new(8.0, 6.0),
-        egui::Align2::LEFT_TOP,
-        view.to_string(),
-        egui::FontId::proportional(14.0),
-        Color32::from_gray(220),
-    );
+    let font = egui::FontId::proportional(14.0);
+    let title = painter.layout_no_wrap(view.to_string(), font.clone(), Color32::WHITE);
+    label(&painter, rect.left_top() + Vec2::new(8.0, 6.0), title);
+    // What to do, over the marks.
+    let say = match (overlay.texture, overlay.anchor) {
+        (None, _) => Some(format!(
+            "Drop a {view} photo here\nor use File > Open {view} photo…"
+        )),
+        (Some(_), Some((_, how))) => Some(format!("Click {how}")),
+        _ => None,
+    };
+    if let Some(text) = say {
+        let galley = painter.layout(text, font, Color32::WHITE, rect.width() - 24.0);
+        let at = match overlay.anchor.filter(|_| overlay.texture.is_some()) {
+            // Anchors: at the bottom, so the face stays in sight.
+            Some(_) => Pos2::new(
+                rect.center().x - galley.size().x / 2.0,
+                rect.bottom() - 12.0 - galley.size().y,
+            ),
+            None => rect.center() - galley.size() / 2.0,
+        };
+        label(&painter, at, galley);
+    }
     out
+}
+
+/// Text on a dark box, readable over any photo.
+fn label(painter: &egui::Painter, at: Pos2, galley: std::sync::Arc<egui::Galley>) {
+    painter.rect_filled(
+        Rect::from_min_size(at, galley.size()).expand(3.0),
+        3.0,
+        Color32::from_black_alpha(180),
+    );
+    painter.galley(at, galley, Color32::WHITE);
 }

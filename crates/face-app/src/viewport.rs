@@ -23,11 +23,9 @@ pub struct Vertex {
 }
 
 /// The mesh of one frame. The GPU copy is refreshed for each new `Frame`
-/// (by identity, not by `version`: the rigid and the full stage's meshes
-/// come from one document version).
+/// (by identity: the rigid and the full stage's meshes come from one
+/// document version).
 pub struct Frame {
-    /// The document version the mesh was made from.
-    pub version: u64,
     /// The vertices.
     pub vertices: Vec<Vertex>,
 }

@@ -3,90 +3,18 @@
 //! drop bad files, recover unsaved work, export as `face-cli` does, and
 //! snapshots of the main screen and of the 3D view.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
+mod common;
 
-use egui::{Pos2, vec2};
+use common::*;
+use egui::vec2;
 use egui_kittest::Harness;
+use face_app::FaceApp;
 use face_app::app::Command;
 use face_app::document::{CameraMode, Mark};
-use face_app::{FaceApp, Options};
 use face_core::adapt::{AdaptOptions, adapt_with};
 use face_core::camera::View;
 use face_core::io::output::{Frame, mesh_files};
 use face_core::io::views::read_views;
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn example() -> PathBuf {
-    root().join("assets/examples/person-1/views.json")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("faceadapt-app-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn app(open: Option<PathBuf>, dir: &Path) -> Harness<'static, FaceApp> {
-    let recovery = dir.join("recovery.faceproj.json");
-    let mut h = Harness::builder()
-        .with_size(vec2(1280.0, 800.0))
-        .wgpu()
-        .build_eframe(move |cc| {
-            FaceApp::new(
-                cc,
-                Options {
-                    open: open.into_iter().collect(),
-                    recovery: Some(recovery),
-                },
-            )
-        });
-    h.run_steps(3);
-    h
-}
-
-#[derive(Debug)]
-struct Dropped(PathBuf);
-
-impl egui::DroppedFile for Dropped {
-    fn path(&self) -> &Path {
-        &self.0
-    }
-    fn bytes(&self) -> Result<Vec<u8>, String> {
-        std::fs::read(&self.0).map_err(|e| e.to_string())
-    }
-}
-
-fn drop_file(h: &mut Harness<'_, FaceApp>, path: &Path, at: Pos2) {
-    h.hover_at(at);
-    h.input_mut()
-        .dropped_files
-        .push(Arc::new(Dropped(path.to_path_buf())));
-    h.run_steps(2);
-}
-
-fn mark(h: &Harness<'_, FaceApp>, view: View, name: &str) -> Option<Mark> {
-    h.state().document().marks[face_app::document::slot(view)]
-        .get(name)
-        .copied()
-}
-
-fn drag(h: &mut Harness<'_, FaceApp>, from: Pos2, by: egui::Vec2) {
-    h.hover_at(from);
-    h.step();
-    h.drag_at(from);
-    h.step();
-    for i in 1..=8 {
-        h.hover_at(from + by * (i as f32 / 8.0));
-        h.step();
-    }
-    h.drop_at(from + by);
-    h.run_steps(2);
-}
 
 #[test]
 fn dragging_a_point_moves_it_the_mesh_and_its_residual_and_undo_brings_all_back() {
@@ -206,35 +134,6 @@ fn bad_files_show_an_error_and_change_nothing() {
 }
 
 #[test]
-fn a_photo_dropped_on_a_view_starts_with_the_points_laid_out_and_undo_removes_it() {
-    let dir = scratch("photo");
-    let mut h = app(None, &dir);
-    assert!(h.state().document().photos[0].is_none());
-    let photo = root().join("assets/examples/person-1/front.jpg");
-    let centre = h.state().ui.photos[0].rect.center();
-    drop_file(&mut h, &photo, centre);
-    let doc = h.state().document();
-    assert_eq!(doc.photos[0].as_deref(), Some(photo.as_path()));
-    assert_eq!(doc.sizes[0], Some([2000, 3000]));
-    assert_eq!(doc.camera.principal_px[0], [1000.0, 1500.0]);
-    assert_eq!(doc.camera.focal_px, 3600.0, "1.2 x the longer side");
-    let placed = doc.placed(View::Front);
-    assert_eq!(placed.len(), 32, "every feature but the back of the head");
-    assert!(
-        placed
-            .values()
-            .all(|p| p.x > 0.0 && p.x < 2000.0 && p.y > 0.0 && p.y < 3000.0)
-    );
-    // One undo step takes the photo, its marks and the camera back.
-    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
-    h.run_steps(2);
-    assert_eq!(
-        h.state().document(),
-        &face_app::document::Document::default()
-    );
-}
-
-#[test]
 fn unsaved_work_is_recovered_after_a_crash() {
     let dir = scratch("recover");
     let mut h = app(Some(example()), &dir);
@@ -337,6 +236,9 @@ fn the_exported_head_has_the_bytes_face_cli_writes() {
     assert!(!dir.join("head.stl").exists());
 }
 
+/// Where the smoke test in a real window finds the example's nose tip.
+const SMOKE_NOSE: (f32, f32) = (456.0, 424.0);
+
 #[test]
 fn snapshots_of_the_main_screen_and_the_3d_view() {
     let dir = scratch("snap");
@@ -348,6 +250,12 @@ fn snapshots_of_the_main_screen_and_the_3d_view() {
         egui::pos2(1280.0, 800.0),
     ));
     h.snapshot("main_screen");
+    // scripts/app-smoke.sh drags the nose tip where this layout puts it.
+    let nose = h.state().mark_on_screen(View::Front, "nose_tip").unwrap();
+    assert!(
+        (nose - egui::pos2(SMOKE_NOSE.0, SMOKE_NOSE.1)).length() < 3.0,
+        "the nose tip is at {nose:?}: update SMOKE_NOSE and scripts/app-smoke.sh"
+    );
     let image = h.render().unwrap();
     let rect = face_app::panels::view_3d_rect(&h.ctx).unwrap();
     let ppp = h.ctx.pixels_per_point();
@@ -445,7 +353,7 @@ fn closing_after_discard_closes_and_forgets_the_recovery_file() {
     let at = h.state().mark_on_screen(View::Front, "chin").unwrap();
     drag(&mut h, at, vec2(5.0, 5.0));
     h.state_mut().autosave_now();
-    let recovery = dir.join("recovery.faceproj.json");
+    let recovery = h.state().recovery_file().to_path_buf();
     assert!(recovery.exists());
     let ctx = h.ctx.clone();
     h.state_mut()
@@ -458,42 +366,6 @@ fn closing_after_discard_closes_and_forgets_the_recovery_file() {
         !recovery.exists(),
         "a deliberate close leaves no recovery file"
     );
-}
-
-#[test]
-fn a_real_portrait_opens_with_the_points_laid_out_on_it() {
-    let photo = root().join("../shared/data/photos/astronaut.png");
-    if !photo.exists() {
-        eprintln!("skipped: {} not found", photo.display());
-        return;
-    }
-    let dir = scratch("portrait");
-    let mut h = app(None, &dir);
-    let ctx = h.ctx.clone();
-    h.state_mut()
-        .run(&ctx, Command::OpenPhoto(View::Front, photo));
-    h.run_steps(2);
-    assert!(h.state().last_error().is_none(), "{:?}", h.state().messages);
-    let doc = h.state().document();
-    assert_eq!(doc.sizes[0], Some([512, 512]));
-    assert_eq!(doc.camera.principal_px[0], [256.0, 256.0]);
-    let placed = doc.placed(View::Front);
-    assert_eq!(placed.len(), 32);
-    assert!(
-        placed
-            .values()
-            .all(|p| p.x > 0.0 && p.x < 512.0 && p.y > 0.0 && p.y < 512.0)
-    );
-    // One photo is not enough to adapt: the app says why instead of a mesh.
-    match &h.state().derived.result {
-        Some(Err(e)) => assert!(!e.is_empty()),
-        other => panic!(
-            "expected no adaptation from one view, got {}",
-            other
-                .as_ref()
-                .map_or("nothing", |r| if r.is_ok() { "a mesh" } else { "?" })
-        ),
-    }
 }
 
 #[test]
@@ -542,7 +414,10 @@ fn shift_drag_moves_and_shift_wheel_scales_all_points_of_a_photo() {
         (m["chin"] - m["head_top"]).norm()
     };
     let ratio = spread(&scaled) / spread(&before);
-    assert!(ratio > 1.05, "the points did not spread: x{ratio}");
+    assert!(
+        ratio > 1.01 && ratio < 1.05,
+        "a few wheel steps scale the points a little: x{ratio}"
+    );
     assert_eq!(
         h.state().ui.photos[0].zoom,
         zoom,
@@ -632,16 +507,6 @@ fn the_prior_stage_shows_the_priors_mesh_and_a_misplaced_point_is_flagged() {
         "{:?}",
         a.warnings
     );
-}
-
-fn phone_example() -> PathBuf {
-    root().join("assets/examples/phone-1/views.json")
-}
-
-/// The phone example's lenses (mm, 35 mm equivalent) as focal lengths in
-/// pixels of its 3024 x 4032 photos.
-fn phone_focal(lens_mm: f64) -> f64 {
-    lens_mm / 43.267 * 5040.0
 }
 
 #[test]
@@ -792,35 +657,28 @@ fn new_photos_start_in_estimate_mode_with_their_exif_focal_length() {
     assert!((g / phone_focal(26.0) - 1.0).abs() < 0.01, "{g}");
     assert_eq!(setup.focal_px[1], None);
     // One photo: no estimate yet, and the app says why.
-    let e = h.state().derived.estimate.clone().unwrap().unwrap_err();
-    assert!(e.contains("profile view"), "{e}");
+    assert!(h.state().derived.estimate.is_none());
+    let why = face_app::guide::no_head_reason(h.state());
+    assert!(why.contains("open the two photos"), "{why}");
 }
 
 #[test]
 fn two_photos_on_the_command_line_open_as_front_and_profile() {
     let dir = scratch("two-photos");
-    let recovery = dir.join("recovery.faceproj.json");
     let photos =
         ["front.jpg", "profile.jpg"].map(|n| root().join("assets/examples/phone-1").join(n));
-    let open = photos.to_vec();
-    let mut h = Harness::builder()
-        .with_size(vec2(1280.0, 800.0))
-        .wgpu()
-        .build_eframe(move |cc| {
-            FaceApp::new(
-                cc,
-                Options {
-                    open,
-                    recovery: Some(recovery),
-                },
-            )
-        });
-    h.run_steps(3);
+    let h = app_sized(photos.to_vec(), &dir, vec2(1280.0, 800.0));
     let doc = h.state().document();
     assert_eq!(doc.photos[0].as_deref(), Some(photos[0].as_path()));
     assert_eq!(doc.photos[1].as_deref(), Some(photos[1].as_path()));
     assert_eq!(doc.mode, CameraMode::Estimate);
     // Both EXIF focal lengths became the estimate's guesses.
     assert!(doc.estimate.focal_px.iter().all(Option::is_some));
-    assert!(!doc.placed(View::Front).is_empty() && !doc.placed(View::Profile).is_empty());
+    // Each photo waits for its anchors.
+    assert_eq!(h.state().next_anchor(View::Front).unwrap().0, "eye_r_outer");
+    assert_eq!(h.state().next_anchor(View::Profile).unwrap().0, "nose_tip");
+    assert_eq!(
+        face_app::guide::step(h.state()),
+        face_app::guide::Step::Anchors
+    );
 }

@@ -1,0 +1,240 @@
+//! What is derived from the document: the cameras, the adaptation, the
+//! residuals and the 3D view's frame.
+use std::collections::BTreeMap;
+use std::sync::Arc;
+use std::time::Instant;
+
+use face_core::adapt::{AdaptOptions, Adaptation, SUSPECT_WEIGHT, adapt_with};
+use face_core::calibrate::{
+    CameraGuess, EstimateInput, EstimateOptions, RigEstimate, estimate_rig, reestimate,
+};
+use face_core::camera::{ProfileSide, Rig};
+use face_core::io::views::Units;
+use nalgebra::Point2;
+
+use super::FaceApp;
+use crate::document::{EstimateSetup, Mark, VIEWS, slot};
+use crate::project::Shown;
+use crate::viewport::{self};
+
+/// Derived from the document by the last adaptation.
+#[derive(Default)]
+pub struct Derived {
+    /// What it was made from.
+    made_from: Option<MadeFrom>,
+    /// The adaptation, or why there is none.
+    pub result: Option<Result<Adaptation, String>>,
+    /// Per view: feature -> reprojection error in pixels of the shown mesh.
+    pub residual_px: [BTreeMap<String, f64>; 2],
+    /// Per view: feature -> the shown mesh's node in the photo.
+    pub node_px: [BTreeMap<String, Point2<f64>>; 2],
+    /// The 3D view's mesh.
+    pub frame: Option<Shown3d>,
+    /// Time of the last adaptation, milliseconds.
+    pub adapt_ms: f64,
+    /// Features the prior's robust loss distrusts (probably misplaced).
+    pub suspect: std::collections::BTreeSet<String>,
+    /// The cameras the adaptation ran on.
+    pub rig: Option<Rig>,
+    /// The camera estimate (in [`CameraMode::Estimate`]), or why there is none.
+    pub estimate: Option<Result<RigEstimate, String>>,
+    /// What the last estimate was made from, besides the marks: a warm
+    /// start needs the same.
+    estimate_key: Option<EstimateKey>,
+    /// Time of the last camera estimate, milliseconds.
+    pub estimate_ms: f64,
+}
+
+/// The document version and the stage shown that [`Derived`] was made from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct MadeFrom {
+    version: u64,
+    stage: Shown,
+}
+
+/// What a camera estimate depends on besides the marks.
+#[derive(Clone, Debug, PartialEq)]
+struct EstimateKey {
+    setup: EstimateSetup,
+    sizes: [[u32; 2]; 2],
+    units: Units,
+    side: ProfileSide,
+}
+
+/// The 3D view's mesh with its centre and radius (model frame).
+pub struct Shown3d {
+    /// The mesh.
+    pub frame: Arc<viewport::Frame>,
+    /// The centre of its box.
+    pub centre: glam::Vec3,
+    /// Half its box's diagonal.
+    pub radius: f32,
+}
+
+impl FaceApp {
+    /// Re-adapts when the document or the shown stage changed.
+    pub fn refresh(&mut self) {
+        let key = MadeFrom {
+            version: self.history.version,
+            stage: self.settings.stage,
+        };
+        if self.derived.made_from == Some(key) {
+            return;
+        }
+        let before = self.derived.made_from;
+        // Showing another stage of the same adaptation needs no new one.
+        if before.map(|b| (b.version, b.stage.adapted()))
+            != Some((key.version, key.stage.adapted()))
+        {
+            let t = Instant::now();
+            let rig = match self.history.doc.given_rig() {
+                Some(rig) => {
+                    self.derived.estimate = None;
+                    Ok(rig)
+                }
+                None => self.estimate_cameras(),
+            };
+            self.derived.rig = rig.as_ref().ok().copied();
+            let options = AdaptOptions {
+                stage: key.stage.adapted(),
+                ..Default::default()
+            };
+            let result = rig.and_then(|rig| {
+                let views = self.history.doc.views(rig);
+                adapt_with(&self.model.model, &views, &options).map_err(|e| e.to_string())
+            });
+            self.derived.suspect = match &result {
+                Ok(a) => a
+                    .residuals
+                    .iter()
+                    .filter(|r| r.robust_weight.is_some_and(|w| w < SUSPECT_WEIGHT))
+                    .map(|r| self.model.model.features[r.feature].name.clone())
+                    .collect(),
+                Err(_) => Default::default(),
+            };
+            self.derived.result = Some(result);
+            self.derived.adapt_ms = t.elapsed().as_secs_f64() * 1e3;
+        }
+        self.derived.made_from = Some(key);
+        self.derive();
+    }
+
+    /// Both cameras estimated from the marks ([`CameraMode::Estimate`]),
+    /// warm-started from the last estimate where only the marks changed.
+    pub(super) fn estimate_cameras(&mut self) -> Result<Rig, String> {
+        let doc = &self.history.doc;
+        let setup = &doc.estimate;
+        let marks = VIEWS.map(|v| doc.placed(v));
+        // Not an error yet: a new document has no marks.
+        if marks.iter().all(|m| m.len() < 6) {
+            self.derived.estimate = None;
+            self.derived.estimate_key = None;
+            return Err(
+                "open two photos and place at least six points in each: the cameras are then estimated from them"
+                    .into(),
+            );
+        }
+        let t = Instant::now();
+        let sizes = VIEWS.map(|v| doc.size(v));
+        let key = EstimateKey {
+            setup: doc.estimate.clone(),
+            sizes,
+            units: doc.camera.units,
+            side: doc.camera.side,
+        };
+        let input = EstimateInput {
+            marks: [&marks[0], &marks[1]],
+            cameras: std::array::from_fn(|k| CameraGuess {
+                size_px: sizes[k],
+                focal_px: setup.focal_px[k],
+                locked: setup.locked[k],
+            }),
+            side: doc.camera.side,
+            known_length: setup.length(),
+            rig_per_model: self.model.units.metres() / doc.camera.units.metres(),
+        };
+        let options = EstimateOptions::default();
+        let warm = match (&self.derived.estimate, &self.derived.estimate_key) {
+            (Some(Ok(e)), Some(k)) if *k == key => {
+                reestimate(&self.model.model, &input, &options, &e.state).ok()
+            }
+            _ => None,
+        };
+        let result = match warm {
+            Some(e) => Ok(e),
+            None => estimate_rig(&self.model.model, &input, &options),
+        }
+        .map_err(|e| format!("camera estimate: {e}"));
+        let rig = result.as_ref().map(|e| e.rig).map_err(Clone::clone);
+        self.derived.estimate = Some(result);
+        self.derived.estimate_key = Some(key);
+        self.derived.estimate_ms = t.elapsed().as_secs_f64() * 1e3;
+        rig
+    }
+
+    /// The shown mesh of the adaptation (rig frame).
+    pub fn shown_vertices(&self) -> Option<&[nalgebra::Point3<f64>]> {
+        let a = self.adaptation()?;
+        Some(match self.settings.stage {
+            Shown::Rigid => &a.rigid_vertices,
+            Shown::Prior | Shown::Full => &a.vertices,
+        })
+    }
+
+    pub(super) fn derive(&mut self) {
+        let doc = &self.history.doc;
+        let rig = self.derived.rig.unwrap_or_else(|| doc.camera.rig());
+        let mut residual_px: [BTreeMap<String, f64>; 2] = Default::default();
+        let mut node_px: [BTreeMap<String, Point2<f64>>; 2] = Default::default();
+        let mut frame = None;
+        if let Some(vertices) = self.shown_vertices() {
+            for view in VIEWS {
+                let k = slot(view);
+                let camera = rig.camera(view);
+                for (name, mark) in &doc.marks[k] {
+                    let (Mark::At(p), Some(f)) = (mark, self.model.model.feature_index(name))
+                    else {
+                        continue;
+                    };
+                    let v = vertices[self.model.model.features[f].vertex as usize];
+                    if let Some(q) = camera.project(&v) {
+                        residual_px[k].insert(name.clone(), (q - p).norm());
+                        node_px[k].insert(name.clone(), q);
+                    }
+                }
+            }
+            frame = self
+                .adaptation()
+                .map(|a| frame_3d(a, vertices, &self.model.model.mesh.triangles));
+        }
+        self.derived.residual_px = residual_px;
+        self.derived.node_px = node_px;
+        self.derived.frame = frame;
+    }
+}
+
+/// The 3D view's vertices: the shown mesh in the model frame with normals.
+fn frame_3d(a: &Adaptation, vertices: &[nalgebra::Point3<f64>], triangles: &[[u32; 3]]) -> Shown3d {
+    let positions: Vec<_> = vertices.iter().map(|v| a.to_model_frame(v)).collect();
+    let normals = face_core::io::export::vertex_normals(&positions, triangles);
+    let (mut lo, mut hi) = (glam::Vec3::splat(f32::MAX), glam::Vec3::splat(f32::MIN));
+    let out = positions
+        .iter()
+        .zip(&normals)
+        .map(|(p, n)| {
+            let q = glam::Vec3::new(p.x as f32, p.y as f32, p.z as f32);
+            lo = lo.min(q);
+            hi = hi.max(q);
+            viewport::Vertex {
+                position: q.to_array(),
+                normal: [n.x as f32, n.y as f32, n.z as f32],
+            }
+        })
+        .collect();
+    let frame = viewport::Frame { vertices: out };
+    Shown3d {
+        frame: Arc::new(frame),
+        centre: (lo + hi) / 2.0,
+        radius: ((hi - lo).length() / 2.0).max(1e-6),
+    }
+}

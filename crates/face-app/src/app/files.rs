@@ -1,0 +1,372 @@
+//! Files: opening, saving, exporting, photos' textures and the recovery file.
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use egui::TextureHandle;
+use face_core::camera::View;
+use face_core::io::output::{Frame, MESH_EXTENSIONS, extension, write_mesh};
+use face_core::io::report::Report;
+use face_core::io::write::write_atomic;
+
+use super::{AUTOSAVE_EVERY, Autosaved, Command, Derived, FaceApp, PathPrompt, Pick};
+use crate::document::{Document, default_camera, slot};
+use crate::edit::{Edit, History};
+use crate::photo::read_photo;
+use crate::photo_view::PhotoState;
+use crate::project::{project_json, read_project};
+
+impl FaceApp {
+    pub(super) fn open(&mut self, ctx: &egui::Context, path: &Path) {
+        if is_photo(path) {
+            let photos = &self.history.doc.photos;
+            let view = if photos[0].is_none() || photos[1].is_some() {
+                View::Front
+            } else {
+                View::Profile
+            };
+            return self.open_photo(ctx, view, path);
+        }
+        match read_project(path) {
+            Ok(p) => {
+                self.reset(p.doc, false);
+                self.settings = p.settings;
+                self.project = p.is_project.then(|| path.to_path_buf());
+                self.opened = Some(path.to_path_buf());
+                self.ui.selected = None;
+                self.ui.photos = Default::default();
+                self.say(format!("Opened {}.", path.display()), false);
+                self.remember_dir(path);
+                self.load_photos(ctx);
+            }
+            Err(e) => self.say(format!("Not opened: {e}"), true),
+        }
+    }
+
+    /// The document's photos' textures (after opening or restoring).
+    pub(super) fn load_photos(&mut self, ctx: &egui::Context) {
+        for k in 0..2 {
+            if let Some(p) = self.history.doc.photos[k].clone()
+                && let Err(e) = self.texture(ctx, &p)
+            {
+                self.say(e, true);
+            }
+        }
+    }
+
+    /// A new history at `doc` (opening a file is not an undoable edit);
+    /// `dirty`: it is not what the project file holds.
+    pub(super) fn reset(&mut self, doc: Document, dirty: bool) {
+        self.saved = (!dirty).then(|| doc.clone());
+        self.history = History::new(doc);
+        self.derived = Derived::default();
+        self.autosaved = Autosaved::new(0);
+    }
+
+    pub(super) fn open_photo(&mut self, ctx: &egui::Context, view: View, path: &Path) {
+        let size = match self.texture(ctx, path) {
+            Ok((_, size)) => size,
+            Err(e) => return self.say(format!("Not opened: {e}"), true),
+        };
+        let k = slot(view);
+        let group = self.action();
+        let doc = &self.history.doc;
+        let mut sizes = doc.sizes;
+        sizes[k] = Some(size);
+        if doc.camera == default_camera(doc.sizes) {
+            self.history
+                .apply(Edit::Camera(default_camera(sizes)), Some(group.clone()));
+        }
+        self.history.apply(
+            Edit::Photo {
+                view,
+                path: path.to_path_buf(),
+                size,
+            },
+            Some(group.clone()),
+        );
+        // An estimate starts from the photo's EXIF focal length.
+        if let Some(f) = face_core::io::exif::focal_from_exif(path, size) {
+            let mut setup = self.history.doc.estimate.clone();
+            setup.focal_px[k] = Some(f.focal_px);
+            setup.locked[k] = false;
+            self.history.apply(Edit::Estimate(setup), Some(group));
+        }
+        self.history.end_group();
+        self.ui.photos[k] = PhotoState::default();
+        self.remember_dir(path);
+        self.say(
+            format!("Opened the {view} photo {}.", path.display()),
+            false,
+        );
+    }
+
+    /// The texture of a photo, decoded once, and the photo's size. The
+    /// texture is scaled down where the GPU's limit is below the photo's
+    /// size; marks stay in the photo's own pixels.
+    pub(super) fn texture(
+        &mut self,
+        ctx: &egui::Context,
+        path: &Path,
+    ) -> Result<(TextureHandle, [u32; 2]), String> {
+        if let Some(t) = self.textures.get(path) {
+            return Ok(t.clone());
+        }
+        let mut img = read_photo(path)?;
+        let size = [img.width(), img.height()];
+        let limit = ctx.input(|i| i.max_texture_side).max(64) as u32;
+        if size[0] > limit || size[1] > limit {
+            let s = limit as f64 / size[0].max(size[1]) as f64;
+            let (w, h) = ((size[0] as f64 * s) as u32, (size[1] as f64 * s) as u32);
+            img = image::imageops::resize(
+                &img,
+                w.max(1),
+                h.max(1),
+                image::imageops::FilterType::Triangle,
+            );
+        }
+        let pixels = [img.width() as usize, img.height() as usize];
+        let image = egui::ColorImage::from_rgba_unmultiplied(pixels, img.as_raw());
+        let t = ctx.load_texture(
+            path.display().to_string(),
+            image,
+            egui::TextureOptions::LINEAR,
+        );
+        self.textures.insert(path.to_path_buf(), (t.clone(), size));
+        Ok((t, size))
+    }
+
+    pub(super) fn write(&mut self, path: &Path, bytes: &[u8], what: &str) -> bool {
+        match write_atomic(path, bytes) {
+            Ok(()) => {
+                self.say(format!("Wrote the {what} {}.", path.display()), false);
+                self.remember_dir(path);
+                true
+            }
+            Err(e) => {
+                self.say(format!("Not written: {e}"), true);
+                false
+            }
+        }
+    }
+
+    pub(super) fn save(&mut self, path: &Path) {
+        let text = project_json(&self.history.doc, &self.settings, path, None);
+        if self.write(path, text.as_bytes(), "project") {
+            self.project = Some(path.to_path_buf());
+            self.saved = Some(self.history.doc.clone());
+            let _ = std::fs::remove_file(&self.recovery.own);
+        }
+    }
+
+    pub(super) fn export_mesh(&mut self, path: &Path) {
+        if !extension(path).is_some_and(|e| MESH_EXTENSIONS.contains(&e.as_str())) {
+            return self.say(
+                format!(
+                    "Not written: {}: the file must end in .glb or .obj",
+                    path.display()
+                ),
+                true,
+            );
+        }
+        let Some(a) = self.adaptation() else {
+            return self.say(
+                "Not written: there is no adapted head yet (see the status of the marks).",
+                true,
+            );
+        };
+        let source = self
+            .project
+            .as_ref()
+            .map_or("the faceadapt app".to_string(), |p| p.display().to_string());
+        let units = self.history.doc.camera.units;
+        match write_mesh(
+            &self.model.model.mesh,
+            a,
+            units,
+            Frame::Model,
+            &source,
+            path,
+        ) {
+            Ok(()) => {
+                self.say(format!("Exported the head {}.", path.display()), false);
+                self.remember_dir(path);
+            }
+            Err(e) => self.say(format!("Not written: {e}"), true),
+        }
+    }
+
+    pub(super) fn export_report(&mut self, path: &Path) {
+        let Some(a) = self.adaptation() else {
+            return self.say("Not written: there is no adapted head yet.", true);
+        };
+        let t = self.derived.adapt_ms / 1e3;
+        let report = Report::new(
+            &self.model.model,
+            self.history.doc.camera.units,
+            a,
+            self.settings.stage.adapted(),
+            Frame::Model,
+            [0.0, 0.0, t],
+        );
+        let text = serde_json::to_string_pretty(&report).unwrap_or_default() + "\n";
+        self.write(path, text.as_bytes(), "report");
+    }
+
+    pub(super) fn autosave(&mut self) {
+        let v = self.history.version;
+        if !self.dirty()
+            || v == self.autosaved.version
+            || self.autosaved.at.elapsed() < AUTOSAVE_EVERY
+        {
+            return;
+        }
+        let text = project_json(
+            &self.history.doc,
+            &self.settings,
+            &self.recovery.own,
+            self.project.as_deref(),
+        );
+        if let Some(dir) = self.recovery.own.parent() {
+            let _ = std::fs::create_dir_all(dir);
+        }
+        if let Err(e) = write_atomic(&self.recovery.own, text.as_bytes()) {
+            self.say(format!("Autosave failed: {e}"), true);
+        }
+        self.autosaved = Autosaved::new(v);
+    }
+
+    /// Writes the recovery file now if there is unsaved work (the autosave,
+    /// without its wait).
+    pub fn autosave_now(&mut self) {
+        self.autosaved.at = Instant::now() - AUTOSAVE_EVERY;
+        self.autosave();
+    }
+}
+
+/// The photo extensions the app opens.
+const PHOTO_EXTENSIONS: &[&str] = &["jpg", "jpeg", "png"];
+
+pub(super) fn is_photo(path: &Path) -> bool {
+    extension(path).is_some_and(|e| PHOTO_EXTENSIONS.contains(&e.as_str()))
+}
+
+/// The command that does `pick` with the file the user chose.
+pub fn command_for(pick: Pick, path: PathBuf) -> Command {
+    match pick {
+        Pick::Open => Command::Open(path),
+        Pick::Photo(view) => Command::OpenPhoto(view, path),
+        Pick::SaveAs => Command::SaveAs(path),
+        Pick::ExportMesh => Command::ExportMesh(path),
+        Pick::ExportReport => Command::ExportReport(path),
+        Pick::ExportViews => Command::ExportViews(path),
+    }
+}
+
+/// A native file dialog for `pick`, starting at `start` (a folder, or a
+/// file to save to); None when cancelled or when no dialog could open.
+fn native_dialog(pick: Pick, start: &Path) -> Option<PathBuf> {
+    let mut d = rfd::FileDialog::new();
+    let (dir, name) = match start.extension() {
+        Some(_) => (start.parent(), start.file_name()),
+        None => (Some(start), None),
+    };
+    if let Some(dir) = dir.filter(|d| d.is_dir()) {
+        d = d.set_directory(dir);
+    }
+    if let Some(name) = name {
+        d = d.set_file_name(name.to_string_lossy());
+    }
+    let project = ["json"];
+    match pick {
+        Pick::Open => d
+            .add_filter("Project or views", &project)
+            .add_filter("Photo", PHOTO_EXTENSIONS)
+            .pick_file(),
+        Pick::Photo(_) => d.add_filter("Photo", PHOTO_EXTENSIONS).pick_file(),
+        Pick::SaveAs => d.add_filter("faceadapt project", &project).save_file(),
+        Pick::ExportMesh => d
+            .add_filter("glTF binary", &["glb"])
+            .add_filter("Wavefront OBJ", &["obj"])
+            .save_file(),
+        Pick::ExportReport | Pick::ExportViews => d.add_filter("JSON", &project).save_file(),
+    }
+}
+
+/// A dialog that answers faster than this did not open: no one cancels
+/// that fast.
+const DIALOG_FAILED_WITHIN: std::time::Duration = std::time::Duration::from_millis(400);
+
+impl FaceApp {
+    /// Asks for a file: the native dialog, or, where none can open, a
+    /// typed path (with the last folder or the default file filled in).
+    pub(super) fn pick(&mut self, ctx: &egui::Context, pick: Pick) {
+        let start = self.default_path(pick);
+        if !self.ui.no_dialog {
+            let t = Instant::now();
+            if let Some(path) = native_dialog(pick, &start) {
+                return self.run(ctx, command_for(pick, path));
+            }
+            if t.elapsed() >= DIALOG_FAILED_WITHIN {
+                return; // cancelled
+            }
+            self.ui.no_dialog = true;
+        }
+        self.ui.prompt = Some(PathPrompt {
+            pick,
+            text: start.display().to_string(),
+            note: self.ui.no_dialog.then(|| {
+                "No file dialog can open here (no desktop portal or zenity): type the path.".into()
+            }),
+        });
+    }
+
+    /// Where a file of `pick` goes by default: next to the project (or the
+    /// front photo), named after it; for opening, the last folder used.
+    pub fn default_path(&self, pick: Pick) -> PathBuf {
+        let base = self.base_name();
+        let with = |ext: &str| {
+            let mut s = base.clone().into_os_string();
+            s.push(ext);
+            PathBuf::from(s)
+        };
+        match pick {
+            Pick::Open | Pick::Photo(_) => self.last_dir(),
+            Pick::SaveAs => with(".faceproj.json"),
+            Pick::ExportMesh => with(".glb"),
+            Pick::ExportReport => with(".report.json"),
+            Pick::ExportViews => with(".views.json"),
+        }
+    }
+
+    /// The project's path without `.faceproj.json`, else `<front photo>-head`
+    /// beside the front photo, else `head` in the last folder.
+    fn base_name(&self) -> PathBuf {
+        if let Some(p) = &self.project {
+            let s = p.to_string_lossy();
+            let stem = s
+                .strip_suffix(".faceproj.json")
+                .or_else(|| s.strip_suffix(".json"))
+                .unwrap_or(&s);
+            return PathBuf::from(stem);
+        }
+        if let Some(photo) = &self.history.doc.photos[0]
+            && let Some(stem) = photo.file_stem()
+        {
+            return photo.with_file_name(format!("{}-head", stem.to_string_lossy()));
+        }
+        self.last_dir().join("head")
+    }
+
+    fn remember_dir(&mut self, path: &Path) {
+        self.ui.last_dir = path.parent().map(Path::to_path_buf);
+    }
+
+    /// The folder of the last file opened or written, else the current one.
+    fn last_dir(&self) -> PathBuf {
+        self.ui
+            .last_dir
+            .clone()
+            .or_else(|| std::env::current_dir().ok())
+            .unwrap_or_default()
+    }
+}

@@ -1,0 +1,192 @@
+//! The one place where commands change the app.
+
+use face_core::camera::View;
+use face_core::io::views::views_json;
+
+use super::files::command_for;
+use super::{CloseChoice, Command, FaceApp, PathPrompt, Pick};
+use crate::document::{Mark, slot};
+use crate::edit::{Edit, Group};
+
+impl FaceApp {
+    /// Applies one command: the only place the app's state changes.
+    pub fn run(&mut self, ctx: &egui::Context, command: Command) {
+        match command {
+            Command::DragTo { view, name, to } => {
+                let group = Group::Drag(self.next_group);
+                self.history
+                    .apply(Edit::Move { view, name, to }, Some(group));
+            }
+            Command::Camera(mut c) => {
+                // A new unit keeps every length's true size: the baseline
+                // and the known length are converted.
+                let old = self.history.doc.camera.units;
+                if c.units != old {
+                    let k = old.metres() / c.units.metres();
+                    c.baseline *= k;
+                    let mut setup = self.history.doc.estimate.clone();
+                    if let Some(l) = &mut setup.known_length {
+                        l.length *= k;
+                        self.history
+                            .apply(Edit::Estimate(setup), Some(Group::Camera));
+                    }
+                }
+                self.history.apply(Edit::Camera(c), Some(Group::Camera));
+            }
+            Command::Mode(m) => self.history.apply(Edit::Mode(m), Some(Group::Camera)),
+            Command::Estimate(e) => self.history.apply(Edit::Estimate(e), Some(Group::Camera)),
+            Command::MoveMarks {
+                view,
+                marks,
+                scaling,
+            } => {
+                let group = if scaling {
+                    Group::Scale(view)
+                } else {
+                    Group::Drag(self.next_group)
+                };
+                self.history
+                    .apply(Edit::MoveMany { view, marks }, Some(group));
+            }
+            Command::EndDrag => {
+                self.history.end_group();
+                self.next_group += 1;
+            }
+            Command::Place { view, name, to } => {
+                self.history.apply(
+                    Edit::Move {
+                        view,
+                        name: name.clone(),
+                        to,
+                    },
+                    None,
+                );
+                self.ui.selected = Some((view, name));
+            }
+            Command::Nudge(dx, dy) => {
+                if let Some((view, name)) = self.ui.selected.clone()
+                    && let Some(Mark::At(p)) = self.history.doc.marks[slot(view)].get(&name)
+                {
+                    let to = p + nalgebra::Vector2::new(dx, dy);
+                    let group = Group::Nudge(view, name.clone());
+                    self.history
+                        .apply(Edit::Move { view, name, to }, Some(group));
+                }
+            }
+            Command::RemoveSelected => {
+                if let Some((view, name)) = self.ui.selected.clone() {
+                    self.history.apply(Edit::Remove { view, name }, None);
+                }
+            }
+            Command::HideSelected => {
+                if let Some((view, name)) = self.ui.selected.clone() {
+                    self.history.apply(Edit::Hide { view, name }, None);
+                }
+            }
+            Command::LayoutMissing(view) => self.place_missing(view),
+            Command::Anchor { view, to } => self.anchor(view, to),
+            Command::Select(s) => self.ui.selected = s,
+            Command::Undo => {
+                if !self.history.undo() {
+                    self.say("Nothing to undo.", false);
+                }
+            }
+            Command::Redo => {
+                if !self.history.redo() {
+                    self.say("Nothing to redo.", false);
+                }
+            }
+            Command::Open(path) => self.open(ctx, &path),
+            Command::OpenPhoto(view, path) => self.open_photo(ctx, view, &path),
+            Command::Pick(pick) => self.pick(ctx, pick),
+            Command::Prompt(pick) => {
+                self.ui.prompt = Some(PathPrompt {
+                    pick,
+                    text: self.default_path(pick).display().to_string(),
+                    note: None,
+                });
+            }
+            Command::ClosePrompt => self.ui.prompt = None,
+            Command::PromptText(text) => {
+                if let Some(p) = &mut self.ui.prompt {
+                    p.text = text;
+                }
+            }
+            Command::PromptAnswer(path) => {
+                let Some(mut prompt) = self.ui.prompt.take() else {
+                    return;
+                };
+                let said = self.messages.len();
+                self.run(ctx, command_for(prompt.pick, path));
+                // Failed: the prompt stays, saying why.
+                if self.messages.len() > said
+                    && let Some(e) = self.last_error()
+                {
+                    prompt.note = Some(e.to_string());
+                    self.ui.prompt = Some(prompt);
+                }
+            }
+            Command::Save => match self.project.clone() {
+                Some(path) => self.save(&path),
+                None => self.run(ctx, Command::Pick(Pick::SaveAs)),
+            },
+            Command::SaveAs(path) => self.save(&path),
+            Command::ExportMesh(path) => self.export_mesh(&path),
+            Command::ExportDefault => self.export_mesh(&self.default_path(Pick::ExportMesh)),
+            Command::ExportReport(path) => self.export_report(&path),
+            Command::ExportViews(path) => {
+                let doc = &self.history.doc;
+                let text = views_json(
+                    &doc.spec(),
+                    doc.camera.units,
+                    doc.camera.side,
+                    [&doc.placed(View::Front), &doc.placed(View::Profile)],
+                    doc.sizes,
+                    [None, None],
+                );
+                self.write(&path, text.as_bytes(), "views");
+            }
+            Command::Settings(s) => self.settings = s,
+            Command::Orbit(o) => self.ui.orbit = o,
+            Command::Panels(p) => self.ui.panels = p,
+            Command::Restore => {
+                if let Some((path, p)) = self.recovered.take() {
+                    self.reset(p.doc, true);
+                    self.project = p.recovers;
+                    self.settings = p.settings;
+                    self.ui.selected = None;
+                    self.ui.photos = Default::default();
+                    self.load_photos(ctx);
+                    // Kept in this session's own file from now on.
+                    self.recovery.forget(&path);
+                    self.autosave_now();
+                    self.say("Restored the unsaved work.", false);
+                    self.offer_recovery();
+                }
+            }
+            Command::DiscardRecovery => {
+                if let Some((path, _)) = self.recovered.take() {
+                    self.recovery.forget(&path);
+                    self.say("Discarded the unsaved work of the earlier session.", false);
+                    self.offer_recovery();
+                }
+            }
+            Command::Close(choice) => {
+                self.ui.confirm_close = false;
+                let close = match choice {
+                    CloseChoice::Save => {
+                        self.run(ctx, Command::Save);
+                        !self.dirty()
+                    }
+                    CloseChoice::Discard => true,
+                    CloseChoice::Cancel => false,
+                };
+                if close {
+                    self.ui.close_ok = true;
+                    let _ = std::fs::remove_file(&self.recovery.own);
+                    ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+                }
+            }
+        }
+    }
+}

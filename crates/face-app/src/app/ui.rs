@@ -1,0 +1,156 @@
+//! The eframe app: input, the panels and the two photos.
+use std::path::PathBuf;
+
+use egui::Color32;
+
+use super::files::is_photo;
+use super::{Command, FaceApp};
+use crate::document::{VIEWS, slot};
+use crate::photo_view::{Overlay, photo_ui};
+use crate::project::Shown;
+use crate::wireframe::wireframe;
+
+impl eframe::App for FaceApp {
+    fn logic(&mut self, ctx: &egui::Context, _frame: &mut eframe::Frame) {
+        // Files dropped on the window.
+        let dropped: Vec<PathBuf> = ctx.input(|i| {
+            i.raw
+                .dropped_files
+                .iter()
+                .map(|f| f.path().to_path_buf())
+                .collect()
+        });
+        let pointer = ctx.input(|i| i.pointer.hover_pos());
+        for path in dropped {
+            let on = VIEWS
+                .into_iter()
+                .find(|&v| pointer.is_some_and(|p| self.ui.photos[slot(v)].rect.contains(p)));
+            let command = match on {
+                Some(view) if is_photo(&path) => Command::OpenPhoto(view, path),
+                _ => Command::Open(path),
+            };
+            self.run(ctx, command);
+        }
+        // Closing with unsaved changes asks first.
+        if ctx.input(|i| i.viewport().close_requested()) && self.dirty() && !self.ui.close_ok {
+            ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
+            self.ui.confirm_close = true;
+        }
+        self.refresh();
+        self.autosave();
+        let title = format!("{} - faceadapt", self.title());
+        if title != self.ui.title {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Title(title.clone()));
+            self.ui.title = title;
+        }
+    }
+
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let mut commands = crate::panels::shortcuts(ui.ctx(), self.ui.selected.is_some());
+        commands.extend(crate::panels::menu_ui(ui, self));
+        crate::panels::status_ui(ui, self);
+        commands.extend(crate::panels::marks_ui(ui, self));
+        commands.extend(crate::panels::result_ui(ui, self, self.gpu));
+        let frame = egui::Frame::NONE.fill(Color32::from_gray(12));
+        egui::CentralPanel::no_frame().frame(frame).show(ui, |ui| {
+            commands.extend(self.photos_ui(ui));
+        });
+        if let Some(prompt) = &self.ui.prompt {
+            commands.extend(crate::file_prompt::prompt_ui(ui.ctx(), prompt));
+        }
+        if self.ui.confirm_close {
+            commands.extend(crate::panels::close_dialog(ui.ctx()));
+        }
+        let ctx = ui.ctx().clone();
+        for c in commands {
+            self.run(&ctx, c);
+        }
+        self.refresh();
+    }
+}
+
+impl FaceApp {
+    fn photos_ui(&mut self, ui: &mut egui::Ui) -> Vec<Command> {
+        let mut out = Vec::new();
+        let width = (ui.available_width() - 6.0) / 2.0;
+        let height = ui.available_height();
+        ui.horizontal(|ui| {
+            for view in VIEWS {
+                let k = slot(view);
+                let size = self.history.doc.size(view);
+                let texture = self.history.doc.photos[k]
+                    .as_ref()
+                    .and_then(|p| self.textures.get(p))
+                    .map(|(t, _)| t.clone());
+                ui.allocate_ui(egui::vec2(width, height), |ui| {
+                    let state = &mut self.ui.photos[k];
+                    // The mapping of this frame, for the wireframe.
+                    let rect =
+                        egui::Rect::from_min_size(ui.cursor().min, egui::vec2(width, height));
+                    crate::photo_view::frame_marks(state, rect, size, &self.history.doc.marks[k]);
+                    let (origin, scale) = crate::photo_view::mapping(state, rect, size);
+                    let colour = match self.settings.stage {
+                        Shown::Rigid => Color32::from_rgba_unmultiplied(120, 180, 255, 60),
+                        Shown::Prior => Color32::from_rgba_unmultiplied(255, 220, 140, 60),
+                        Shown::Full => Color32::from_rgba_unmultiplied(255, 255, 255, 55),
+                    };
+                    let wire = self
+                        .shown_vertices()
+                        .filter(|_| self.settings.wireframe)
+                        .map(|vertices| {
+                            wireframe(
+                                self.derived
+                                    .rig
+                                    .unwrap_or_else(|| self.history.doc.camera.rig())
+                                    .camera(view),
+                                vertices,
+                                &self.model.model.mesh.triangles,
+                                &self.edges,
+                                |x, y| origin + egui::vec2(x as f32, y as f32) * scale,
+                                colour,
+                                1.0,
+                            )
+                        });
+                    let selected = self
+                        .ui
+                        .selected
+                        .as_ref()
+                        .filter(|(v, _)| *v == view)
+                        .map(|(_, n)| n.as_str());
+                    let overlay = Overlay {
+                        texture: texture.as_ref(),
+                        size,
+                        wireframe: wire,
+                        residual_px: &self.derived.residual_px[k],
+                        node_px: &self.derived.node_px[k],
+                        selected,
+                        suspect: &self.derived.suspect,
+                        names: self.settings.names,
+                        anchor: self.next_anchor(view),
+                    };
+                    out.extend(photo_ui(
+                        ui,
+                        view,
+                        &self.history.doc.marks[k],
+                        overlay,
+                        &mut self.ui.photos[k],
+                    ));
+                });
+            }
+        });
+        // Files dragged over the window: say what a drop does.
+        if ui.ctx().input(|i| !i.raw.hovered_files.is_empty()) {
+            let rect = ui.min_rect();
+            let painter = ui.painter();
+            painter.rect_filled(rect, 0.0, Color32::from_black_alpha(150));
+            painter.text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                "Drop a photo on the front or the profile view,\nor a project or views file anywhere",
+                egui::FontId::proportional(18.0),
+                Color32::WHITE,
+            );
+        }
+        out
+    }
+}
