@@ -67,6 +67,12 @@ pub fn steps_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
         ui.label(t);
     };
     row(ui, Step::OpenPhotos, "1 Open the two photos");
+    if now == Step::OpenPhotos && doc.photos.iter().any(Option::is_some) {
+        ui.label(
+            "With one photo you get a head whose depth is a guess (from the identity prior): \
+             click its anchors; open the other photo to measure the depth.",
+        );
+    }
     if now == Step::OpenPhotos {
         ui.horizontal_wrapped(|ui| {
             for view in VIEWS {

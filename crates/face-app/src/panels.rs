@@ -218,6 +218,14 @@ pub fn status_ui(ui: &mut egui::Ui, app: &FaceApp) {
                         a.rigid.rms,
                         app.document().camera.units.name()
                     ));
+                    if let Some(Ok(e)) = &app.derived.estimate
+                        && e.seen != [true, true]
+                    {
+                        ui.label(
+                            RichText::new("· one photo: the depth is a guess")
+                                .color(Color32::from_rgb(230, 170, 60)),
+                        );
+                    }
                     if let Some(p) = &a.prior {
                         let limit = face_core::prior::typical_max(p.weights.len());
                         ui.label(format!(
@@ -553,7 +561,9 @@ fn estimate_ui(ui: &mut egui::Ui, app: &FaceApp, setup: &mut EstimateSetup) -> b
                 }
             }
         });
-        if let Some(e) = ok {
+        if ok.is_some_and(|e| !e.seen[k]) {
+            ui.label(RichText::new(format!("no {view} points: not measured")).weak());
+        } else if let Some(e) = ok {
             let c = &e.cameras[k];
             let focal = if setup.locked[k] && setup.focal_px[k].is_some() {
                 format!("{:.0} px (locked)", c.focal_px)

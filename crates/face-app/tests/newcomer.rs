@@ -194,6 +194,19 @@ fn a_real_portrait_asks_for_its_anchors_and_lays_out_from_them() {
     assert!((placed["chin"] - Point2::new(252.0, 330.0)).norm() < 0.01);
     assert!(placed["nose_tip"].y > 195.0 && placed["nose_tip"].y < 330.0);
     assert!(placed["head_top"].y < 195.0 && placed["head_top"].y > 0.0);
+    // One photo: a head all the same, its depth from the prior, and said so.
+    let e = h.state().derived.estimate.clone().unwrap().unwrap();
+    assert_eq!(e.seen, [true, false]);
+    assert!(e.summary().contains("one photo"), "{}", e.summary());
+    let a = h.state().adaptation().expect("a one-photo head");
+    assert!(h.state().derived.frame.is_some(), "the 3D view shows it");
+    let px: Vec<f64> = a.residuals.iter().filter_map(|r| r.px[0]).collect();
+    let rms = (px.iter().map(|e| e * e).sum::<f64>() / px.len() as f64).sqrt();
+    assert!(
+        px.len() == 32 && rms < 10.0,
+        "{} marks, rms {rms:.1} px",
+        px.len()
+    );
     // The profile view has no photo: nothing is placed on it.
     h.state_mut()
         .run(&ctx, Command::LayoutMissing(View::Profile));

@@ -49,10 +49,17 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
     )?;
     if let Some(e) = &outcome.resolved.estimated {
         let est = &e.estimate;
-        for (name, c, (_, from)) in [
+        for (k, (name, c, (_, from))) in [
             ("front", &est.cameras[0], &e.guesses[0]),
             ("profile", &est.cameras[1], &e.guesses[1]),
-        ] {
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            if !est.seen[k] {
+                eprintln!("{name} camera: not measured (no {name} points)");
+                continue;
+            }
             eprintln!(
                 "estimated {name} camera: focal {:.0} +- {:.0} px (guess: {from}), {:.1} +- {:.1} {u} from the head, reprojection rms {:.1} px",
                 c.focal_px,
@@ -155,10 +162,6 @@ pub(crate) fn adapt_and_write(
     stage: Stage,
     frame: Frame,
 ) -> Result<Outcome, Failure> {
-    let options = AdaptOptions {
-        stage,
-        ..Default::default()
-    };
     let resolved = resolve(
         views,
         &model.model,
@@ -166,6 +169,15 @@ pub(crate) fn adapt_and_write(
         &EstimateOptions::default(),
     )
     .map_err(|e| Failure::Input(anyhow!("{}: camera estimate: {e}", views_path.display())))?;
+    // Marks in one photo only: the depth is the estimate's head's.
+    let options = AdaptOptions {
+        stage,
+        one_photo_head: resolved
+            .estimated
+            .as_ref()
+            .and_then(|e| e.estimate.one_photo_head()),
+        ..Default::default()
+    };
     let adaptation = adapt_with(&model.model, &resolved.views, &options)
         .map_err(|e| Failure::Input(anyhow!("{}: {e}", views_path.display())))?;
     let t = Instant::now();

@@ -659,3 +659,33 @@ fn a_profile_photo_from_the_front_is_refused() {
         "profile view: 4 features are marked",
     );
 }
+
+#[test]
+fn one_photo_gives_a_head_and_says_its_depth_is_a_guess() {
+    let d = scratch("one-photo");
+    let text = std::fs::read_to_string(phone_example()).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["profile"]["points"] = serde_json::json!({});
+    v["profile"].as_object_mut().unwrap().remove("image");
+    // The photo paths are relative to the views file: write it beside them.
+    let views = d.join("front-only.json");
+    v["front"]["image"] = serde_json::json!(root().join("assets/examples/phone-1/front.jpg"));
+    std::fs::write(&views, v.to_string()).unwrap();
+    let (out, report) = (d.join("head.glb"), d.join("report.json"));
+    let o = run(&[
+        "adapt",
+        "--views",
+        views.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("depth is a guess"), "{err}");
+    assert!(out.exists());
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(r["cameras"]["profile"]["marks"], 0, "{}", r["cameras"]);
+}

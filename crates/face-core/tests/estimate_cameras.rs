@@ -445,3 +445,88 @@ fn the_rig_is_in_the_views_units() {
         nalgebra::Isometry3::identity()
     );
 }
+
+#[test]
+fn one_photo_gives_a_head_with_its_depth_from_the_prior() {
+    let Some(fx) = fixture() else { return };
+    // People inside the modes' span, and with shape no mode holds (0.25 cm
+    // bumps, as docs/accuracy.md's off-span people).
+    for off_span_cm in [0.0, 0.25] {
+        one_photo_against_two(fx, off_span_cm);
+    }
+}
+
+fn one_photo_against_two(fx: &Fixture, off_span_cm: f64) {
+    let mut rng = Rng::new(31);
+    let mut guess_rng = Rng::new(32);
+    let people = 12;
+    let params = PhoneParams {
+        off_span_cm,
+        ..PhoneParams::default()
+    };
+    // Shape error (mm): both photos; the front photo alone.
+    let (mut both, mut alone) = (0.0, 0.0);
+    let mut done = 0;
+    let empty = BTreeMap::new();
+    while done < people {
+        let scene = phone_scene(&fx.data, &mut rng, &params);
+        if !markable(&scene) {
+            continue;
+        }
+        done += 1;
+        let index = SurfaceIndex::new(&scene.truth_in_model, &fx.data.neutral.triangles);
+        let i = input(&scene, marks(&scene), Some(&mut guess_rng), false);
+        let two = estimate_rig(&fx.model, &i, &EstimateOptions::default()).unwrap();
+        let one_input = EstimateInput {
+            marks: [&scene.views.front, &empty],
+            ..i.clone()
+        };
+        let one = estimate_rig(&fx.model, &one_input, &EstimateOptions::default()).unwrap();
+        assert_eq!(one.seen, [true, false]);
+        assert!(
+            one.warnings
+                .iter()
+                .any(|w| matches!(w, EstimateWarning::OneView { seen: View::Front })),
+            "{:?}",
+            one.warnings
+        );
+        // The front camera is measured: its focal length near the truth.
+        let f = scene.views.rig.front.fx;
+        assert!(
+            (one.cameras[0].focal_px / f - 1.0).abs() < 0.15,
+            "{} vs {f}",
+            one.cameras[0].focal_px
+        );
+        let shape = |rig, profile: &BTreeMap<String, Point2<f64>>, head: Option<Vec<_>>| {
+            let views = Views {
+                rig,
+                front: scene.views.front.clone(),
+                profile: profile.clone(),
+            };
+            let options = AdaptOptions {
+                one_photo_head: head,
+                ..Default::default()
+            };
+            let a = adapt_with(&fx.model, &views, &options).unwrap();
+            similarity_error(&scene.truth_in_model, &index, &a.vertices, FACE).0 * 10.0
+        };
+        both += shape(two.rig, &scene.views.profile, None) / people as f64;
+        // Without the head there is nothing to take the depth from.
+        let views = Views {
+            rig: one.rig,
+            front: scene.views.front.clone(),
+            profile: empty.clone(),
+        };
+        assert!(adapt_with(&fx.model, &views, &AdaptOptions::default()).is_err());
+        alone += shape(one.rig, &empty, Some(one.head.clone())) / people as f64;
+    }
+    eprintln!(
+        "off-span {off_span_cm} cm: shape mm: both photos {both:.3}, the front photo alone {alone:.3}"
+    );
+    assert!(both < 2.0, "{both}");
+    // A head whose depth is the prior's. On these 12 people the prior alone
+    // does about as well as both photos on the face (1.16 / 1.30 mm inside
+    // the modes, 1.43 / 1.36 mm with off-span bumps, 2026-12-14): the face
+    // region is what the front photo sees; the depth is the prior's guess.
+    assert!(alone < 2.0, "{alone}");
+}

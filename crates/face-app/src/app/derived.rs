@@ -95,8 +95,14 @@ impl FaceApp {
                 None => self.estimate_cameras(),
             };
             self.derived.rig = rig.as_ref().ok().copied();
+            // One photo: the depth is the estimate's head's (a guess).
+            let one_photo_head = match &self.derived.estimate {
+                Some(Ok(e)) => e.one_photo_head(),
+                _ => None,
+            };
             let options = AdaptOptions {
                 stage: key.stage.adapted(),
+                one_photo_head,
                 ..Default::default()
             };
             let result = rig.and_then(|rig| {

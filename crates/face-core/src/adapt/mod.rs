@@ -102,6 +102,12 @@ pub struct AdaptOptions {
     pub fill: Fill,
     /// The identity prior (used where the model has shape modes).
     pub prior: PriorOptions,
+    /// For marks in one photo only: a head's feature nodes (rig frame, one
+    /// per model feature, e.g. [`crate::calibrate::RigEstimate::head`] of a
+    /// one-photo estimate). Where fewer than three points are seen in both
+    /// photos, each point is then the closest point on its ray to its node
+    /// ([`Placement::PriorDepth`]): the depth is that head's, a guess.
+    pub one_photo_head: Option<Vec<Point3<f64>>>,
 }
 
 impl Default for AdaptOptions {
@@ -114,6 +120,7 @@ impl Default for AdaptOptions {
             spline: false,
             fill: Fill::SplineGuided,
             prior: PriorOptions::default(),
+            one_photo_head: None,
         }
     }
 }

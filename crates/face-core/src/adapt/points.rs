@@ -78,6 +78,36 @@ pub(super) struct Placed {
     pub rigid_s: f64,
 }
 
+/// Every marked point from one photo: on its ray, at the depth of `head`'s
+/// node.
+fn one_photo(
+    model: &Model,
+    views: &Views,
+    seen: &Seen,
+    head: &[Point3<f64>],
+    options: &AdaptOptions,
+) -> Result<Placed, AdaptError> {
+    let nf = model.features.len();
+    let mut placed: Vec<Option<PlacedPoint>> = vec![None; nf];
+    for i in (0..nf).filter(|&i| seen[i][0].is_some() || seen[i][1].is_some()) {
+        placed[i] = Some(PlacedPoint {
+            feature: i,
+            point_in_rig: ray_of(views, seen, i).closest_point(&head[i]),
+            placement: Placement::PriorDepth,
+        });
+    }
+    let ids: Vec<usize> = (0..nf).filter(|&i| placed[i].is_some()).collect();
+    let t = std::time::Instant::now();
+    let prelim = fit_on(model, &ids, &placed, options)?;
+    Ok(Placed {
+        placed,
+        one_view: Vec::new(),
+        prelim,
+        symmetry_plane: None,
+        rigid_s: t.elapsed().as_secs_f64(),
+    })
+}
+
 /// Triangulates, places the head, and places the one-view points.
 pub(super) fn place(
     model: &Model,
@@ -104,7 +134,10 @@ pub(super) fn place(
     }
     let both: Vec<usize> = (0..nf).filter(|&i| placed[i].is_some()).collect();
     if both.len() < 3 {
-        return Err(AdaptError::TooFewPoints(both.len()));
+        return match &options.one_photo_head {
+            Some(head) if head.len() == nf => one_photo(model, views, seen, head, options),
+            _ => Err(AdaptError::TooFewPoints(both.len())),
+        };
     }
     let t1 = std::time::Instant::now();
     let prelim = fit_on(model, &both, &placed, options)?;

@@ -178,6 +178,13 @@ pub enum EstimateWarning {
         /// The head's size by the known length over its size by the shape.
         size: f64,
     },
+    /// Only one photo has marks: the other camera is a nominal one (at
+    /// right angles, as far), and the head's depth comes from the identity
+    /// prior alone: a guess.
+    OneView {
+        /// The photo that has marks.
+        seen: View,
+    },
     /// The marks contradict a focal guess: it was not used.
     FocalContradictsGuess {
         /// The view.
@@ -192,6 +199,10 @@ pub enum EstimateWarning {
 impl std::fmt::Display for EstimateWarning {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
+            EstimateWarning::OneView { seen } => write!(
+                f,
+                "only the {seen} photo has points: the head's depth is a guess from the identity prior (add the other photo to measure it)"
+            ),
             EstimateWarning::SizeFromPrior { sd } => write!(
                 f,
                 "the head's size comes from the population prior alone (uncertain by about {:.0} %): give a known length for a metric head",
@@ -294,6 +305,11 @@ pub struct RigEstimate {
     pub size_from: SizeSource,
     /// The shape weights of the fitted head.
     pub weights: Vec<f64>,
+    /// The fitted head's feature nodes, rig frame and units (one per model
+    /// feature): where a one-photo adaptation takes its depth from.
+    pub head: Vec<Point3<f64>>,
+    /// Which photos had marks (one only: the other camera is nominal).
+    pub seen: [bool; 2],
     /// Things to know.
     pub warnings: Vec<EstimateWarning>,
     /// The state a re-estimate starts from.
@@ -305,6 +321,12 @@ pub struct RigEstimate {
 }
 
 impl RigEstimate {
+    /// The fitted head's nodes where only one photo had marks: what
+    /// [`crate::adapt::AdaptOptions::one_photo_head`] takes the depth from.
+    pub fn one_photo_head(&self) -> Option<Vec<Point3<f64>>> {
+        (self.seen != [true, true]).then(|| self.head.clone())
+    }
+
     /// The angle between the views and the head's size, in words (what
     /// the CLI prints and the app shows).
     pub fn summary(&self) -> String {
@@ -313,6 +335,12 @@ impl RigEstimate {
         } else {
             format!(" ± {:.1} %", 100.0 * self.size_sd)
         };
+        if self.seen != [true, true] {
+            return format!(
+                "one photo (depth from the prior), head size {:.3} of the mean head{size}",
+                self.size
+            );
+        }
         format!(
             "views {:.1} ± {:.1} degrees apart, head size {:.3} of the mean head{size}",
             self.angle_deg, self.angle_sd_deg, self.size
@@ -388,6 +416,11 @@ fn check_input(model: &Model, input: &EstimateInput<'_>) -> Result<Vec<Mark>, Es
         }
         let own: Vec<Point2<f64>> = marks.iter().filter(|m| m.view == v).map(|m| m.px).collect();
         const NEED: usize = 6;
+        // One photo without marks: estimated from the other alone.
+        let other = &input.marks[1 - v];
+        if own.is_empty() && other.len() >= NEED {
+            continue;
+        }
         if own.len() < NEED {
             return Err(EstimateError::TooFewPoints {
                 view,
@@ -473,6 +506,20 @@ fn solve(
     Ok(second)
 }
 
+/// The parameters the estimate changes: all but a locked focal length and
+/// the camera of a view without marks (nominal, held).
+fn free_params(problem: &Problem<'_>, input: &EstimateInput<'_>) -> Vec<bool> {
+    let mut free = vec![true; 2 * PER_VIEW + problem.modes];
+    let seen = problem.seen();
+    for v in 0..2 {
+        free[PER_VIEW * v + 6] = !input.cameras[v].locked || input.cameras[v].focal_px.is_none();
+        if !seen[v] {
+            free[PER_VIEW * v..PER_VIEW * (v + 1)].fill(false);
+        }
+    }
+    free
+}
+
 fn solve_once(
     model: &Model,
     input: &EstimateInput<'_>,
@@ -502,11 +549,8 @@ fn solve_once(
         options,
         point_sd: options.point_sd * model.size(),
     };
-    let n = 2 * PER_VIEW + modes;
-    let mut free = vec![true; n];
-    for v in 0..2 {
-        free[PER_VIEW * v + 6] = !input.cameras[v].locked || input.cameras[v].focal_px.is_none();
-    }
+    let free = free_params(&problem, input);
+    let seen = problem.seen();
     let (candidates, starts, mut iterations) = match warm {
         Some(state) => (vec![Params::from_state(state, modes)], 1, 0),
         None => start::start(&problem, input)?,
@@ -552,7 +596,7 @@ fn solve_once(
         }
     }
     let estimate = summarise(model, input, &problem, &params, &rho, starts, iterations);
-    if estimate.angle_deg < MIN_ANGLE_DEG {
+    if seen == [true, true] && estimate.angle_deg < MIN_ANGLE_DEG {
         return Err(EstimateError::SameSide {
             degrees: estimate.angle_deg,
         });

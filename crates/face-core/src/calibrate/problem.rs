@@ -192,6 +192,13 @@ impl Problem<'_> {
     }
 }
 
+impl Problem<'_> {
+    /// Which views have marks.
+    pub(super) fn seen(&self) -> [bool; 2] {
+        [0, 1].map(|v| self.marks.iter().any(|m| m.view == v))
+    }
+}
+
 /// Levenberg-Marquardt on the free parameters (`free[k]`), normal
 /// equations with Marquardt's diagonal scaling. Returns the cost
 /// `|r|^2 / 2` at the end and the iterations taken.

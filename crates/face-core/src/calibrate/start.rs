@@ -72,8 +72,13 @@ pub(super) fn start(
     let ones = vec![1.0; problem.marks.len()];
     let mut found: Vec<(f64, Params)> = Vec::new();
     let mut iterations = 0;
+    let seen = problem.seen();
     let mean_only: Vec<bool> = (0..n)
-        .map(|k| k < 2 * PER_VIEW && !(k % PER_VIEW == 6 && input.cameras[k / PER_VIEW].locked))
+        .map(|k| {
+            k < 2 * PER_VIEW
+                && seen[k / PER_VIEW]
+                && !(k % PER_VIEW == 6 && input.cameras[k / PER_VIEW].locked)
+        })
         .collect();
     for s in 0..count {
         let mut p = Params {
@@ -83,11 +88,19 @@ pub(super) fn start(
             ],
             x: DVector::zeros(n),
         };
-        for v in 0..2 {
+        for v in (0..2).filter(|&v| seen[v]) {
             let f = focals[v][s.min(focals[v].len() - 1)];
             let t = initial_pose(problem, v, &p.base[v], f);
             p.x.fixed_rows_mut::<3>(PER_VIEW * v + 3).copy_from(&t);
             p.x[PER_VIEW * v + 6] = f.ln();
+        }
+        // A photo without marks: a nominal camera as far from the head, with
+        // the other's lens (held; nothing measures it).
+        for v in (0..2).filter(|&v| !seen[v]) {
+            let o = 1 - v;
+            let t = Vector3::new(0.0, 0.0, p.translation(o).norm());
+            p.x.fixed_rows_mut::<3>(PER_VIEW * v + 3).copy_from(&t);
+            p.x[PER_VIEW * v + 6] = p.x[PER_VIEW * o + 6];
         }
         // Each view alone, then both (the views share nothing but the
         // mean head here, so "alone" is the joint problem's blocks).

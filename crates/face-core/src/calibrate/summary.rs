@@ -67,9 +67,23 @@ pub(super) fn summarise(
     } else {
         1.0
     };
+    // Over the free parameters (a view without marks holds its camera).
+    let free = super::free_params(problem, input);
+    let idx: Vec<usize> = (0..free.len()).filter(|&k| free[k]).collect();
     let cov = j
-        .and_then(|j| j.tr_mul(&j).try_inverse())
-        .map(|c| c * chi.max(1.0));
+        .and_then(|j| {
+            let jf = j.select_columns(&idx);
+            jf.tr_mul(&jf).try_inverse()
+        })
+        .map(|c| {
+            let mut full = nalgebra::DMatrix::zeros(p.x.len(), p.x.len());
+            for (a, &ka) in idx.iter().enumerate() {
+                for (b, &kb) in idx.iter().enumerate() {
+                    full[(ka, kb)] = c[(a, b)];
+                }
+            }
+            full * chi.max(1.0)
+        });
     let sd_of_gradient = |grad: &DVector<f64>| -> f64 {
         cov.as_ref()
             .map_or(f64::NAN, |cov| grad.dot(&(cov * grad)).max(0.0).sqrt())
@@ -167,8 +181,15 @@ pub(super) fn summarise(
         }
     });
     let angle_deg = angle(p);
+    let seen = problem.seen();
     let mut warnings = Vec::new();
     for (v, view) in [View::Front, View::Profile].into_iter().enumerate() {
+        if !seen[v] {
+            warnings.push(EstimateWarning::OneView {
+                seen: if v == 0 { View::Profile } else { View::Front },
+            });
+            continue;
+        }
         let guess = &input.cameras[v];
         let c = &cameras[v];
         match guess.focal_px {
@@ -190,7 +211,7 @@ pub(super) fn summarise(
             }
         }
     }
-    if angle_deg < 45.0 {
+    if seen == [true, true] && angle_deg < 45.0 {
         warnings.push(EstimateWarning::NarrowViews { degrees: angle_deg });
     }
     if size_from == SizeSource::Prior {
@@ -206,6 +227,10 @@ pub(super) fn summarise(
         size,
         size_sd,
         size_from,
+        head: (0..shaped.len())
+            .map(|i| Point3::from((r1 * shaped[i].coords + t1) * g))
+            .collect(),
+        seen,
         weights: w,
         warnings,
         state: p.state(),
