@@ -32,13 +32,20 @@ pub fn prompt_ui(ctx: &egui::Context, prompt: &PathPrompt) -> Vec<Command> {
                 ui.label(RichText::new(note).color(Color32::from_rgb(240, 190, 40)));
             }
             ui.label("Path:");
-            let field = ui.add(
-                egui::TextEdit::singleline(&mut text)
-                    .id(egui::Id::unique("path prompt field"))
-                    .desired_width(460.0),
-            );
+            // A field of its own per prompt: its cursor starts at the end.
+            let shown = egui::TextEdit::singleline(&mut text)
+                .id_salt(("path prompt field", prompt.serial))
+                .desired_width(460.0)
+                .show(ui);
+            let field = shown.response;
             if !field.has_focus() && !field.lost_focus() {
                 field.request_focus();
+                let mut state = shown.state;
+                let end = egui::text::CCursor::new(text.chars().count());
+                state
+                    .cursor
+                    .set_char_range(Some(egui::text::CCursorRange::one(end)));
+                state.store(ctx, field.id);
             }
             let enter = field.lost_focus() && ui.input(|i| i.key_pressed(Key::Enter));
             ui.horizontal(|ui| {

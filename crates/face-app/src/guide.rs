@@ -26,7 +26,7 @@ pub fn step(app: &FaceApp) -> Step {
         Step::OpenPhotos
     } else if VIEWS.into_iter().any(|v| app.next_anchor(v).is_some()) {
         Step::Anchors
-    } else if app.adaptation().is_none() {
+    } else if app.adaptation().is_none() || app.ui.exported.is_none() {
         Step::Correct
     } else {
         Step::Export
@@ -36,9 +36,9 @@ pub fn step(app: &FaceApp) -> Step {
 /// The workflow and the controls, for the Help menu.
 pub const HELP: &[&str] = &[
     "1. Open the two photos: the face from the front, and from one side (File, or drop them on the views).",
-    "2. Click the anchors each photo asks for (front: both outer eye corners, then the chin; profile: nose tip, then chin). Every other point is laid out from them.",
-    "3. Drag the points that miss their feature. Colours: green < 2 px from the head, amber < 5, red beyond; a magenta ring: probably misplaced.",
-    "4. Export the head (File > Export head): GLB or OBJ, in metres or the units set.",
+    "2. Click the anchors each photo asks for (front: both outer eye corners, then the chin; profile: nose tip, chin, then the eye's outer corner). Every other point is laid out from them.",
+    "3. Drag the points that miss their feature. Colours: how far the head is from your point (green < 2 px, amber < 5, red beyond), not whether the point is on its feature; a magenta ring: probably misplaced.",
+    "4. Export the head: the Export button of step 3 (Ctrl+E) beside the photos or project, or File > Export head as... (Ctrl+Shift+E): GLB or OBJ.",
     "Names: _r and _l are the subject's own right and left; in the front photo _l is on the image's right.",
     "",
     "Photos: wheel zooms, right or middle drag pans, double click frames the face.",
@@ -88,23 +88,36 @@ pub fn steps_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
     if now == Step::Anchors {
         for view in VIEWS {
             if let Some((name, how)) = app.next_anchor(view) {
-                let all = anchors(view);
+                let all = anchors(view, doc.camera.side);
                 let k = all.iter().position(|(a, _)| *a == name).unwrap_or(0);
                 ui.label(format!("{view} ({}/{}): click {how}", k, all.len()));
             }
         }
     }
-    row(ui, Step::Correct, "3 Correct the points");
+    row(ui, Step::Correct, "3 Correct the points, then export");
     if now == Step::Correct {
-        ui.label("Drag each point onto its feature; the head follows once each photo has six.");
-    }
-    row(ui, Step::Export, "4 Export the head");
-    if now == Step::Export {
-        ui.label("Drag any point that is still off (amber or red), then:");
+        ui.label(
+            "Drag each point that misses its feature onto it: the head follows. The colours say \
+             how well the head fits your points, not whether a point is on its feature: check \
+             each against the photo.",
+        );
         out.extend(export_button(ui, app));
     }
-    ui.small(
-        "_r / _l: the subject's own right / left (in the front photo _l is on the image's right).",
+    row(ui, Step::Export, "4 Exported");
+    if now == Step::Export {
+        if let Some(path) = &app.ui.exported {
+            ui.label(format!(
+                "Wrote {}. Correct more and export again as needed:",
+                path.display()
+            ));
+        }
+        out.extend(export_button(ui, app));
+    }
+    ui.label(
+        RichText::new(
+            "_r / _l: the subject's own right / left (in the front photo _l is on the image's right).",
+        )
+        .weak(),
     );
     out
 }
@@ -119,7 +132,7 @@ pub fn export_button(ui: &mut egui::Ui, app: &FaceApp) -> Option<Command> {
     let ready = app.adaptation().is_some();
     let button = ui
         .add_enabled(ready, egui::Button::new(format!("Export {name}")))
-        .on_hover_text(path.display().to_string())
+        .on_hover_text(format!("{} (Ctrl+E)", path.display()))
         .on_disabled_hover_text(no_head_reason(app));
     button.clicked().then_some(Command::ExportMesh(path))
 }

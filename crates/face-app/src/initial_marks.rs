@@ -7,10 +7,13 @@ use face_core::camera::{ProfileSide, Rig, View};
 use face_core::model::Model;
 use nalgebra::{Matrix3, Point2, Point3, Vector2, Vector3};
 
-/// The features clicked first in a view, in order, with how to find them.
-pub fn anchors(view: View) -> &'static [(&'static str, &'static str)] {
-    match view {
-        View::Front => &[
+/// The features clicked first in a view, in order, with how to find them:
+/// in the front photo both outer eye corners (the roll) and the chin; in
+/// the profile the nose tip, the chin and the visible eye's outer corner
+/// (how far round the side the photo was taken).
+pub fn anchors(view: View, side: ProfileSide) -> Vec<(&'static str, &'static str)> {
+    match (view, side) {
+        (View::Front, _) => vec![
             (
                 "eye_r_outer",
                 "the outer corner of the subject's right eye (on the image's left)",
@@ -21,9 +24,13 @@ pub fn anchors(view: View) -> &'static [(&'static str, &'static str)] {
             ),
             ("chin", "the lowest point of the chin"),
         ],
-        View::Profile => &[
+        (View::Profile, side) => vec![
             ("nose_tip", "the tip of the nose"),
             ("chin", "the lowest point of the chin"),
+            match side {
+                ProfileSide::Right => ("eye_r_outer", "the outer corner of the eye"),
+                ProfileSide::Left => ("eye_l_outer", "the outer corner of the eye"),
+            },
         ],
     }
 }
@@ -48,12 +55,14 @@ pub struct Photo {
 
 /// The expected features of `head` (model frame: x to the subject's left,
 /// y up, z out of the face) as `photo` shows them: looking at the face or
-/// at its side, from the distance at which the head fills 40% of the
-/// image's height, through the photo's lens.
+/// at its side, turned by `yaw` (radians, about the vertical), from the
+/// distance at which the head fills 40% of the image's height, through the
+/// photo's lens.
 pub fn photographed(
     model: &Model,
     head: &[Point3<f64>],
     photo: &Photo,
+    yaw: f64,
 ) -> Vec<(String, Point2<f64>)> {
     let (mut lo, mut hi) = (Point3::from([f64::MAX; 3]), Point3::from([f64::MIN; 3]));
     for p in head {
@@ -70,11 +79,12 @@ pub fn photographed(
         (View::Profile, ProfileSide::Right) => (Vector3::z(), Vector3::x()),
         (View::Profile, ProfileSide::Left) => (-Vector3::z(), -Vector3::x()),
     };
+    let turn = nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), yaw);
     let camera = Matrix3::from_rows(&[
         right.transpose(),
         -Vector3::y().transpose(),
         forward.transpose(),
-    ]);
+    ]) * turn.matrix();
     expected(model, photo.view, photo.side)
         .map(|i| {
             let f_ = &model.features[i];
@@ -86,10 +96,76 @@ pub fn photographed(
 }
 
 /// Whether a layout may turn the head in the image: a front photo's eye
-/// corners fix its roll; two profile anchors do not (the line from nose tip
-/// to chin leans with the person's profile), and a phone is held upright.
+/// corners fix its roll; the profile's anchors do not (the line from nose
+/// tip to chin leans with the person's profile), and a phone is held upright.
 pub fn may_turn(view: View) -> bool {
     view == View::Front
+}
+
+/// A 2D similarity: `p -> b0 + z (p - a0)` with `z = (c, s)` a complex number.
+#[derive(Clone, Copy, Debug)]
+struct Similarity {
+    a0: Vector2<f64>,
+    b0: Vector2<f64>,
+    c: f64,
+    s: f64,
+}
+
+impl Similarity {
+    /// The least-squares similarity taking each pair's first point onto its
+    /// second (turning only where `turn`), and the sum of squared misses.
+    fn fit(pairs: &[(Point2<f64>, Point2<f64>)], turn: bool) -> Option<(Similarity, f64)> {
+        if pairs.len() < 2 {
+            return None;
+        }
+        let k = pairs.len() as f64;
+        let a0 = pairs
+            .iter()
+            .fold(Vector2::zeros(), |s, (a, _)| s + a.coords)
+            / k;
+        let b0 = pairs
+            .iter()
+            .fold(Vector2::zeros(), |s, (_, b)| s + b.coords)
+            / k;
+        let (mut c, mut s, mut norm) = (0.0, 0.0, 0.0);
+        for (a, b) in pairs {
+            let (a, b) = (a.coords - a0, b.coords - b0);
+            c += a.x * b.x + a.y * b.y;
+            s += a.x * b.y - a.y * b.x;
+            norm += a.norm_squared();
+        }
+        if norm < 1e-12 {
+            return None;
+        }
+        let map = Similarity {
+            a0,
+            b0,
+            c: c / norm,
+            s: if turn { s / norm } else { 0.0 },
+        };
+        let miss = pairs
+            .iter()
+            .map(|(a, b)| (map.apply(*a) - b).norm_squared())
+            .sum();
+        Some((map, miss))
+    }
+
+    fn apply(&self, p: Point2<f64>) -> Point2<f64> {
+        let d = p.coords - self.a0;
+        Point2::from(
+            self.b0 + Vector2::new(self.c * d.x - self.s * d.y, self.s * d.x + self.c * d.y),
+        )
+    }
+}
+
+/// The pairs (point, target) of the features named in both.
+fn pairs(
+    points: &[(String, Point2<f64>)],
+    to: &[(String, Point2<f64>)],
+) -> Vec<(Point2<f64>, Point2<f64>)> {
+    to.iter()
+        .filter_map(|(n, q)| Some((points.iter().find(|(m, _)| m == n)?.1, *q)))
+        .collect()
 }
 
 /// `points` moved by the 2D similarity (scale, rotation where `turn`,
@@ -101,51 +177,54 @@ pub fn onto(
     to: &[(String, Point2<f64>)],
     turn: bool,
 ) -> Option<Vec<(String, Point2<f64>)>> {
-    let pairs: Vec<(Point2<f64>, Point2<f64>)> = to
-        .iter()
-        .filter_map(|(n, q)| Some((points.iter().find(|(m, _)| m == n)?.1, *q)))
-        .collect();
-    if pairs.len() < 2 {
-        return None;
-    }
-    let k = pairs.len() as f64;
-    let a0 = pairs
-        .iter()
-        .fold(Vector2::zeros(), |s, (a, _)| s + a.coords)
-        / k;
-    let b0 = pairs
-        .iter()
-        .fold(Vector2::zeros(), |s, (_, b)| s + b.coords)
-        / k;
-    // The similarity as a complex number z = c + i s: b - b0 = z (a - a0).
-    let (mut c, mut s, mut norm) = (0.0, 0.0, 0.0);
-    for (a, b) in &pairs {
-        let (a, b) = (a.coords - a0, b.coords - b0);
-        c += a.x * b.x + a.y * b.y;
-        s += a.x * b.y - a.y * b.x;
-        norm += a.norm_squared();
-    }
-    if norm < 1e-12 {
-        return None;
-    }
-    let (c, s) = if turn {
-        (c / norm, s / norm)
-    } else {
-        (c / norm, 0.0)
-    };
-    let map = |p: Point2<f64>| {
-        let d = p.coords - a0;
-        Point2::from(b0 + Vector2::new(c * d.x - s * d.y, s * d.x + c * d.y))
-    };
+    let (map, _) = Similarity::fit(&pairs(&points, to), turn)?;
     Some(
         points
             .into_iter()
             .map(|(n, p)| match to.iter().find(|(m, _)| *m == n) {
                 Some((_, q)) => (n, *q),
-                None => (n, map(p)),
+                None => (n, map.apply(p)),
             })
             .collect(),
     )
+}
+
+/// How far from its side a profile photo may have been taken, radians:
+/// the yaws a profile layout tries (phone photos: 70 to 110 degrees round).
+const YAW_RANGE: f64 = 0.6;
+
+/// The expected features of `head` as `photo` shows them, moved onto the
+/// placed points `to` by a 2D similarity. In the profile, of the head
+/// turned by each yaw in the range, the one whose placed features land
+/// closest to `to` (nose tip, chin and eye corner tell how far round the
+/// side the photo was taken). A front photo is taken facing the face, and
+/// its anchors (eye corners, chin) tell its yaw poorly: not searched
+/// (tests/layout.rs: searching doubled the front's 90th percentile error).
+/// None with fewer than two placed features.
+pub fn laid_out(
+    model: &Model,
+    head: &[Point3<f64>],
+    photo: &Photo,
+    to: &[(String, Point2<f64>)],
+) -> Option<Vec<(String, Point2<f64>)>> {
+    let turn = may_turn(photo.view);
+    // Three matches fix a yaw (6 equations); two fix a similarity only.
+    let steps = if photo.view == View::Profile
+        && pairs(&photographed(model, head, photo, 0.0), to).len() >= 3
+    {
+        24
+    } else {
+        0
+    };
+    let best = (-steps..=steps)
+        .map(|k| YAW_RANGE * f64::from(k) / f64::from(steps.max(1)))
+        .filter_map(|yaw| {
+            let points = photographed(model, head, photo, yaw);
+            let (_, miss) = Similarity::fit(&pairs(&points, to), turn)?;
+            Some((miss, points))
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0))?;
+    onto(best.1, to, turn)
 }
 
 /// The expected features of a view where an adapted head and the cameras
@@ -189,7 +268,7 @@ mod tests {
                     focal_px: 1200.0,
                     side,
                 };
-                let marks = photographed(m, &m.mesh.positions, &photo);
+                let marks = photographed(m, &m.mesh.positions, &photo, 0.0);
                 assert_eq!(marks.len(), expected(m, view, side).count(), "{view}");
                 for (name, p) in &marks {
                     assert!(

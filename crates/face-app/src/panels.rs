@@ -89,7 +89,7 @@ pub fn menu_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
                 let mut wants = vec![
                     item(
                         ui,
-                        "Open project or views…",
+                        "Open project, views or photo…  (Ctrl+O)",
                         Command::Pick(Pick::Open),
                         true,
                     ),
@@ -108,13 +108,13 @@ pub fn menu_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
                     item(ui, "Open a typed path…", Command::Prompt(Pick::Open), true),
                 ];
                 ui.separator();
-                wants.push(item(ui, "Save", Command::Save, true));
+                wants.push(item(ui, "Save  (Ctrl+S)", Command::Save, true));
                 wants.push(item(ui, "Save as…", Command::Pick(Pick::SaveAs), true));
                 ui.separator();
                 wants.push(crate::guide::export_button(ui, app));
                 wants.push(item(
                     ui,
-                    "Export head as… (GLB / OBJ)",
+                    "Export head as… (GLB / OBJ)  (Ctrl+Shift+E)",
                     Command::Pick(Pick::ExportMesh),
                     ready,
                 ));
@@ -133,6 +133,8 @@ pub fn menu_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
                 if !ready {
                     ui.label(RichText::new(&why).small().weak());
                 }
+                ui.separator();
+                wants.push(item(ui, "Quit  (Ctrl+Q)", Command::Quit, true));
                 out.extend(wants.into_iter().flatten());
             });
             ui.menu_button("Edit", |ui| {
@@ -187,13 +189,20 @@ pub fn menu_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
         egui::Panel::top("recovery").show(ui, |ui| {
             ui.horizontal(|ui| {
                 ui.label(
-                    RichText::new("Unsaved work from an earlier session was kept.")
-                        .color(Color32::YELLOW),
+                    RichText::new(format!(
+                        "Unsaved work from an earlier session was kept ({}).",
+                        app.recovery_offer().unwrap_or_default()
+                    ))
+                    .color(Color32::YELLOW),
                 );
                 if ui.button("Restore").clicked() {
                     out.push(Command::Restore);
                 }
-                if ui.button("Discard").clicked() {
+                if ui
+                    .button("Discard")
+                    .on_hover_text("Deletes that session's recovery file")
+                    .clicked()
+                {
                     out.push(Command::DiscardRecovery);
                 }
             });
@@ -283,7 +292,11 @@ pub fn marks_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
         .default_size(left)
         .size_range(160.0..=520.0)
         .show_collapsible(ui, &mut open.left, |ui| {
+            // Text wraps at the panel's width; only what cannot wrap (the
+            // camera's number fields) scrolls sideways in a narrow panel.
+            let width = ui.available_width();
             egui::ScrollArea::both().show(ui, |ui| {
+                ui.set_max_width(width);
                 out.extend(crate::guide::steps_ui(ui, app));
                 ui.separator();
                 let doc = app.document();

@@ -159,6 +159,25 @@ pub fn parse_project(text: &str, path: &Path) -> Result<Project, String> {
     })
 }
 
+/// The views file (`face-views/1`) of `doc`, to be written at `path`: the
+/// photos' paths relative to it.
+pub fn views_file_json(doc: &Document, path: &Path) -> String {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let names: Vec<Option<String>> = doc
+        .photos
+        .iter()
+        .map(|p| p.as_deref().map(|p| relative(p, dir)))
+        .collect();
+    views_json(
+        &doc.spec(),
+        doc.camera.units,
+        doc.camera.side,
+        [&doc.placed(VIEWS[0]), &doc.placed(VIEWS[1])],
+        doc.sizes,
+        [names[0].as_deref(), names[1].as_deref()],
+    )
+}
+
 /// The project file text for `doc`, to be written at `path`; a recovery
 /// file names the project it `recovers`.
 pub fn project_json(
@@ -167,20 +186,7 @@ pub fn project_json(
     path: &Path,
     recovers: Option<&Path>,
 ) -> String {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let names: Vec<Option<String>> = doc
-        .photos
-        .iter()
-        .map(|p| p.as_deref().map(|p| relative(p, dir)))
-        .collect();
-    let views = views_json(
-        &doc.spec(),
-        doc.camera.units,
-        doc.camera.side,
-        [&doc.placed(VIEWS[0]), &doc.placed(VIEWS[1])],
-        doc.sizes,
-        [names[0].as_deref(), names[1].as_deref()],
-    );
+    let views = views_file_json(doc, path);
     let views: serde_json::Value = serde_json::from_str(&views).unwrap_or_default();
     let hidden: BTreeMap<String, Vec<&String>> = VIEWS
         .iter()

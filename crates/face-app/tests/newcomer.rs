@@ -57,7 +57,7 @@ fn click_anchors(
     view: View,
     truth: &[BTreeMap<String, Point2<f64>>; 2],
 ) {
-    for (name, _) in anchors(view) {
+    for (name, _) in anchors(view, face_core::camera::ProfileSide::Right).iter() {
         assert_eq!(h.state().next_anchor(view).map(|a| a.0), Some(*name));
         click_image(h, view, truth[slot(view)][*name]);
     }
@@ -82,7 +82,7 @@ fn from_two_photos_to_an_exported_head_without_a_dialog() {
     for view in [View::Front, View::Profile] {
         click_anchors(&mut h, view, &truth);
     }
-    assert_eq!(step(h.state()), Step::Export, "{:?}", h.state().messages);
+    assert_eq!(step(h.state()), Step::Correct, "{:?}", h.state().messages);
     // Move one point (the nose tip) onto its true place.
     let from = h.state().mark_on_screen(View::Front, "nose_tip").unwrap();
     let to = h.state().ui.photos[0]
@@ -98,6 +98,7 @@ fn from_two_photos_to_an_exported_head_without_a_dialog() {
     h.get_by_label(&button).click();
     h.run_steps(2);
     assert!(h.state().last_error().is_none(), "{:?}", h.state().messages);
+    assert_eq!(step(h.state()), Step::Export);
     let mesh = face_core::io::definition::read_mesh(&glb).unwrap();
     assert!(mesh.positions.len() >= h.state().model().model.mesh.positions.len());
     // Metric and upright: a head about 20-30 cm tall, y up.
@@ -160,9 +161,13 @@ fn the_anchors_lay_every_point_out_near_its_feature() {
     h.state_mut().run(&ctx, Command::Undo);
     assert_eq!(
         h.state().next_anchor(View::Profile).map(|a| a.0),
-        Some("chin")
+        Some("eye_r_outer")
     );
-    assert_eq!(h.state().document().placed(View::Profile).len(), 1);
+    assert_eq!(h.state().document().placed(View::Profile).len(), 2);
+    assert!(
+        h.state().ui.selected.is_none(),
+        "the undone anchor is not selected"
+    );
 }
 
 #[test]
@@ -353,4 +358,42 @@ fn the_first_screen_shows_the_steps_not_an_error() {
             .is_some()
     );
     h.snapshot("first_screen");
+}
+
+#[test]
+fn restored_work_is_kept_at_once_and_closing_saves_through_the_prompt() {
+    let dir = scratch("restore-close");
+    let mut h = app(Some(example()), &dir);
+    let at = h.state().mark_on_screen(View::Front, "chin").unwrap();
+    drag(&mut h, at, vec2(0.0, 9.0));
+    h.state_mut().autosave_now();
+    drop(h);
+    let mut h = app(None, &dir);
+    let offer = h.state().recovery_offer().unwrap();
+    assert!(
+        offer.contains("front.jpg") && offer.contains("points"),
+        "{offer}"
+    );
+    let ctx = h.ctx.clone();
+    h.state_mut().run(&ctx, Command::Restore);
+    // Kept in this session's file before any edit: a crash now loses nothing.
+    assert!(h.state().recovery_file().exists());
+    // Close, Save: no project yet, so the prompt asks where; saving closes.
+    h.state_mut()
+        .run(&ctx, Command::Close(face_app::app::CloseChoice::Save));
+    assert!(h.state().ui.prompt.is_some() && !h.state().ui.close_ok);
+    let project = dir.join("kept.faceproj.json");
+    h.state_mut()
+        .run(&ctx, Command::PromptAnswer(project.clone()));
+    assert!(project.exists(), "{:?}", h.state().messages);
+    assert!(h.state().ui.close_ok, "closed once saved");
+    // A views file exported for face-cli names the photos (relative to it).
+    let views = dir.join("for-cli.json");
+    h.state_mut().run(&ctx, Command::ExportViews(views.clone()));
+    let file = read_views(&views).unwrap();
+    assert!(
+        file.images[0].as_ref().is_some_and(|p| p.exists()),
+        "{:?}",
+        file.images
+    );
 }

@@ -30,6 +30,19 @@ fn run(args: &[&str]) -> Output {
         .expect("the binary runs")
 }
 
+/// `face-cli adapt` of a views file to a mesh and a report.
+fn adapt_to(views: &Path, out: &Path, report: &Path) -> Output {
+    run(&[
+        "adapt",
+        "--views",
+        views.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ])
+}
+
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -612,16 +625,7 @@ fn phone_photos_with_no_numbers_give_a_head_and_their_cameras() {
     // The resolved cameras are a calibrated pair that adapts to the same head.
     let text = std::fs::read_to_string(&resolved).unwrap();
     assert!(text.contains("\"calibrated-pair\""), "{text}");
-    let again = d.join("again.glb");
-    let o = run(&[
-        "adapt",
-        "--views",
-        resolved.to_str().unwrap(),
-        "--out",
-        again.to_str().unwrap(),
-        "--report",
-        d.join("again.json").to_str().unwrap(),
-    ]);
+    let o = adapt_to(&resolved, &d.join("again.glb"), &d.join("again.json"));
     assert!(o.status.success(), "{}", stderr(&o));
     let a: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("again.json")).unwrap()).unwrap();
@@ -667,20 +671,12 @@ fn one_photo_gives_a_head_and_says_its_depth_is_a_guess() {
     let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
     v["profile"]["points"] = serde_json::json!({});
     v["profile"].as_object_mut().unwrap().remove("image");
-    // The photo paths are relative to the views file: write it beside them.
+    // Written elsewhere: the photo by its full path (for its EXIF lens).
     let views = d.join("front-only.json");
     v["front"]["image"] = serde_json::json!(root().join("assets/examples/phone-1/front.jpg"));
     std::fs::write(&views, v.to_string()).unwrap();
     let (out, report) = (d.join("head.glb"), d.join("report.json"));
-    let o = run(&[
-        "adapt",
-        "--views",
-        views.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--report",
-        report.to_str().unwrap(),
-    ]);
+    let o = adapt_to(&views, &out, &report);
     assert!(o.status.success(), "{}", stderr(&o));
     let err = stderr(&o);
     assert!(err.contains("depth is a guess"), "{err}");

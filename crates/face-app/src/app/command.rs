@@ -101,6 +101,8 @@ pub enum Command {
     Restore,
     /// Forget the recovered work.
     DiscardRecovery,
+    /// Close the window (asks first where there are unsaved changes).
+    Quit,
     /// Answer to "save changes before closing?".
     Close(CloseChoice),
     /// Move the 3D view's camera.

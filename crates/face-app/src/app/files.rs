@@ -59,7 +59,8 @@ impl FaceApp {
         self.saved = (!dirty).then(|| doc.clone());
         self.history = History::new(doc);
         self.derived = Derived::default();
-        self.autosaved = Autosaved::new(0);
+        // Work not in a project file is written at the next autosave.
+        self.autosaved = Autosaved::new(if dirty { u64::MAX } else { 0 });
     }
 
     pub(super) fn open_photo(&mut self, ctx: &egui::Context, view: View, path: &Path) {
@@ -190,6 +191,7 @@ impl FaceApp {
             Ok(()) => {
                 self.say(format!("Exported the head {}.", path.display()), false);
                 self.remember_dir(path);
+                self.ui.exported = Some(path.to_path_buf());
             }
             Err(e) => self.say(format!("Not written: {e}"), true),
         }
@@ -311,7 +313,9 @@ impl FaceApp {
             }
             self.ui.no_dialog = true;
         }
+        self.next_group += 1;
         self.ui.prompt = Some(PathPrompt {
+            serial: self.next_group,
             pick,
             text: start.display().to_string(),
             note: self.ui.no_dialog.then(|| {

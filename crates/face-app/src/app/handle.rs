@@ -1,8 +1,5 @@
 //! The one place where commands change the app.
 
-use face_core::camera::View;
-use face_core::io::views::views_json;
-
 use super::files::command_for;
 use super::{CloseChoice, Command, FaceApp, PathPrompt, Pick};
 use crate::document::{Mark, slot};
@@ -90,23 +87,30 @@ impl FaceApp {
                 if !self.history.undo() {
                     self.say("Nothing to undo.", false);
                 }
+                self.forget_unplaced_selection();
             }
             Command::Redo => {
                 if !self.history.redo() {
                     self.say("Nothing to redo.", false);
                 }
+                self.forget_unplaced_selection();
             }
             Command::Open(path) => self.open(ctx, &path),
             Command::OpenPhoto(view, path) => self.open_photo(ctx, view, &path),
             Command::Pick(pick) => self.pick(ctx, pick),
             Command::Prompt(pick) => {
+                self.next_group += 1;
                 self.ui.prompt = Some(PathPrompt {
+                    serial: self.next_group,
                     pick,
                     text: self.default_path(pick).display().to_string(),
                     note: None,
                 });
             }
-            Command::ClosePrompt => self.ui.prompt = None,
+            Command::ClosePrompt => {
+                self.ui.prompt = None;
+                self.ui.close_after_save = false;
+            }
             Command::PromptText(text) => {
                 if let Some(p) = &mut self.ui.prompt {
                     p.text = text;
@@ -118,6 +122,11 @@ impl FaceApp {
                 };
                 let said = self.messages.len();
                 self.run(ctx, command_for(prompt.pick, path));
+                // Saved as the close dialog asked: now close.
+                if self.ui.close_after_save && !self.dirty() {
+                    self.ui.close_after_save = false;
+                    return self.run(ctx, Command::Close(CloseChoice::Discard));
+                }
                 // Failed: the prompt stays, saying why.
                 if self.messages.len() > said
                     && let Some(e) = self.last_error()
@@ -135,20 +144,13 @@ impl FaceApp {
             Command::ExportDefault => self.export_mesh(&self.default_path(Pick::ExportMesh)),
             Command::ExportReport(path) => self.export_report(&path),
             Command::ExportViews(path) => {
-                let doc = &self.history.doc;
-                let text = views_json(
-                    &doc.spec(),
-                    doc.camera.units,
-                    doc.camera.side,
-                    [&doc.placed(View::Front), &doc.placed(View::Profile)],
-                    doc.sizes,
-                    [None, None],
-                );
+                let text = crate::project::views_file_json(&self.history.doc, &path);
                 self.write(&path, text.as_bytes(), "views");
             }
             Command::Settings(s) => self.settings = s,
             Command::Orbit(o) => self.ui.orbit = o,
             Command::Panels(p) => self.ui.panels = p,
+            Command::Quit => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
             Command::Restore => {
                 if let Some((path, p)) = self.recovered.take() {
                     self.reset(p.doc, true);
@@ -176,6 +178,8 @@ impl FaceApp {
                 let close = match choice {
                     CloseChoice::Save => {
                         self.run(ctx, Command::Save);
+                        // Asked where by the typed-path prompt: closes once saved.
+                        self.ui.close_after_save = self.dirty() && self.ui.prompt.is_some();
                         !self.dirty()
                     }
                     CloseChoice::Discard => true,
@@ -187,6 +191,17 @@ impl FaceApp {
                     ctx.send_viewport_cmd(egui::ViewportCommand::Close);
                 }
             }
+        }
+    }
+}
+
+impl FaceApp {
+    /// An undo or redo may take the selected point away: then nothing is selected.
+    fn forget_unplaced_selection(&mut self) {
+        if let Some((view, name)) = &self.ui.selected
+            && !self.history.doc.marks[slot(*view)].contains_key(name)
+        {
+            self.ui.selected = None;
         }
     }
 }

@@ -6,7 +6,7 @@ use nalgebra::Point2;
 use super::FaceApp;
 use crate::document::{CameraMode, slot};
 use crate::edit::Edit;
-use crate::initial_marks::{Photo, anchors, may_turn, onto, photographed, projected};
+use crate::initial_marks::{Photo, anchors, laid_out, projected};
 
 impl FaceApp {
     /// The next anchor to click in a view, with where to find it: while the
@@ -14,7 +14,7 @@ impl FaceApp {
     pub fn next_anchor(&self, view: View) -> Option<(&'static str, &'static str)> {
         let doc = &self.history.doc;
         let marks = &doc.marks[slot(view)];
-        let wanted = anchors(view);
+        let wanted = anchors(view, doc.camera.side);
         if doc.photos[slot(view)].is_none()
             || marks.keys().any(|n| !wanted.iter().any(|(a, _)| a == n))
         {
@@ -102,6 +102,6 @@ impl FaceApp {
             None => model.mesh.positions.clone(),
         };
         let to: Vec<(String, Point2<f64>)> = placed.into_iter().collect();
-        onto(photographed(model, &head, &photo), &to, may_turn(view))
+        laid_out(model, &head, &photo, &to)
     }
 }

@@ -77,6 +77,10 @@ pub struct UiState {
     pub last_dir: Option<PathBuf>,
     /// Which side panels are open.
     pub panels: PanelsOpen,
+    /// Where the head was last exported.
+    pub exported: Option<PathBuf>,
+    /// Close once the save asked for by the close dialog is done.
+    pub close_after_save: bool,
 }
 
 /// Which side panels are open (each can be collapsed to give the photos room).
@@ -106,6 +110,8 @@ pub struct PathPrompt {
     pub text: String,
     /// Why the prompt is shown instead of a dialog.
     pub note: Option<String>,
+    /// Which prompt this is (each opened gets a new number).
+    pub serial: u64,
 }
 
 /// The faceadapt desktop app.
@@ -254,6 +260,39 @@ impl FaceApp {
         self.history.doc.photos[slot(view)]
             .as_ref()
             .is_some_and(|p| self.textures.contains_key(p))
+    }
+
+    /// What the offered unsaved work is: its project or photos, its points
+    /// and when it was written.
+    pub fn recovery_offer(&self) -> Option<String> {
+        let (path, p) = self.recovered.as_ref()?;
+        let name = |f: &Path| {
+            f.file_name()
+                .map_or(String::new(), |n| n.to_string_lossy().into_owned())
+        };
+        let what = match &p.recovers {
+            Some(project) => name(project),
+            None => {
+                let photos: Vec<String> = p.doc.photos.iter().flatten().map(|f| name(f)).collect();
+                if photos.is_empty() {
+                    "no photos".into()
+                } else {
+                    photos.join(", ")
+                }
+            }
+        };
+        let points: usize = p.doc.marks.iter().map(|m| m.len()).sum();
+        let age = path
+            .metadata()
+            .and_then(|m| m.modified())
+            .ok()
+            .and_then(|t| t.elapsed().ok())
+            .map_or(String::new(), |d| match d.as_secs() {
+                s if s < 120 => format!(", {s} s ago"),
+                s if s < 7200 => format!(", {} min ago", s / 60),
+                s => format!(", {} h ago", s / 3600),
+            });
+        Some(format!("{what}: {points} points{age}"))
     }
 
     /// Whether unsaved work from an earlier session waits to be restored.

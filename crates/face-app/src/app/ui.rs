@@ -82,12 +82,21 @@ impl FaceApp {
                     .as_ref()
                     .and_then(|p| self.textures.get(p))
                     .map(|(t, _)| t.clone());
+                let anchoring = self.next_anchor(view);
                 ui.allocate_ui(egui::vec2(width, height), |ui| {
                     let state = &mut self.ui.photos[k];
                     // The mapping of this frame, for the wireframe.
                     let rect =
                         egui::Rect::from_min_size(ui.cursor().min, egui::vec2(width, height));
-                    crate::photo_view::frame_marks(state, rect, size, &self.history.doc.marks[k]);
+                    // Not while the anchors are clicked: the view must not move under the pointer.
+                    if anchoring.is_none() {
+                        crate::photo_view::frame_marks(
+                            state,
+                            rect,
+                            size,
+                            &self.history.doc.marks[k],
+                        );
+                    }
                     let (origin, scale) = crate::photo_view::mapping(state, rect, size);
                     let colour = match self.settings.stage {
                         Shown::Rigid => Color32::from_rgba_unmultiplied(120, 180, 255, 60),
@@ -126,7 +135,7 @@ impl FaceApp {
                         selected,
                         suspect: &self.derived.suspect,
                         names: self.settings.names,
-                        anchor: self.next_anchor(view),
+                        anchor: anchoring,
                     };
                     out.extend(photo_ui(
                         ui,

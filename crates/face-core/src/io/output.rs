@@ -81,9 +81,10 @@ pub fn mesh_files(
             units.name()
         );
         let (obj, mtl) = obj_text(mesh, &positions, &comment, &mtl_name);
+        // The OBJ first: an error (no such folder) names the file asked for.
         vec![
-            (mtl_path, mtl.into_bytes()),
             (out.to_path_buf(), obj.into_bytes()),
+            (mtl_path, mtl.into_bytes()),
         ]
     } else {
         let metres: Vec<Point3<f64>> = positions.iter().map(|p| p * units.metres()).collect();
