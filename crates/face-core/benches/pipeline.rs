@@ -181,6 +181,34 @@ fn stages(c: &mut Criterion) {
             black_box(reestimate(&with_prior, &moved, &estimate_options, &first.state).expect("ok"))
         })
     });
+    // One photo: its camera and the head from the front marks alone, then
+    // the adaptation at the fitted head's depth.
+    let empty = std::collections::BTreeMap::new();
+    let one = EstimateInput {
+        marks: [&phone.views.front, &empty],
+        ..input.clone()
+    };
+    c.bench_function(
+        &format!(
+            "one photo: estimate ({} marks) and adapt at the prior's depth",
+            phone.views.front.len()
+        ),
+        |b| {
+            b.iter(|| {
+                let e = estimate_rig(&with_prior, &one, &estimate_options).expect("ok");
+                let views = face_core::adapt::Views {
+                    rig: e.rig,
+                    front: phone.views.front.clone(),
+                    profile: empty.clone(),
+                };
+                let options = AdaptOptions {
+                    one_photo_head: e.one_photo_head(),
+                    ..Default::default()
+                };
+                black_box(adapt_with(&with_prior, &views, &options).expect("ok"))
+            })
+        },
+    );
     let spline = AdaptOptions {
         spline: true,
         ..Default::default()
