@@ -73,6 +73,9 @@ pub fn steps_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
              click its anchors; open the other photo to measure the depth.",
         );
     }
+    if now == Step::OpenPhotos && app.adaptation().is_some() {
+        out.extend(export_button(ui, app));
+    }
     if now == Step::OpenPhotos {
         ui.horizontal_wrapped(|ui| {
             for view in VIEWS {

@@ -53,16 +53,36 @@ pub struct Photo {
     pub side: ProfileSide,
 }
 
+/// How a photo is taken: the head turned by `yaw` (radians, about the
+/// vertical) from facing the camera or showing it its side, at the
+/// distance at which it fills `fill` of the image's height.
+#[derive(Clone, Copy, Debug)]
+pub struct Shot {
+    /// Radians about the vertical.
+    pub yaw: f64,
+    /// The head's height over the image's.
+    pub fill: f64,
+}
+
+impl Default for Shot {
+    fn default() -> Self {
+        Shot {
+            yaw: 0.0,
+            fill: 0.4,
+        }
+    }
+}
+
 /// The expected features of `head` (model frame: x to the subject's left,
-/// y up, z out of the face) as `photo` shows them: looking at the face or
-/// at its side, turned by `yaw` (radians, about the vertical), from the
-/// distance at which the head fills 40% of the image's height, through the
-/// photo's lens.
+/// y up, z out of the face; `normals` its vertex normals) as `photo` shows
+/// them when taken as `shot`, through the photo's lens; a feature whose
+/// surface faces away from the camera is left out.
 pub fn photographed(
     model: &Model,
     head: &[Point3<f64>],
+    normals: &[Vector3<f64>],
     photo: &Photo,
-    yaw: f64,
+    shot: Shot,
 ) -> Vec<(String, Point2<f64>)> {
     let (mut lo, mut hi) = (Point3::from([f64::MAX; 3]), Point3::from([f64::MIN; 3]));
     for p in head {
@@ -72,25 +92,34 @@ pub fn photographed(
     let centre = nalgebra::center(&lo, &hi);
     let [w, h] = photo.size.map(f64::from);
     let f = photo.focal_px;
-    let distance = f * (hi.y - lo.y).max(1e-9) / (0.4 * h);
+    let distance = f * (hi.y - lo.y).max(1e-9) / (shot.fill.max(1e-3) * h);
     // Camera axes (right, down, forward) in the model frame.
     let (right, forward) = match (photo.view, photo.side) {
         (View::Front, _) => (Vector3::x(), -Vector3::z()),
         (View::Profile, ProfileSide::Right) => (Vector3::z(), Vector3::x()),
         (View::Profile, ProfileSide::Left) => (-Vector3::z(), -Vector3::x()),
     };
-    let turn = nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), yaw);
+    let turn = nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), shot.yaw);
     let camera = Matrix3::from_rows(&[
         right.transpose(),
         -Vector3::y().transpose(),
         forward.transpose(),
     ]) * turn.matrix();
     expected(model, photo.view, photo.side)
-        .map(|i| {
-            let f_ = &model.features[i];
-            let c = camera * (head[f_.vertex as usize] - centre) + Vector3::z() * distance;
+        .filter_map(|i| {
+            let feature = &model.features[i];
+            let v = feature.vertex as usize;
+            let c = camera * (head[v] - centre) + Vector3::z() * distance;
+            // Facing away: the ray to the camera leaves the surface's back.
+            let to_camera = -c.normalize();
+            if normals
+                .get(v)
+                .is_some_and(|n| (camera * n).dot(&to_camera) < -0.1)
+            {
+                return None;
+            }
             let p = Point2::new(f * c.x / c.z + w / 2.0, f * c.y / c.z + h / 2.0);
-            (f_.name.clone(), p)
+            Some((feature.name.clone(), p))
         })
         .collect()
 }
@@ -194,13 +223,17 @@ pub fn onto(
 const YAW_RANGE: f64 = 0.6;
 
 /// The expected features of `head` as `photo` shows them, moved onto the
-/// placed points `to` by a 2D similarity. In the profile, of the head
-/// turned by each yaw in the range, the one whose placed features land
-/// closest to `to` (nose tip, chin and eye corner tell how far round the
-/// side the photo was taken). A front photo is taken facing the face, and
-/// its anchors (eye corners, chin) tell its yaw poorly: not searched
-/// (tests/layout.rs: searching doubled the front's 90th percentile error).
-/// None with fewer than two placed features.
+/// placed points `to` by a 2D similarity. The head is photographed from
+/// the distance at which it is as large as the placed points say, so that
+/// the layout's perspective is the lens's (a layout drawn from farther and
+/// scaled up looks like a longer lens, and the camera estimate would then
+/// doubt a right focal length). In the profile, of the head turned by each
+/// yaw in the range, the one whose placed features land closest to `to`
+/// (nose tip, chin and eye corner tell how far round the side the photo
+/// was taken). A front photo is taken facing the face, and its anchors
+/// (eye corners, chin) tell its yaw poorly: not searched (tests/layout.rs:
+/// searching doubled the front's 90th percentile error). None with fewer
+/// than two placed features.
 pub fn laid_out(
     model: &Model,
     head: &[Point3<f64>],
@@ -208,23 +241,42 @@ pub fn laid_out(
     to: &[(String, Point2<f64>)],
 ) -> Option<Vec<(String, Point2<f64>)>> {
     let turn = may_turn(photo.view);
+    // Fitted on every expected feature (the placed ones are seen, whatever
+    // the generic head's surface says); laid out only where it faces the camera.
+    let shoot = |shot: Shot| photographed(model, head, &[], photo, shot);
+    // The shot whose size matches the placed points, and its miss.
+    let sized = |yaw: f64| -> Option<(f64, Shot)> {
+        let mut shot = Shot {
+            yaw,
+            ..Shot::default()
+        };
+        let mut miss = f64::INFINITY;
+        for _ in 0..3 {
+            let (map, m) = Similarity::fit(&pairs(&shoot(shot), to), turn)?;
+            shot.fill *= map.c.hypot(map.s);
+            miss = m;
+        }
+        Some((miss, shot))
+    };
     // Three matches fix a yaw (6 equations); two fix a similarity only.
-    let steps = if photo.view == View::Profile
-        && pairs(&photographed(model, head, photo, 0.0), to).len() >= 3
-    {
+    let steps = if photo.view == View::Profile && pairs(&shoot(Shot::default()), to).len() >= 3 {
         24
     } else {
         0
     };
-    let best = (-steps..=steps)
-        .map(|k| YAW_RANGE * f64::from(k) / f64::from(steps.max(1)))
-        .filter_map(|yaw| {
-            let points = photographed(model, head, photo, yaw);
-            let (_, miss) = Similarity::fit(&pairs(&points, to), turn)?;
-            Some((miss, points))
-        })
+    let (_, shot) = (-steps..=steps)
+        .filter_map(|k| sized(YAW_RANGE * f64::from(k) / f64::from(steps.max(1))))
         .min_by(|a, b| a.0.total_cmp(&b.0))?;
-    onto(best.1, to, turn)
+    let normals = face_core::io::export::vertex_normals(head, &model.mesh.triangles);
+    let (map, _) = Similarity::fit(&pairs(&shoot(shot), to), turn)?;
+    let seen = photographed(model, head, &normals, photo, shot);
+    Some(
+        seen.into_iter()
+            .filter(|(n, _)| !to.iter().any(|(m, _)| m == n))
+            .map(|(n, p)| (n, map.apply(p)))
+            .chain(to.iter().cloned())
+            .collect(),
+    )
 }
 
 /// The expected features of a view where an adapted head and the cameras
@@ -268,7 +320,7 @@ mod tests {
                     focal_px: 1200.0,
                     side,
                 };
-                let marks = photographed(m, &m.mesh.positions, &photo, 0.0);
+                let marks = photographed(m, &m.mesh.positions, &[], &photo, Shot::default());
                 assert_eq!(marks.len(), expected(m, view, side).count(), "{view}");
                 for (name, p) in &marks {
                     assert!(

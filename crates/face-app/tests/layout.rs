@@ -4,6 +4,9 @@
 //! point laid out by the generic head and compared with its true pixel.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 use face_app::initial_marks::{Photo, anchors, laid_out};
+use face_core::calibrate::{
+    CameraGuess, EstimateInput, EstimateOptions, EstimateWarning, estimate_rig,
+};
 use face_core::camera::View;
 use face_core::io::ict::{IctData, locate};
 use face_core::io::output::shipped_head;
@@ -24,8 +27,14 @@ fn anchors_lay_out_phone_photos_near_the_truth() {
     // Per view: the median and the 90th percentile of each photo's median
     // error, as a fraction of the face (nasion to chin).
     let mut medians: [Vec<f64>; 2] = Default::default();
+    // The camera estimate on the laid-out points with the true lenses as
+    // guesses (EXIF's): how often it calls a right guess contradicted.
+    let (mut estimated, mut contradicted) = (0, 0);
+    // Laid out but hidden in the photo, and shown but not laid out.
+    let (mut extra, mut missing) = ([0; 2], [0; 2]);
     for _ in 0..40 {
         let scene = phone_scene(&data, &mut rng, &params);
+        let mut layouts: [std::collections::BTreeMap<String, Point2<f64>>; 2] = Default::default();
         for (k, view) in [View::Front, View::Profile].into_iter().enumerate() {
             let camera = scene.views.rig.camera(view);
             let truth = |name: &str| {
@@ -45,12 +54,18 @@ fn anchors_lay_out_phone_photos_near_the_truth() {
                 side: params.side,
             };
             let laid = laid_out(model, &model.mesh.positions, &photo, &to).unwrap();
-            let face = (truth("chin") - truth("nasion")).norm();
+            layouts[k] = laid.iter().cloned().collect();
             let seen = if k == 0 {
                 &scene.views.front
             } else {
                 &scene.views.profile
             };
+            extra[k] += laid.iter().filter(|(n, _)| !seen.contains_key(n)).count();
+            missing[k] += seen
+                .keys()
+                .filter(|n| !laid.iter().any(|(m, _)| m == *n))
+                .count();
+            let face = (truth("chin") - truth("nasion")).norm();
             let mut errors: Vec<f64> = laid
                 .iter()
                 .filter(|(n, _)| seen.contains_key(n) && !to.iter().any(|(a, _)| a == n))
@@ -62,7 +77,44 @@ fn anchors_lay_out_phone_photos_near_the_truth() {
             errors.sort_by(f64::total_cmp);
             medians[k].push(errors[errors.len() / 2]);
         }
+        let input = EstimateInput {
+            marks: [&layouts[0], &layouts[1]],
+            cameras: [scene.views.rig.front.fx, scene.views.rig.profile.fx].map(|f| CameraGuess {
+                size_px: scene.size_px,
+                focal_px: Some(f),
+                locked: false,
+            }),
+            side: params.side,
+            known_length: None,
+            rig_per_model: 1.0,
+        };
+        if let Ok(e) = estimate_rig(model, &input, &EstimateOptions::default()) {
+            estimated += 1;
+            if e.warnings
+                .iter()
+                .any(|w| matches!(w, EstimateWarning::FocalContradictsGuess { .. }))
+            {
+                contradicted += 1;
+            }
+        }
     }
+    eprintln!(
+        "estimates on the laid-out points: {contradicted} of {estimated} call a true lens contradicted"
+    );
+    eprintln!(
+        "laid out but hidden: {extra:?}, shown but not laid out: {missing:?} (front, profile; 40 photos)"
+    );
+    // 2026-12-14: [20, 67] and [17, 87]: about one of each per photo.
+    for k in 0..2 {
+        assert!(
+            extra[k] <= 40 * 3 && missing[k] <= 40 * 3,
+            "{extra:?} {missing:?}"
+        );
+    }
+    assert!(
+        estimated >= 30 && contradicted * 10 <= estimated,
+        "{contradicted} of {estimated}"
+    );
     for (k, view) in ["front", "profile"].iter().enumerate() {
         let m = &mut medians[k];
         m.sort_by(f64::total_cmp);
@@ -71,7 +123,7 @@ fn anchors_lay_out_phone_photos_near_the_truth() {
             "{view}: {} photos, median {median:.3}, 90th percentile {p90:.3} of nasion-chin",
             m.len()
         );
-        // 2026-12-14: front 0.026 / 0.036, profile 0.046 / 0.079 (without
+        // 2026-12-14: front 0.025 / 0.041, profile 0.049 / 0.090 (without
         // the yaw search the profile was 0.065 / 0.172).
         let (m_max, p_max) = if k == 0 { (0.04, 0.06) } else { (0.07, 0.12) };
         assert!(median < m_max, "{view}: {median}");

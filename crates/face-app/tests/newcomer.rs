@@ -195,10 +195,13 @@ fn a_real_portrait_asks_for_its_anchors_and_lays_out_from_them() {
         click_image(&mut h, View::Front, Point2::new(x, y));
     }
     let placed = h.state().document().placed(View::Front);
-    assert_eq!(placed.len(), 32, "every feature but the back of the head");
+    // Every feature but the back of the head and those whose surface the
+    // generic head turns away from the camera (the top of the skull, the
+    // jaw angles at the silhouette).
+    assert!((25..=32).contains(&placed.len()), "{:?}", placed.keys());
     assert!((placed["chin"] - Point2::new(252.0, 330.0)).norm() < 0.01);
     assert!(placed["nose_tip"].y > 195.0 && placed["nose_tip"].y < 330.0);
-    assert!(placed["head_top"].y < 195.0 && placed["head_top"].y > 0.0);
+    assert!(placed["glabella"].y < 195.0 && placed["glabella"].y > 100.0);
     // One photo: a head all the same, its depth from the prior, and said so.
     let e = h.state().derived.estimate.clone().unwrap().unwrap();
     assert_eq!(e.seen, [true, false]);
@@ -208,7 +211,7 @@ fn a_real_portrait_asks_for_its_anchors_and_lays_out_from_them() {
     let px: Vec<f64> = a.residuals.iter().filter_map(|r| r.px[0]).collect();
     let rms = (px.iter().map(|e| e * e).sum::<f64>() / px.len() as f64).sqrt();
     assert!(
-        px.len() == 32 && rms < 10.0,
+        px.len() == placed.len() && rms < 10.0,
         "{} marks, rms {rms:.1} px",
         px.len()
     );
@@ -396,4 +399,45 @@ fn restored_work_is_kept_at_once_and_closing_saves_through_the_prompt() {
         "{:?}",
         file.images
     );
+}
+
+#[test]
+fn a_second_photo_being_anchored_keeps_the_one_photo_head() {
+    let dir = scratch("second-photo");
+    let [front, profile] = [0, 1].map(|k| photos("person-1")[k].clone());
+    let mut h = app_sized(vec![front], &dir, vec2(1280.0, 800.0));
+    let truth = truth("person-1");
+    click_anchors(&mut h, View::Front, &truth);
+    assert!(h.state().adaptation().is_some(), "a one-photo head");
+    assert_eq!(step(h.state()), Step::OpenPhotos);
+    let button = format!(
+        "Export {}",
+        h.state()
+            .default_path(Pick::ExportMesh)
+            .file_name()
+            .unwrap()
+            .to_string_lossy()
+    );
+    assert!(
+        h.query_by_label(&button).is_some(),
+        "step 1 offers the export"
+    );
+    let ctx = h.ctx.clone();
+    h.state_mut()
+        .run(&ctx, Command::OpenPhoto(View::Profile, profile));
+    h.run_steps(2);
+    click_image(&mut h, View::Profile, truth[1]["nose_tip"]);
+    let e = h.state().derived.estimate.clone().unwrap().unwrap();
+    assert_eq!(
+        e.seen,
+        [true, false],
+        "the half-anchored profile is left out"
+    );
+    assert!(h.state().adaptation().is_some());
+    for name in ["chin", "eye_r_outer"] {
+        click_image(&mut h, View::Profile, truth[1][name]);
+    }
+    let e = h.state().derived.estimate.clone().unwrap().unwrap();
+    assert_eq!(e.seen, [true, true]);
+    assert!(h.state().adaptation().is_some());
 }

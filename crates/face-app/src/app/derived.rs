@@ -106,7 +106,12 @@ impl FaceApp {
                 ..Default::default()
             };
             let result = rig.and_then(|rig| {
-                let views = self.history.doc.views(rig);
+                let [front, profile] = VIEWS.map(|v| self.settled(v));
+                let views = face_core::adapt::Views {
+                    rig,
+                    front,
+                    profile,
+                };
                 adapt_with(&self.model.model, &views, &options).map_err(|e| e.to_string())
             });
             self.derived.suspect = match &result {
@@ -125,12 +130,21 @@ impl FaceApp {
         self.derive();
     }
 
+    /// A view's placed marks, none while it waits for its anchors: a half-
+    /// anchored photo does not take the head of the other away.
+    fn settled(&self, view: face_core::camera::View) -> BTreeMap<String, Point2<f64>> {
+        match self.next_anchor(view) {
+            Some(_) => BTreeMap::new(),
+            None => self.history.doc.placed(view),
+        }
+    }
+
     /// Both cameras estimated from the marks ([`CameraMode::Estimate`]),
     /// warm-started from the last estimate where only the marks changed.
     pub(super) fn estimate_cameras(&mut self) -> Result<Rig, String> {
         let doc = &self.history.doc;
         let setup = &doc.estimate;
-        let marks = VIEWS.map(|v| doc.placed(v));
+        let marks = VIEWS.map(|v| self.settled(v));
         // Not an error yet: a new document has no marks.
         if marks.iter().all(|m| m.len() < 6) {
             self.derived.estimate = None;

@@ -216,10 +216,15 @@ impl FaceApp {
 
     pub(super) fn autosave(&mut self) {
         let v = self.history.version;
-        if !self.dirty()
-            || v == self.autosaved.version
-            || self.autosaved.at.elapsed() < AUTOSAVE_EVERY
-        {
+        // Back at what the project file holds: nothing to recover.
+        if !self.dirty() {
+            if self.autosaved.version != v && self.recovery.own.exists() {
+                let _ = std::fs::remove_file(&self.recovery.own);
+            }
+            self.autosaved.version = v;
+            return;
+        }
+        if v == self.autosaved.version || self.autosaved.at.elapsed() < AUTOSAVE_EVERY {
             return;
         }
         let text = project_json(
