@@ -307,10 +307,9 @@ impl FaceApp {
     /// Asks for a file: the native dialog, or, where none can open, a
     /// typed path (with the last folder or the default file filled in).
     pub(super) fn pick(&mut self, ctx: &egui::Context, pick: Pick) {
-        let start = self.default_path(pick);
         if !self.ui.no_dialog {
             let t = Instant::now();
-            if let Some(path) = native_dialog(pick, &start) {
+            if let Some(path) = native_dialog(pick, &self.default_path(pick)) {
                 return self.run(ctx, command_for(pick, path));
             }
             if t.elapsed() >= DIALOG_FAILED_WITHIN {
@@ -318,14 +317,20 @@ impl FaceApp {
             }
             self.ui.no_dialog = true;
         }
+        let note = self.ui.no_dialog.then(|| {
+            "No file dialog can open here (no desktop portal or zenity): type the path.".into()
+        });
+        self.prompt(pick, note);
+    }
+
+    /// Opens the typed-path prompt for `pick` at its default path.
+    pub(super) fn prompt(&mut self, pick: Pick, note: Option<String>) {
         self.next_group += 1;
         self.ui.prompt = Some(PathPrompt {
             serial: self.next_group,
             pick,
-            text: start.display().to_string(),
-            note: self.ui.no_dialog.then(|| {
-                "No file dialog can open here (no desktop portal or zenity): type the path.".into()
-            }),
+            text: self.default_path(pick).display().to_string(),
+            note,
         });
     }
 

@@ -1,7 +1,7 @@
 //! The one place where commands change the app.
 
 use super::files::command_for;
-use super::{CloseChoice, Command, FaceApp, PathPrompt, Pick};
+use super::{CloseChoice, Command, FaceApp, Pick};
 use crate::document::{Mark, slot};
 use crate::edit::{Edit, Group};
 
@@ -98,15 +98,7 @@ impl FaceApp {
             Command::Open(path) => self.open(ctx, &path),
             Command::OpenPhoto(view, path) => self.open_photo(ctx, view, &path),
             Command::Pick(pick) => self.pick(ctx, pick),
-            Command::Prompt(pick) => {
-                self.next_group += 1;
-                self.ui.prompt = Some(PathPrompt {
-                    serial: self.next_group,
-                    pick,
-                    text: self.default_path(pick).display().to_string(),
-                    note: None,
-                });
-            }
+            Command::Prompt(pick) => self.prompt(pick, None),
             Command::ClosePrompt => {
                 self.ui.prompt = None;
                 self.ui.close_after_save = false;
