@@ -197,25 +197,19 @@ fn pairs(
         .collect()
 }
 
-/// `points` moved by the 2D similarity (scale, rotation where `turn`,
-/// shift) that best takes their features named in `to` onto those pixels
-/// (least squares); those features land exactly on `to`. None with fewer
-/// than two matches.
-pub fn onto(
+/// `points` moved by `map`, and the placed points `to` where the user put
+/// them.
+fn onto(
     points: Vec<(String, Point2<f64>)>,
+    map: &Similarity,
     to: &[(String, Point2<f64>)],
-    turn: bool,
-) -> Option<Vec<(String, Point2<f64>)>> {
-    let (map, _) = Similarity::fit(&pairs(&points, to), turn)?;
-    Some(
-        points
-            .into_iter()
-            .map(|(n, p)| match to.iter().find(|(m, _)| *m == n) {
-                Some((_, q)) => (n, *q),
-                None => (n, map.apply(p)),
-            })
-            .collect(),
-    )
+) -> Vec<(String, Point2<f64>)> {
+    points
+        .into_iter()
+        .filter(|(n, _)| !to.iter().any(|(m, _)| m == n))
+        .map(|(n, p)| (n, map.apply(p)))
+        .chain(to.iter().cloned())
+        .collect()
 }
 
 /// How far from its side a profile photo may have been taken, radians:
@@ -270,13 +264,7 @@ pub fn laid_out(
     let normals = face_core::io::export::vertex_normals(head, &model.mesh.triangles);
     let (map, _) = Similarity::fit(&pairs(&shoot(shot), to), turn)?;
     let seen = photographed(model, head, &normals, photo, shot);
-    Some(
-        seen.into_iter()
-            .filter(|(n, _)| !to.iter().any(|(m, _)| m == n))
-            .map(|(n, p)| (n, map.apply(p)))
-            .chain(to.iter().cloned())
-            .collect(),
-    )
+    Some(onto(seen, &map, to))
 }
 
 /// The expected features of a view where an adapted head and the cameras
@@ -367,17 +355,29 @@ mod tests {
             ("p0".to_string(), Point2::new(100.0, 50.0)),
             ("p1".to_string(), Point2::new(100.0, 70.0)),
         ];
-        let moved = onto(points.clone(), &to, true).unwrap();
+        let moved_by = |to: &[(String, Point2<f64>)], turn| {
+            let (map, _) = Similarity::fit(&pairs(&points, to), turn)?;
+            Some(onto(points.clone(), &map, to))
+        };
+        let moved = moved_by(&to, true).unwrap();
         assert!((get(&moved, "p2") - Point2::new(80.0, 50.0)).norm() < 1e-9);
         assert!((get(&moved, "p3") - Point2::new(90.0, 60.0)).norm() < 1e-9);
         assert!(
-            onto(points.clone(), &to[..1], true).is_none(),
+            moved_by(&to[..1], true).is_none(),
             "one anchor fixes no scale"
         );
+        // Upright: anchors a little turned are met by scale and shift only.
+        let tilted = [
+            ("p0".to_string(), Point2::new(100.0, 50.0)),
+            ("p1".to_string(), Point2::new(120.0, 52.0)),
+        ];
+        let upright = moved_by(&tilted, false).unwrap();
+        let d = get(&upright, "p3") - get(&upright, "p2");
+        assert!((d.x + d.y).abs() < 1e-9 && d.x > 0.0, "not turned: {d}");
         // Three anchors that disagree: least squares, and the anchors exact.
         let mut three = to.clone();
         three.push(("p2".to_string(), Point2::new(81.0, 49.0)));
-        let moved = onto(points, &three, true).unwrap();
+        let moved = moved_by(&three, true).unwrap();
         assert_eq!(get(&moved, "p2"), Point2::new(81.0, 49.0));
         assert!((get(&moved, "p3") - Point2::new(90.0, 60.0)).norm() < 1.0);
     }
