@@ -87,12 +87,13 @@ impl FaceApp {
             != Some((key.version, key.stage.adapted()))
         {
             let t = Instant::now();
+            let [front, profile] = VIEWS.map(|v| self.settled(v));
             let rig = match self.history.doc.given_rig() {
                 Some(rig) => {
                     self.derived.estimate = None;
                     Ok(rig)
                 }
-                None => self.estimate_cameras(),
+                None => self.estimate_cameras([&front, &profile]),
             };
             self.derived.rig = rig.as_ref().ok().copied();
             // One photo: the depth is the estimate's head's (a guess).
@@ -106,7 +107,6 @@ impl FaceApp {
                 ..Default::default()
             };
             let result = rig.and_then(|rig| {
-                let [front, profile] = VIEWS.map(|v| self.settled(v));
                 let views = face_core::adapt::Views {
                     rig,
                     front,
@@ -141,10 +141,12 @@ impl FaceApp {
 
     /// Both cameras estimated from the marks ([`CameraMode::Estimate`]),
     /// warm-started from the last estimate where only the marks changed.
-    pub(super) fn estimate_cameras(&mut self) -> Result<Rig, String> {
+    pub(super) fn estimate_cameras(
+        &mut self,
+        marks: [&BTreeMap<String, Point2<f64>>; 2],
+    ) -> Result<Rig, String> {
         let doc = &self.history.doc;
         let setup = &doc.estimate;
-        let marks = VIEWS.map(|v| self.settled(v));
         // Not an error yet: a new document has no marks.
         if marks.iter().all(|m| m.len() < 6) {
             self.derived.estimate = None;
@@ -163,7 +165,7 @@ impl FaceApp {
             side: doc.camera.side,
         };
         let input = EstimateInput {
-            marks: [&marks[0], &marks[1]],
+            marks,
             cameras: std::array::from_fn(|k| CameraGuess {
                 size_px: sizes[k],
                 focal_px: setup.focal_px[k],
