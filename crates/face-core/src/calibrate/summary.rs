@@ -156,17 +156,21 @@ pub(super) fn summarise(
     // The population's spread of sizes (weights of unit variance).
     let population_sd = size_grad.norm() / size_now;
     let all: Vec<usize> = (0..p.x.len()).collect();
+    // The fitted head in the rig frame (the front camera's, rig units).
+    let head: Vec<Point3<f64>> = shaped
+        .iter()
+        .map(|q| Point3::from((r1 * q.coords + t1) * g))
+        .collect();
     let cameras: [CameraEstimate; 2] = std::array::from_fn(|v| {
         let marks: Vec<usize> = (0..problem.marks.len())
             .filter(|&k| problem.marks[k].view == v)
             .collect();
         let cam = rig.camera(if v == 0 { View::Front } else { View::Profile });
-        let in_rig = |i: usize| Point3::from((r1 * shaped[i].coords + t1) * g);
         let sq: f64 = marks
             .iter()
             .map(|&k| {
                 let mk = &problem.marks[k];
-                cam.project(&in_rig(mk.node))
+                cam.project(&head[mk.node])
                     .map_or(f64::INFINITY, |q| (q - mk.px).norm_squared())
             })
             .sum();
@@ -227,9 +231,7 @@ pub(super) fn summarise(
         size,
         size_sd,
         size_from,
-        head: (0..shaped.len())
-            .map(|i| Point3::from((r1 * shaped[i].coords + t1) * g))
-            .collect(),
+        head,
         seen,
         weights: w,
         warnings,
