@@ -5,6 +5,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use nalgebra::Point3;
 
 use crate::border::BorderWeights;
+use crate::io::quoted;
 use crate::camera::{ProfileSide, View};
 use crate::modes::Modes;
 use crate::symmetry::{Plane, model_plane};
@@ -130,12 +131,18 @@ pub struct Part {
     pub vertices: Vec<u32>,
 }
 
+/// The largest mesh coordinate a model may have, in its units (a head in
+/// millimetres spans a few hundred; beyond this a float written as `f32`
+/// would lose the face).
+pub const MAX_COORDINATE: f64 = 1e6;
+
 /// What is wrong with a model definition.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ModelError {
-    /// The mesh has no vertex or no triangle, or a non-finite position.
-    #[error("the mesh is empty or has a non-finite vertex position")]
-    BadMesh,
+    /// The mesh has no vertex or no triangle, or a position that is not
+    /// finite or beyond [`MAX_COORDINATE`].
+    #[error("{0}")]
+    BadMesh(String),
     /// A triangle or definition refers to a vertex that does not exist.
     #[error("{what}: vertex {index} is out of range (the mesh has {count} vertices)")]
     IndexOutOfRange {
@@ -147,10 +154,10 @@ pub enum ModelError {
         count: usize,
     },
     /// Two features or parts share a name.
-    #[error("the name '{0}' is defined twice")]
+    #[error("the name {} is defined twice", quoted(.0))]
     DuplicateName(String),
     /// A part refers to a feature that is not defined.
-    #[error("part '{part}': unknown feature '{feature}'")]
+    #[error("part {}: unknown feature {}", quoted(part), quoted(feature))]
     UnknownFeature {
         /// The part.
         part: String,
@@ -158,15 +165,28 @@ pub enum ModelError {
         feature: String,
     },
     /// A part has fewer than three feature nodes.
-    #[error("part '{part}' has {count} feature nodes; a part needs at least three")]
+    #[error("part {} has {count} feature nodes; a part needs at least three", quoted(part))]
     TooFewFeatures {
         /// The part.
         part: String,
         /// How many it has.
         count: usize,
     },
+    /// A part lists a feature more than once.
+    #[error("part {} lists feature {} more than once", quoted(part), quoted(feature))]
+    FeatureTwiceInPart {
+        /// The part.
+        part: String,
+        /// The feature.
+        feature: String,
+    },
     /// A feature drives two parts.
-    #[error("feature '{feature}' belongs to both part '{first}' and part '{second}'")]
+    #[error(
+        "feature {} belongs to both part {} and part {}",
+        quoted(feature),
+        quoted(first),
+        quoted(second)
+    )]
     FeatureInTwoParts {
         /// The feature.
         feature: String,
@@ -176,7 +196,11 @@ pub enum ModelError {
         second: String,
     },
     /// A vertex is listed in two parts.
-    #[error("parts '{first}' and '{second}' overlap (both hold vertex {vertex})")]
+    #[error(
+        "parts {} and {} overlap (both hold vertex {vertex})",
+        quoted(first),
+        quoted(second)
+    )]
     OverlappingParts {
         /// One part.
         first: String,
@@ -186,7 +210,11 @@ pub enum ModelError {
         vertex: u32,
     },
     /// A feature on one side has no counterpart named on the other.
-    #[error("feature '{0}' is on one side of the face but '{1}' is not defined on the other")]
+    #[error(
+        "feature {} is on one side of the face but {} is not defined on the other",
+        quoted(.0),
+        quoted(.1)
+    )]
     MissingMirror(String, String),
     /// Fewer than three feature nodes: nothing could place the head.
     #[error("the model defines {0} feature nodes; placing the head needs at least three")]
@@ -258,14 +286,20 @@ impl Model {
         parts: Vec<PartDef>,
     ) -> Result<Model, ModelError> {
         let n = mesh.positions.len();
-        if n == 0
-            || mesh.triangles.is_empty()
-            || !mesh
-                .positions
+        if n == 0 || mesh.triangles.is_empty() {
+            return Err(ModelError::BadMesh(
+                "the mesh has no vertices or no triangles".into(),
+            ));
+        }
+        if let Some((v, c)) = mesh.positions.iter().enumerate().find_map(|(v, p)| {
+            p.coords
                 .iter()
-                .all(|p| p.coords.iter().all(|c| c.is_finite()))
-        {
-            return Err(ModelError::BadMesh);
+                .find(|c| !(c.abs() <= MAX_COORDINATE))
+                .map(|&c| (v, c))
+        }) {
+            return Err(ModelError::BadMesh(format!(
+                "vertex {v} has the coordinate {c:e}; a coordinate must be finite and within +-{MAX_COORDINATE:e}"
+            )));
         }
         let check = |what: &dyn Fn() -> String, index: u32| {
             if (index as usize) < n {
@@ -291,7 +325,9 @@ impl Model {
                     .flatten()
                     .any(|&i| i as usize >= uv.texcoords.len()))
         {
-            return Err(ModelError::BadMesh);
+            return Err(ModelError::BadMesh(
+                "the texture coordinates do not match the triangles".into(),
+            ));
         }
         let mut by_name = BTreeMap::new();
         for (i, f) in features.iter().enumerate() {
@@ -325,6 +361,12 @@ impl Model {
                         part: part.name.clone(),
                         feature: name.clone(),
                     })?;
+                if feature_part[i] == Some(k) {
+                    return Err(ModelError::FeatureTwiceInPart {
+                        part: part.name,
+                        feature: name.clone(),
+                    });
+                }
                 if let Some(other) = feature_part[i] {
                     let first: &Part = &validated[other];
                     return Err(ModelError::FeatureInTwoParts {

@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use super::views::Units;
-use super::{IoError, read_to_string};
+use super::{quoted, vocabulary};
+use super::IoError;
+use super::read::{DATA_LIMIT, TEXT_LIMIT, read_bytes, read_text};
 use crate::layout::{Layout, PartSpec, layout_parts};
 use crate::model::{Feature, Mesh, Model, PartDef, SeenIn, Side};
 use crate::modes::Modes;
@@ -70,13 +72,8 @@ struct RawLayout {
 /// mesh's first primitive) and its shape modes if it names them, and
 /// validates the model.
 pub fn read_model(path: &Path) -> Result<LoadedModel, IoError> {
-    let read = |p: &Path| {
-        std::fs::read(p).map_err(|source| IoError::File {
-            path: p.to_path_buf(),
-            source,
-        })
-    };
-    parse_model(&read_to_string(path)?, path, &read_mesh, &read)
+    let read = |p: &Path| read_bytes(p, DATA_LIMIT);
+    parse_model(&read_text(path, TEXT_LIMIT)?, path, &read_mesh, &read)
 }
 
 /// Parses definition text; `path` names it in errors and anchors the paths
@@ -88,12 +85,7 @@ pub fn parse_model(
     load_mesh: &dyn Fn(&Path) -> Result<Mesh, IoError>,
     load_bytes: &dyn Fn(&Path) -> Result<Vec<u8>, IoError>,
 ) -> Result<LoadedModel, IoError> {
-    let raw: Raw = toml::from_str(text).map_err(|e| {
-        let line = e.span().map_or(0, |s| {
-            text[..s.start.min(text.len())].lines().count().max(1)
-        });
-        IoError::parse(path, line, e.message().to_string())
-    })?;
+    let raw: Raw = toml::from_str(text).map_err(|e| toml_error(text, path, &e))?;
     let bad = |field: &str, msg: String| IoError::parse(path, 0, format!("{field}: {msg}"));
     if raw.format != "face-model/1" {
         return Err(bad(
@@ -112,19 +104,56 @@ pub fn parse_model(
     };
     let mesh_path = path.parent().unwrap_or(Path::new(".")).join(&raw.mesh);
     let mesh = load_mesh(&mesh_path)?;
+    let count = mesh.positions.len();
+    // Indices are checked before anything is made of them (a range of
+    // four billion would otherwise be expanded first).
+    let index = |field: &str, v: u32| -> Result<u32, IoError> {
+        match v as usize {
+            v if v < count => Ok(v as u32),
+            v if v == count => Err(bad(
+                field,
+                format!(
+                    "vertex {v} is one past the last of the mesh's {count}: indices are 0-based (are these 1-based?)"
+                ),
+            )),
+            v => Err(bad(
+                field,
+                format!("vertex {v} is out of range (the mesh has {count} vertices)"),
+            )),
+        }
+    };
     let mut features = Vec::new();
     for (name, f) in &raw.features {
+        let Some(known) = vocabulary::entry(name) else {
+            let hint = match vocabulary::nearest(name) {
+                Some(n) => format!("; did you mean '{n}'?"),
+                None => String::new(),
+            };
+            return Err(bad(
+                &format!("features.{}", quoted(name)),
+                format!("not a feature of the vocabulary (assets/vocabulary.toml){hint}"),
+            ));
+        };
+        // A vocabulary name: safe to show as it is.
+        let field = |key: &str| format!("features.{name}.{key}");
         let side = match f.side.as_str() {
             "mid" => Side::Mid,
             "r" | "right" => Side::Right,
             "l" | "left" => Side::Left,
             s => {
                 return Err(bad(
-                    &format!("features.{name}.side"),
-                    format!("expected \"mid\", \"r\" or \"l\", got \"{s}\""),
+                    &field("side"),
+                    format!("expected \"mid\", \"r\" or \"l\", got {}", quoted(s)),
                 ));
             }
         };
+        if f.side.get(..1) != known.side.get(..1) {
+            return Err(bad(
+                &field("side"),
+                format!("is {}, but {name} is on side \"{}\"", quoted(&f.side), known.side),
+            ));
+        }
+        index(&field("vertex"), f.vertex)?;
         let seen_in = match &f.seen_in {
             None => SeenIn::default(),
             Some(views) => {
@@ -133,8 +162,8 @@ pub fn parse_model(
                     .find(|v| !["front", "profile"].contains(&v.as_str()))
                 {
                     return Err(bad(
-                        &format!("features.{name}.seen_in"),
-                        format!("expected \"front\" and/or \"profile\", got \"{v}\""),
+                        &field("seen_in"),
+                        format!("expected \"front\" and/or \"profile\", got {}", quoted(v)),
                     ));
                 }
                 SeenIn {
@@ -155,17 +184,24 @@ pub fn parse_model(
     for (k, p) in raw.parts.iter().enumerate() {
         match &p.vertices {
             Some(list) => {
+                let field = format!("parts[{k}] {}.vertices", quoted(&p.name));
                 let mut vertices = Vec::new();
                 for item in list {
                     match *item {
-                        Index::One(v) => vertices.push(v),
-                        Index::Range([a, b]) if a <= b => vertices.extend(a..=b),
-                        Index::Range([a, b]) => {
-                            return Err(bad(
-                                &format!("parts[{k}] '{}'.vertices", p.name),
-                                format!("range [{a}, {b}] runs backwards"),
-                            ));
+                        Index::One(v) => vertices.push(index(&field, v)?),
+                        Index::Range([a, b]) if a <= b => {
+                            index(&field, b)?;
+                            vertices.extend(a..=b);
                         }
+                        Index::Range([a, b]) => {
+                            return Err(bad(&field, format!("range [{a}, {b}] runs backwards")));
+                        }
+                    }
+                    if vertices.len() > count {
+                        return Err(bad(
+                            &field,
+                            format!("lists more vertices than the mesh's {count}: parts must not overlap"),
+                        ));
                     }
                 }
                 parts.push(PartDef {
@@ -215,6 +251,20 @@ pub fn parse_model(
     })
 }
 
+/// A TOML error with its line, and the key where the crate's message lacks
+/// it (a duplicate key).
+fn toml_error(text: &str, path: &Path, e: &toml::de::Error) -> IoError {
+    let span = e.span().map(|s| s.start.min(text.len())..s.end.min(text.len()));
+    let line = span
+        .as_ref()
+        .map_or(0, |s| text.as_bytes()[..s.start].iter().filter(|&&b| b == b'\n').count() + 1);
+    let mut message = e.message().trim_end().to_string();
+    if let Some(s) = span.filter(|s| message.starts_with("duplicate key") && text.is_char_boundary(s.start) && text.is_char_boundary(s.end)) {
+        message = format!("{message} {}", quoted(text[s].trim()));
+    }
+    IoError::parse(path, line, message)
+}
+
 /// Reads a mesh by its extension: `.obj`, `.glb` or `.gltf`.
 pub fn read_mesh(path: &Path) -> Result<Mesh, IoError> {
     match path
@@ -224,63 +274,13 @@ pub fn read_mesh(path: &Path) -> Result<Mesh, IoError> {
         .as_deref()
     {
         Some("obj") => super::obj::read_obj(path),
-        Some("glb" | "gltf") => read_gltf(path),
+        Some("glb" | "gltf") => super::gltf_mesh::read_gltf(path),
         _ => Err(IoError::parse(
             path,
             0,
             "unknown mesh format: expected .obj, .glb or .gltf",
         )),
     }
-}
-
-fn read_gltf(path: &Path) -> Result<Mesh, IoError> {
-    let (doc, buffers, _) = gltf::import(path)
-        .map_err(|e| IoError::parse(path, 0, format!("not a readable glTF file: {e}")))?;
-    let prim = doc
-        .meshes()
-        .next()
-        .and_then(|m| m.primitives().next())
-        .ok_or_else(|| IoError::parse(path, 0, "the file holds no mesh"))?;
-    let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-    let positions: Vec<_> = reader
-        .read_positions()
-        .ok_or_else(|| IoError::parse(path, 0, "the mesh has no POSITION attribute"))?
-        .map(|p| nalgebra::Point3::new(p[0] as f64, p[1] as f64, p[2] as f64))
-        .collect();
-    let indices: Vec<u32> = match reader.read_indices() {
-        Some(i) => i.into_u32().collect(),
-        None => (0..positions.len() as u32).collect(),
-    };
-    if !indices.len().is_multiple_of(3) || indices.iter().any(|&i| i as usize >= positions.len()) {
-        return Err(IoError::parse(
-            path,
-            0,
-            "the indices do not form triangles over the vertices",
-        ));
-    }
-    let triangles: Vec<[u32; 3]> = indices
-        .chunks_exact(3)
-        .map(|c| [c[0], c[1], c[2]])
-        .collect();
-    let uvs = reader.read_tex_coords(0).map(|t| {
-        let texcoords: Vec<[f32; 2]> = t.into_f32().map(|[u, v]| [u, 1.0 - v]).collect();
-        crate::model::MeshUvs {
-            texcoords,
-            triangles: triangles.clone(),
-        }
-    });
-    if positions.is_empty() || triangles.is_empty() {
-        return Err(IoError::parse(
-            path,
-            0,
-            "no vertices or no faces: not a mesh",
-        ));
-    }
-    Ok(Mesh {
-        positions,
-        triangles,
-        uvs,
-    })
 }
 
 #[cfg(test)]
@@ -347,5 +347,50 @@ mod tests {
             "runs backwards",
         );
         check(&format!("{head}units = \"inch\"\n"), "units");
+        // Indices against the mesh, before a range is expanded.
+        check(
+            &format!("{head}[features]\nchin = {{ vertex = 4, side = \"mid\" }}\n"),
+            "features.chin.vertex: vertex 4 is one past the last of the mesh's 4: indices are 0-based",
+        );
+        check(
+            &format!(
+                "{head}[[parts]]\nname = \"p\"\nfeatures = [\"a\"]\nvertices = [[0, 4294967295]]\n"
+            ),
+            "parts[0] 'p'.vertices: vertex 4294967295 is out of range (the mesh has 4 vertices)",
+        );
+        check(
+            &format!(
+                "{head}[[parts]]\nname = \"p\"\nfeatures = [\"a\"]\nvertices = [[0, 3], [0, 3]]\n"
+            ),
+            "lists more vertices than the mesh's 4",
+        );
+        // Names against the vocabulary, sides against the names.
+        check(
+            &format!("{head}[features]\nnose_tipp = {{ vertex = 0, side = \"mid\" }}\n"),
+            "features.'nose_tipp': not a feature of the vocabulary (assets/vocabulary.toml); did you mean 'nose_tip'?",
+        );
+        check(
+            &format!("{head}[features]\neye_r_outer = {{ vertex = 0, side = \"l\" }}\n"),
+            "features.eye_r_outer.side: is 'l', but eye_r_outer is on side \"r\"",
+        );
+        // A duplicate key is named, on its own line.
+        check(
+            &format!(
+                "{head}[features]\nchin = {{ vertex = 0, side = \"mid\" }}\nchin = {{ vertex = 1, side = \"mid\" }}\n"
+            ),
+            ":5: duplicate key 'chin'",
+        );
+        // Escape codes and long names do not reach the terminal whole.
+        let long = format!("\\u001b[31m{}", "x".repeat(10_000));
+        let e = parse_model(
+            &format!("{head}[features]\n\"{long}\" = {{ vertex = 0, side = \"mid\" }}\n"),
+            Path::new("m.toml"),
+            &tetra,
+            &no_file,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(!e.contains('\u{1b}') && e.len() < 300, "{e}");
+        assert!(e.contains("\\u{1b}[31mxxx") && e.contains("more characters"), "{e}");
     }
 }

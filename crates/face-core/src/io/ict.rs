@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 use nalgebra::Point3;
 use serde::Deserialize;
 
-use super::{IoError, read_to_string};
+use super::IoError;
+use super::read::{DATA_LIMIT, read_bytes, read_text};
 use crate::model::{Feature, Mesh, SeenIn, Side};
 
 /// Vertices covered by the shape modes: face (0..=9408), head and neck (9409..=11247).
@@ -73,10 +74,7 @@ impl IctData {
         let full = super::obj::read_obj(&dir.join("generic_neutral_mesh.obj"))?;
         let neutral = cut_mesh(&full, MODE_VERTICES);
         let modes_path = dir.join("identity_modes.f32");
-        let bytes = std::fs::read(&modes_path).map_err(|source| IoError::File {
-            path: modes_path.clone(),
-            source,
-        })?;
+        let bytes = read_bytes(&modes_path, DATA_LIMIT)?;
         let per_mode = MODE_VERTICES * 3;
         if bytes.len() % (4 * per_mode) != 0 {
             return Err(IoError::parse(
@@ -91,7 +89,7 @@ impl IctData {
         let identity_modes = crate::modes::f32s(&bytes);
         let mode_count = identity_modes.len() / per_mode;
         let features_path = dir.join("features.json");
-        let file: FeaturesFile = serde_json::from_str(&read_to_string(&features_path)?)
+        let file: FeaturesFile = serde_json::from_str(&read_text(&features_path, DATA_LIMIT)?)
             .map_err(|e| IoError::parse(&features_path, e.line(), e.to_string()))?;
         let features = file
             .features

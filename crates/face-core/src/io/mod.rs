@@ -4,13 +4,16 @@
 pub mod definition;
 pub mod exif;
 pub mod export;
+pub mod gltf_mesh;
 pub mod ict;
 pub mod obj;
 pub mod output;
 pub mod pts;
+pub mod read;
 pub mod report;
 pub mod resolve;
 pub mod views;
+pub mod vocabulary;
 pub mod write;
 
 use std::path::{Path, PathBuf};
@@ -19,15 +22,15 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum IoError {
     /// The file could not be read or written.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     File {
         /// The file.
         path: PathBuf,
-        /// The OS error.
-        source: std::io::Error,
+        /// The OS error (not a `source`: the message says it once).
+        error: std::io::Error,
     },
     /// The file's content is malformed.
-    #[error("{path}:{line}: {message}")]
+    #[error("{path}{}: {message}", at_line(*line))]
     Parse {
         /// The file.
         path: PathBuf,
@@ -48,9 +51,24 @@ impl IoError {
     }
 }
 
-pub(crate) fn read_to_string(path: &Path) -> Result<String, IoError> {
-    std::fs::read_to_string(path).map_err(|source| IoError::File {
-        path: path.to_path_buf(),
-        source,
-    })
+/// `text` for a message: quoted, control characters escaped (so that no
+/// escape code reaches a terminal), at most 60 characters of it.
+pub fn quoted(text: &str) -> String {
+    const MAX: usize = 60;
+    let mut out = String::from("'");
+    for (i, c) in text.chars().enumerate() {
+        if i == MAX {
+            let more = text.chars().count() - MAX;
+            return format!("{out}...' ({more} more characters)");
+        }
+        out.extend(c.escape_debug());
+    }
+    out + "'"
+}
+
+fn at_line(line: usize) -> String {
+    match line {
+        0 => String::new(),
+        n => format!(":{n}"),
+    }
 }

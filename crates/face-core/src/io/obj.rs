@@ -10,12 +10,13 @@ use std::path::Path;
 
 use nalgebra::Point3;
 
-use super::{IoError, read_to_string};
+use super::IoError;
+use super::read::{DATA_LIMIT, read_text};
 use crate::model::{Mesh, MeshUvs};
 
 /// Reads an OBJ file.
 pub fn read_obj(path: &Path) -> Result<Mesh, IoError> {
-    parse_obj(&read_to_string(path)?, path)
+    parse_obj(&read_text(path, DATA_LIMIT)?, path)
 }
 
 /// Parses OBJ text; `path` only names the source in errors.

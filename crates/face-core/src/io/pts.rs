@@ -4,34 +4,15 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use nalgebra::Point2;
-use serde::Deserialize;
 
 use super::IoError;
 
-/// The project's feature vocabulary, `assets/vocabulary.toml`.
-pub const VOCABULARY: &str = include_str!("../../../../assets/vocabulary.toml");
-
-#[derive(Deserialize)]
-struct Vocabulary {
-    feature: Vec<Entry>,
-}
-
-#[derive(Deserialize)]
-struct Entry {
-    name: String,
-    ibug68: Option<usize>,
-}
-
-/// 0-based iBUG-68 index -> feature name, from [`VOCABULARY`].
+/// 0-based iBUG-68 index -> feature name, from the vocabulary.
 pub fn ibug68_names() -> BTreeMap<usize, String> {
-    toml::from_str::<Vocabulary>(VOCABULARY)
-        .map(|v| {
-            v.feature
-                .into_iter()
-                .filter_map(|e| Some((e.ibug68?, e.name)))
-                .collect()
-        })
-        .unwrap_or_default()
+    super::vocabulary::entries()
+        .iter()
+        .filter_map(|e| Some((e.ibug68?, e.name.clone())))
+        .collect()
 }
 
 /// Parses a `.pts` file: `version: 1`, `n_points: N`, `{`, N lines `x y`, `}`.

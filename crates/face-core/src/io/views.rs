@@ -8,7 +8,8 @@ use nalgebra::{Matrix3, Point2, Point3, Rotation3, Translation3, UnitQuaternion}
 use serde::Deserialize;
 use serde::de::{self, MapAccess, Visitor};
 
-use super::{IoError, read_to_string};
+use super::IoError;
+use super::read::{TEXT_LIMIT, read_text};
 use crate::adapt::Views;
 use crate::calibrate::KnownLength;
 use crate::camera::{Camera, ProfileSide, Rig};
@@ -249,7 +250,7 @@ impl<'de> Deserialize<'de> for Points {
 
 /// Reads and validates a views file.
 pub fn read_views(path: &Path) -> Result<ViewsFile, IoError> {
-    parse_views(&read_to_string(path)?, path)
+    parse_views(&read_text(path, TEXT_LIMIT)?, path)
 }
 
 /// Parses views text; `path` names the file in errors and anchors image paths.
@@ -420,7 +421,7 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
         }
         if let Some(pts) = &view.pts {
             let pts_path = dir.join(pts);
-            let text = read_to_string(&pts_path)?;
+            let text = read_text(&pts_path, TEXT_LIMIT)?;
             let landmarks = super::pts::parse_pts(&text, &pts_path)?;
             if landmarks.len() != 68 {
                 return Err(bad(

@@ -8,9 +8,9 @@ use super::IoError;
 
 /// Writes `bytes` to `path` atomically.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
-    let err = |source| IoError::File {
+    let err = |error| IoError::File {
         path: path.to_path_buf(),
-        source,
+        error,
     };
     let dir = path
         .parent()
