@@ -1,15 +1,22 @@
 //! `--batch`: many views files, all cores, one summary.
 use std::collections::BTreeSet;
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
-use face_core::io::views::read_views;
+use face_core::io::IoError;
+use face_core::io::definition::LoadedModel;
+use face_core::io::quoted;
+use face_core::io::read::{TEXT_LIMIT, read_text};
 use rayon::prelude::*;
 use serde::Deserialize;
 
-use face_core::io::output::MESH_EXTENSIONS;
+use face_core::io::output::{MESH_EXTENSIONS, mesh_files};
 
-use crate::job::{adapt_and_write, check_output, load_model};
+use crate::job::{
+    adapt_views, check_output, inputs, load_model, load_views, mesh_outputs,
+    refuse_overwriting_inputs, write_files,
+};
 use crate::{AdaptArgs, Failure};
 
 #[derive(Deserialize)]
@@ -25,10 +32,69 @@ struct Case {
     out: PathBuf,
 }
 
+/// The manifest's text: the file, or standard input for `-` (whose
+/// relative paths then start from the working directory).
+fn manifest_text(manifest: &Path) -> Result<(String, PathBuf), Failure> {
+    if manifest == Path::new("-") {
+        let mut text = String::new();
+        std::io::stdin()
+            .take(TEXT_LIMIT + 1)
+            .read_to_string(&mut text)
+            .map_err(|e| Failure::Input(anyhow!("standard input: {e}")))?;
+        if text.len() as u64 > TEXT_LIMIT {
+            return Err(Failure::Input(anyhow!(
+                "standard input: a manifest of more than {} MB",
+                TEXT_LIMIT >> 20
+            )));
+        }
+        return Ok((text, PathBuf::from(".")));
+    }
+    let text = read_text(manifest, TEXT_LIMIT).map_err(|e| match e {
+        IoError::Parse { ref message, .. } if message.contains("not a regular file") => {
+            Failure::Input(anyhow!("{e} (give --batch - to read standard input)"))
+        }
+        e => Failure::Input(anyhow!(e)),
+    })?;
+    let base = manifest
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    Ok((text, base.to_path_buf()))
+}
+
+/// An output name as a path inside the output directory (`.` and `..`
+/// resolved), or why it is none.
+fn inside(name: &str) -> Result<PathBuf, &'static str> {
+    if name.chars().any(char::is_control) {
+        return Err("holds a control character");
+    }
+    if name.starts_with(['/', '\\']) || Path::new(name).is_absolute() {
+        return Err("is absolute; names are relative to --out-dir");
+    }
+    let mut parts: Vec<&str> = Vec::new();
+    for part in name.split(['/', '\\']) {
+        match part {
+            "" | "." => {}
+            ".." => {
+                parts.pop().ok_or("leads out of --out-dir")?;
+            }
+            p => parts.push(p),
+        }
+    }
+    if parts.is_empty() {
+        return Err("names no file");
+    }
+    Ok(parts.iter().collect())
+}
+
 fn cases(manifest: &Path, out_dir: &Path, ext: &str) -> Result<Vec<Case>, Failure> {
-    let text = std::fs::read_to_string(manifest)
-        .map_err(|e| Failure::Input(anyhow!("{}: {e}", manifest.display())))?;
-    let base = manifest.parent().unwrap_or(Path::new("."));
+    let (text, base) = manifest_text(manifest)?;
+    let shown = if manifest == Path::new("-") {
+        "standard input".to_string()
+    } else {
+        manifest.display().to_string()
+    };
+    // Names compared as the file system may: `x`, `./x` and `X` are one.
     let mut names = BTreeSet::new();
     let mut out = Vec::new();
     for (i, raw) in text.lines().enumerate() {
@@ -36,7 +102,7 @@ fn cases(manifest: &Path, out_dir: &Path, ext: &str) -> Result<Vec<Case>, Failur
         if raw.is_empty() {
             continue;
         }
-        let bad = |m: String| Failure::Input(anyhow!("{}:{}: {m}", manifest.display(), i + 1));
+        let bad = |m: String| Failure::Input(anyhow!("{shown}:{}: {m}", i + 1));
         let line: Line = serde_json::from_str(raw)
             .map_err(|e| bad(format!("expected a JSON string or {{\"views\": ...}}: {e}")))?;
         let (views, name) = match line {
@@ -54,18 +120,51 @@ fn cases(manifest: &Path, out_dir: &Path, ext: &str) -> Result<Vec<Case>, Failur
                 _ => stem,
             }
         });
-        if !names.insert(name.clone()) {
+        let file =
+            inside(&name).map_err(|why| bad(format!("the output name {} {why}", quoted(&name))))?;
+        if !names.insert(file.to_string_lossy().to_lowercase()) {
             return Err(bad(format!(
-                "the output name '{name}' is used twice (give each line a \"name\")"
+                "the output name {} is used twice (give each line a \"name\"; names differing only in case are one file on some systems)",
+                quoted(&name)
             )));
         }
         out.push(Case {
             line: i + 1,
             views,
-            out: out_dir.join(format!("{name}.{ext}")),
+            out: out_dir.join(format!("{}.{ext}", file.display())),
         });
     }
+    if out.is_empty() {
+        return Err(Failure::Input(anyhow!(
+            "{shown}: the manifest lists no views files"
+        )));
+    }
     Ok(out)
+}
+
+/// One case: load, check, adapt, write.
+fn run_case(
+    args: &AdaptArgs,
+    model: &LoadedModel,
+    manifest: &Path,
+    case: &Case,
+) -> Result<Vec<String>, Failure> {
+    check_output(&case.out, MESH_EXTENSIONS)?;
+    let (views, warnings) = load_views(model, &case.views)?;
+    let mut inputs = inputs(args.model.as_deref(), model, &case.views, &views);
+    inputs.push(("the manifest".into(), manifest.to_path_buf()));
+    refuse_overwriting_inputs(&mesh_outputs("the output", &case.out), &inputs)?;
+    let (_, adaptation) = adapt_views(model, &views, &case.views, args.stage.into())?;
+    let files = mesh_files(
+        &model.model.mesh,
+        &adaptation,
+        views.units,
+        args.frame.into(),
+        &case.views.display().to_string(),
+        &case.out,
+    );
+    write_files(&files)?;
+    Ok(warnings)
 }
 
 pub(crate) fn run(args: &AdaptArgs, manifest: &Path) -> Result<(), Failure> {
@@ -79,10 +178,7 @@ pub(crate) fn run(args: &AdaptArgs, manifest: &Path) -> Result<(), Failure> {
             out_dir.display()
         )));
     }
-    let ext = match args.out.extension().and_then(|e| e.to_str()) {
-        Some("obj") => "obj",
-        _ => "glb",
-    };
+    let ext = args.format.extension();
     let cases = cases(manifest, out_dir, ext)?;
     let model = load_model(args.model.as_deref())?;
     let bar = indicatif::ProgressBar::new(cases.len() as u64);
@@ -91,28 +187,24 @@ pub(crate) fn run(args: &AdaptArgs, manifest: &Path) -> Result<(), Failure> {
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let t0 = std::time::Instant::now();
-    let failures: Vec<(usize, PathBuf, String)> = cases
+    let results: Vec<(usize, PathBuf, Result<Vec<String>, String>)> = cases
         .par_iter()
-        .filter_map(|case| {
-            let result = check_output(&case.out, MESH_EXTENSIONS)
-                .and_then(|_| read_views(&case.views).map_err(|e| Failure::Input(anyhow!(e))))
-                .and_then(|views| {
-                    adapt_and_write(
-                        &model,
-                        &views,
-                        &case.views,
-                        &case.out,
-                        args.stage.into(),
-                        args.frame.into(),
-                    )
-                });
+        .map(|case| {
+            let result = run_case(args, &model, manifest, case).map_err(|f| f.message());
             bar.inc(1);
-            result
-                .err()
-                .map(|f| (case.line, case.views.clone(), f.message()))
+            (case.line, case.views.clone(), result)
         })
         .collect();
     bar.finish_and_clear();
+    for (line, views, result) in &results {
+        for w in result.as_ref().map_or(&[][..], |w| &w[..]) {
+            eprintln!("  line {line} ({}): warning: {w}", views.display());
+        }
+    }
+    let mut failures: Vec<(usize, &PathBuf, &String)> = results
+        .iter()
+        .filter_map(|(line, views, r)| Some((*line, views, r.as_ref().err()?)))
+        .collect();
     let ok = cases.len() - failures.len();
     eprintln!(
         "{ok} of {} adapted in {:.2} s into {}",
@@ -123,7 +215,6 @@ pub(crate) fn run(args: &AdaptArgs, manifest: &Path) -> Result<(), Failure> {
     if failures.is_empty() {
         return Ok(());
     }
-    let mut failures = failures;
     failures.sort_by_key(|f| f.0);
     for (line, views, message) in &failures {
         eprintln!("  line {line} ({}): {message}", views.display());

@@ -1,16 +1,16 @@
 //! One adaptation: load, adapt, write.
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::anyhow;
 use face_core::adapt::{AdaptOptions, Adaptation, Stage, adapt_with};
 use face_core::calibrate::EstimateOptions;
 use face_core::io::definition::{LoadedModel, read_model};
-use face_core::io::output::{Frame, MESH_EXTENSIONS, extension, shipped_head, write_mesh};
+use face_core::io::output::{MESH_EXTENSIONS, extension, mesh_files, shipped_head};
 use face_core::io::report::Report;
 use face_core::io::resolve::{Resolved, resolve};
 use face_core::io::views::{CameraSpec, ViewsFile, read_views, views_json};
-use face_core::io::write::write_atomic;
+use face_core::io::write::write_all_atomic;
 
 use crate::{AdaptArgs, Failure};
 
@@ -33,21 +33,32 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
     if let Some(r) = &args.report {
         check_output(r, &["json"])?;
     }
-    let model = load_model(args.model.as_deref())?;
-    let views = read_views(views_path).map_err(|e| Failure::Input(anyhow!(e)))?;
-    let load_s = t0.elapsed().as_secs_f64();
     if let Some(r) = &args.resolved_views {
         check_output(r, &["json"])?;
     }
-    let outcome = adapt_and_write(
-        &model,
-        &views,
-        views_path,
-        &args.out,
-        args.stage.into(),
-        args.frame.into(),
+    let model = load_model(args.model.as_deref())?;
+    let (views, input_warnings) = load_views(&model, views_path)?;
+    let mut outputs = mesh_outputs("--out", &args.out);
+    outputs.extend(
+        args.report
+            .iter()
+            .map(|p| ("--report".to_string(), p.clone())),
+    );
+    outputs.extend(
+        args.resolved_views
+            .iter()
+            .map(|p| ("--resolved-views".to_string(), p.clone())),
+    );
+    refuse_overwriting_inputs(
+        &outputs,
+        &inputs(args.model.as_deref(), &model, views_path, &views),
     )?;
-    if let Some(e) = &outcome.resolved.estimated {
+    let load_s = t0.elapsed().as_secs_f64();
+    for w in &input_warnings {
+        eprintln!("warning: {w}");
+    }
+    let (resolved, adaptation) = adapt_views(&model, &views, views_path, args.stage.into())?;
+    if let Some(e) = &resolved.estimated {
         let est = &e.estimate;
         for (k, (name, c, (_, from))) in [
             ("front", &est.cameras[0], &e.guesses[0]),
@@ -75,59 +86,161 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
             eprintln!("warning: {w}");
         }
     }
-    for w in &outcome.adaptation.warnings {
+    for w in &adaptation.warnings {
         eprintln!("warning: {w}");
     }
+    // Every output is made first, then all are written together.
+    let t = Instant::now();
+    let mut files = mesh_files(
+        &model.model.mesh,
+        &adaptation,
+        views.units,
+        args.frame.into(),
+        &views_path.display().to_string(),
+        &args.out,
+    );
     if let Some(path) = &args.resolved_views {
         let images = views
             .images
             .clone()
             .map(|i| i.map(|p| p.display().to_string()));
         let text = views_json(
-            &CameraSpec::Calibrated(outcome.resolved.views.rig),
+            &CameraSpec::Calibrated(resolved.views.rig),
             views.units,
             views.side,
             [&views.points[0], &views.points[1]],
             views.sizes,
             [images[0].as_deref(), images[1].as_deref()],
         );
-        write_atomic(path, text.as_bytes()).map_err(|e| Failure::Input(anyhow!(e)))?;
+        files.push((path.clone(), text.into_bytes()));
     }
     if let Some(report_path) = &args.report {
         let mut report = Report::new(
             &model.model,
             views.units,
-            &outcome.adaptation,
+            &adaptation,
             args.stage.into(),
             args.frame.into(),
-            [load_s, outcome.write_s, t0.elapsed().as_secs_f64()],
-        );
-        if let Some(e) = &outcome.resolved.estimated {
+            [
+                load_s,
+                t.elapsed().as_secs_f64(),
+                t0.elapsed().as_secs_f64(),
+            ],
+        )
+        .with_input_warnings(&input_warnings);
+        if let Some(e) = &resolved.estimated {
             report = report.with_cameras(e);
         }
         let text = serde_json::to_string_pretty(&report)
             .map_err(|e| Failure::Internal(anyhow!(e)))?
             + "\n";
-        write_atomic(report_path, text.as_bytes()).map_err(|e| Failure::Input(anyhow!(e)))?;
+        files.push((report_path.clone(), text.into_bytes()));
     }
-    let a = &outcome.adaptation;
+    write_files(&files)?;
     eprintln!(
         "wrote {} ({} vertices): rigid rms {:.3} {u}, {} features, {:.1} ms",
         args.out.display(),
-        a.vertices.len(),
-        a.rigid.rms,
-        a.points.len(),
+        adaptation.vertices.len(),
+        adaptation.rigid.rms,
+        adaptation.points.len(),
         t0.elapsed().as_secs_f64() * 1e3,
         u = views.units.name()
     );
     Ok(())
 }
 
-/// The result of [`adapt_and_write`].
-pub(crate) struct Outcome {
-    pub(crate) resolved: Resolved,
-    pub(crate) adaptation: Adaptation,
-    pub(crate) write_s: f64,
+/// The views file, its marks of features the model lacks dropped (with the
+/// warnings that say so).
+pub(crate) fn load_views(
+    model: &LoadedModel,
+    path: &Path,
+) -> Result<(ViewsFile, Vec<String>), Failure> {
+    let mut views = read_views(path).map_err(|e| Failure::Input(anyhow!(e)))?;
+    let warnings = views
+        .keep_features_of(&model.model, path)
+        .map_err(|e| Failure::Input(anyhow!(e)))?;
+    Ok((views, warnings))
+}
+
+/// What a run reads: the views file and what it names, the model's files.
+pub(crate) fn inputs(
+    definition: Option<&Path>,
+    model: &LoadedModel,
+    views_path: &Path,
+    views: &ViewsFile,
+) -> Vec<(String, PathBuf)> {
+    let mut inputs = vec![("the views file".to_string(), views_path.to_path_buf())];
+    for (k, view) in ["front", "profile"].into_iter().enumerate() {
+        if let Some(p) = &views.images[k] {
+            inputs.push((format!("the {view} photo"), p.clone()));
+        }
+        if let Some(p) = &views.pts[k] {
+            inputs.push((format!("the {view} .pts file"), p.clone()));
+        }
+    }
+    if let Some(d) = definition {
+        inputs.push(("the model definition".into(), d.to_path_buf()));
+        inputs.push(("the model's mesh".into(), model.mesh_path.clone()));
+        if let Some(m) = &model.modes_path {
+            inputs.push(("the model's modes".into(), m.clone()));
+        }
+    }
+    inputs
+}
+
+/// The files a mesh output `out` (given as `flag`) writes.
+pub(crate) fn mesh_outputs(flag: &str, out: &Path) -> Vec<(String, PathBuf)> {
+    let mut outputs = vec![(flag.to_string(), out.to_path_buf())];
+    if extension(out).as_deref() == Some("obj") {
+        outputs.push((format!("{flag}'s material file"), out.with_extension("mtl")));
+    }
+    outputs
+}
+
+/// Refuses a run where an output would replace an input, or two outputs
+/// the same file (paths compared after resolving links and `..`).
+pub(crate) fn refuse_overwriting_inputs(
+    outputs: &[(String, PathBuf)],
+    inputs: &[(String, PathBuf)],
+) -> Result<(), Failure> {
+    let canonical = |p: &Path| -> Option<PathBuf> {
+        std::fs::canonicalize(p).ok().or_else(|| {
+            let dir = p
+                .parent()
+                .filter(|d| !d.as_os_str().is_empty())
+                .unwrap_or(Path::new("."));
+            Some(std::fs::canonicalize(dir).ok()?.join(p.file_name()?))
+        })
+    };
+    let inputs: Vec<_> = inputs
+        .iter()
+        .filter_map(|(what, p)| Some((what, p, canonical(p)?)))
+        .collect();
+    let mut seen: Vec<(&String, &PathBuf, PathBuf)> = Vec::new();
+    for (flag, out) in outputs {
+        let Some(c) = canonical(out) else { continue };
+        if let Some((what, p, _)) = inputs.iter().find(|i| i.2 == c) {
+            return Err(Failure::Input(anyhow!(
+                "{flag} {} is {what} ({}): refusing to overwrite an input",
+                out.display(),
+                p.display()
+            )));
+        }
+        if let Some((other, _, _)) = seen.iter().find(|s| s.2 == c) {
+            return Err(Failure::Input(anyhow!(
+                "{flag} {} is also {other}: each output needs a file of its own",
+                out.display()
+            )));
+        }
+        seen.push((flag, out, c));
+    }
+    Ok(())
+}
+
+/// Writes all `files` or none.
+pub(crate) fn write_files(files: &[(PathBuf, Vec<u8>)]) -> Result<(), Failure> {
+    let files: Vec<(&Path, &[u8])> = files.iter().map(|(p, b)| (p.as_path(), &b[..])).collect();
+    write_all_atomic(&files).map_err(|e| Failure::Input(anyhow!(e)))
 }
 
 /// Fails early, before any work, when an output cannot be written or its
@@ -154,14 +267,13 @@ pub(crate) fn check_output(path: &Path, allowed: &[&str]) -> Result<(), Failure>
     }
 }
 
-pub(crate) fn adapt_and_write(
+/// The cameras of `views` and the adaptation on them.
+pub(crate) fn adapt_views(
     model: &LoadedModel,
     views: &ViewsFile,
     views_path: &Path,
-    out: &Path,
     stage: Stage,
-    frame: Frame,
-) -> Result<Outcome, Failure> {
+) -> Result<(Resolved, Adaptation), Failure> {
     let resolved = resolve(
         views,
         &model.model,
@@ -180,19 +292,5 @@ pub(crate) fn adapt_and_write(
     };
     let adaptation = adapt_with(&model.model, &resolved.views, &options)
         .map_err(|e| Failure::Input(anyhow!("{}: {e}", views_path.display())))?;
-    let t = Instant::now();
-    write_mesh(
-        &model.model.mesh,
-        &adaptation,
-        views.units,
-        frame,
-        &views_path.display().to_string(),
-        out,
-    )
-    .map_err(|e| Failure::Input(anyhow!(e)))?;
-    Ok(Outcome {
-        resolved,
-        adaptation,
-        write_s: t.elapsed().as_secs_f64(),
-    })
+    Ok((resolved, adaptation))
 }

@@ -39,7 +39,8 @@ pub(crate) struct AdaptArgs {
     /// The views file (face-views/1 JSON).
     #[arg(long, required_unless_present = "batch", conflicts_with = "batch")]
     views: Option<PathBuf>,
-    /// A manifest: one views file per line (a JSON string, or {"views": ..., "name": ...}).
+    /// A manifest: one views file per line (a JSON string, or {"views": ..., "name": ...}); `-`
+    /// reads it from standard input.
     #[arg(long, requires = "out_dir")]
     batch: Option<PathBuf>,
     /// The model definition (face-model/1 TOML); default: the shipped head.
@@ -51,6 +52,9 @@ pub(crate) struct AdaptArgs {
     /// Output directory for --batch.
     #[arg(long)]
     out_dir: Option<PathBuf>,
+    /// Output format for --batch (a single run takes it from --out's extension).
+    #[arg(long, value_enum, default_value_t = FormatArg::Glb, requires = "batch")]
+    format: FormatArg,
     /// Write a JSON report (pose, residuals, parts, warnings, timings).
     #[arg(long, conflicts_with = "batch")]
     report: Option<PathBuf>,
@@ -75,6 +79,23 @@ pub(crate) enum StageArg {
     Prior,
     /// Rigid, the prior, then the face parts and the border on what it leaves.
     Full,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum FormatArg {
+    /// Binary glTF, in metres.
+    Glb,
+    /// Wavefront OBJ with its MTL, in the views' units.
+    Obj,
+}
+
+impl FormatArg {
+    pub(crate) fn extension(self) -> &'static str {
+        match self {
+            FormatArg::Glb => "glb",
+            FormatArg::Obj => "obj",
+        }
+    }
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -219,7 +219,7 @@ fn unknown_feature() {
     expect_bad_views(
         "unknown",
         &example_text().replacen("\"nose_tip\"", "\"nose_tipp\"", 1),
-        "unknown feature 'nose_tipp'",
+        "front.points.nose_tipp: not a feature of the vocabulary (assets/vocabulary.toml); did you mean 'nose_tip'?",
     );
 }
 
@@ -486,7 +486,7 @@ fn a_modes_file_that_fits_nothing_is_refused_naming_it() {
     let mesh: (&str, &[u8]) = ("m.obj", TETRA.as_bytes());
     // Neither face-modes/1 nor whole f32 modes of 4 vertices (48 bytes each).
     let bad: (&str, &[u8]) = ("bad.modes", &[1u8; 50]);
-    expect_bad_model("badmodes", toml, &[mesh, bad], "bad.modes:0: modes:");
+    expect_bad_model("badmodes", toml, &[mesh, bad], "bad.modes: modes:");
     expect_bad_model("nomodes", toml, &[mesh], "bad.modes");
 }
 

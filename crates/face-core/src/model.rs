@@ -5,8 +5,8 @@ use std::collections::{BTreeMap, BTreeSet};
 use nalgebra::Point3;
 
 use crate::border::BorderWeights;
-use crate::io::quoted;
 use crate::camera::{ProfileSide, View};
+use crate::io::quoted;
 use crate::modes::Modes;
 use crate::symmetry::{Plane, model_plane};
 
@@ -165,7 +165,10 @@ pub enum ModelError {
         feature: String,
     },
     /// A part has fewer than three feature nodes.
-    #[error("part {} has {count} feature nodes; a part needs at least three", quoted(part))]
+    #[error(
+        "part {} has {count} feature nodes; a part needs at least three",
+        quoted(part)
+    )]
     TooFewFeatures {
         /// The part.
         part: String,
@@ -173,7 +176,11 @@ pub enum ModelError {
         count: usize,
     },
     /// A part lists a feature more than once.
-    #[error("part {} lists feature {} more than once", quoted(part), quoted(feature))]
+    #[error(
+        "part {} lists feature {} more than once",
+        quoted(part),
+        quoted(feature)
+    )]
     FeatureTwiceInPart {
         /// The part.
         part: String,

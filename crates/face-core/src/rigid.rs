@@ -229,6 +229,33 @@ pub enum RigidError {
     NotConverged(String),
 }
 
+/// How far from a line the points of a rigid fit must lie: their
+/// [`breadth`] (a face's marks: about 0.7). Below it the rotation about
+/// the line is a guess.
+pub const MIN_BREADTH: f64 = 0.02;
+
+/// How far `points` are from lying on a line: the ratio of their spread
+/// across their main direction to their spread along it (the root of the
+/// ratio of the second to the first principal variance; 0 for points on a
+/// line or in one place).
+pub fn breadth(points: &[Point3<f64>]) -> f64 {
+    if points.is_empty() {
+        return 0.0;
+    }
+    let mean = points.iter().map(|p| p.coords).sum::<Vector3<f64>>() / points.len() as f64;
+    let cov = points
+        .iter()
+        .map(|p| (p.coords - mean) * (p.coords - mean).transpose())
+        .sum::<Matrix3<f64>>();
+    let mut e: Vec<f64> = cov.symmetric_eigenvalues().iter().copied().collect();
+    e.sort_by(|a, b| b.total_cmp(a));
+    if e[0] > 0.0 {
+        (e[1].max(0.0) / e[0]).sqrt()
+    } else {
+        0.0
+    }
+}
+
 /// Fits `target ~ s R node + T`, optionally weighted (`weights` empty for all 1).
 pub fn fit_rigid(
     nodes_in_model: &[Point3<f64>],
@@ -245,6 +272,9 @@ pub fn fit_rigid(
         || !weights.iter().all(|w| w.is_finite() && *w >= 0.0)
     {
         return Err(RigidError::NonFinite);
+    }
+    if breadth(targets_in_rig) < MIN_BREADTH || breadth(nodes_in_model) < MIN_BREADTH {
+        return Err(RigidError::Degenerate);
     }
     let user_weights: Vec<f64> = if weights.is_empty() {
         vec![1.0; n]

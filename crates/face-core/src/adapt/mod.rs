@@ -20,6 +20,7 @@ mod identity;
 mod mesh;
 mod parts;
 mod points;
+pub use points::MIN_MARK_SPREAD_PX;
 
 /// The user's marks on the two photos, and the cameras that took them.
 #[derive(Clone, Debug, PartialEq)]
@@ -371,7 +372,7 @@ impl Adaptation {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum AdaptError {
     /// A view names a feature the model does not have.
-    #[error("{view} view: unknown feature '{name}'")]
+    #[error("{view} view: unknown feature {}", crate::io::quoted(name))]
     UnknownFeature {
         /// The view.
         view: View,
@@ -379,7 +380,7 @@ pub enum AdaptError {
         name: String,
     },
     /// A point could not be triangulated.
-    #[error("feature '{name}': {source}")]
+    #[error("feature {}: {source}", crate::io::quoted(name))]
     Triangulate {
         /// The feature.
         name: String,
@@ -387,7 +388,10 @@ pub enum AdaptError {
         source: TriangulateError,
     },
     /// A pixel coordinate is NaN or infinite.
-    #[error("{view} view: feature '{name}' has a non-finite coordinate")]
+    #[error(
+        "{view} view: feature {} has a non-finite coordinate",
+        crate::io::quoted(name)
+    )]
     NonFinite {
         /// The view.
         view: View,
@@ -399,6 +403,24 @@ pub enum AdaptError {
         "only {0} features are marked in both views; placing the head needs at least three that are not on one line"
     )]
     TooFewPoints(usize),
+    /// The points of the features marked in both views lie nearly on one
+    /// line (or in one place).
+    #[error(
+        "the {0} features marked in both views lie nearly on one line in 3D (their breadth is under {min}); mark features across the whole face",
+        min = crate::rigid::MIN_BREADTH
+    )]
+    OnOneLine(usize),
+    /// A view's marks lie within a few pixels of each other.
+    #[error(
+        "{view} view: the marks lie within {spread_px:.3} px of their centre (rms); a face spans at least {min} px",
+        min = points::MIN_MARK_SPREAD_PX
+    )]
+    MarksTooClose {
+        /// The view.
+        view: View,
+        /// Their rms distance from their centre, in pixels.
+        spread_px: f64,
+    },
     /// The rigid fit failed.
     #[error("rigid fit: {0}")]
     Rigid(#[from] RigidError),

@@ -32,8 +32,34 @@ pub(super) fn marks(model: &Model, views: &Views) -> Result<Seen, AdaptError> {
             }
             seen[i][k] = Some(*px);
         }
+        let marks: Vec<Point2<f64>> = seen.iter().filter_map(|s| s[k]).collect();
+        let spread_px = spread(&marks);
+        if marks.len() >= 2 && spread_px < MIN_MARK_SPREAD_PX {
+            return Err(AdaptError::MarksTooClose { view, spread_px });
+        }
     }
     Ok(seen)
+}
+
+/// The least spread the marks of a photo must have, in pixels (root mean
+/// square distance from their centre; a face in a photo gives a hundred or
+/// more).
+pub const MIN_MARK_SPREAD_PX: f64 = 4.0;
+
+/// The root mean square distance of `marks` from their centre.
+fn spread(marks: &[Point2<f64>]) -> f64 {
+    let n = marks.len().max(1) as f64;
+    let centre = marks
+        .iter()
+        .map(|p| p.coords)
+        .sum::<nalgebra::Vector2<f64>>()
+        / n;
+    (marks
+        .iter()
+        .map(|p| (p.coords - centre).norm_squared())
+        .sum::<f64>()
+        / n)
+        .sqrt()
 }
 
 /// The ray of a feature marked in one photo (the frontal one if both).
@@ -59,7 +85,8 @@ pub(super) fn fit_on(
         .filter_map(|&i| placed[i].as_ref().map(|p| p.point_in_rig))
         .collect();
     fit_rigid(&nodes, &targets, &[], &options.rigid).map_err(|e| match e {
-        RigidError::Degenerate | RigidError::TooFewPoints(_) => AdaptError::TooFewPoints(ids.len()),
+        RigidError::TooFewPoints(_) => AdaptError::TooFewPoints(ids.len()),
+        RigidError::Degenerate => AdaptError::OnOneLine(ids.len()),
         e => AdaptError::Rigid(e),
     })
 }

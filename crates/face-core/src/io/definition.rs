@@ -5,10 +5,10 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use super::views::Units;
-use super::{quoted, vocabulary};
 use super::IoError;
 use super::read::{DATA_LIMIT, TEXT_LIMIT, read_bytes, read_text};
+use super::views::Units;
+use super::{key, quoted, vocabulary};
 use crate::layout::{Layout, PartSpec, layout_parts};
 use crate::model::{Feature, Mesh, Model, PartDef, SeenIn, Side};
 use crate::modes::Modes;
@@ -22,6 +22,8 @@ pub struct LoadedModel {
     pub units: Units,
     /// The mesh file.
     pub mesh_path: PathBuf,
+    /// The modes file, if the definition names one.
+    pub modes_path: Option<PathBuf>,
 }
 
 #[derive(Deserialize)]
@@ -130,7 +132,7 @@ pub fn parse_model(
                 None => String::new(),
             };
             return Err(bad(
-                &format!("features.{}", quoted(name)),
+                &format!("features.{}", key(name)),
                 format!("not a feature of the vocabulary (assets/vocabulary.toml){hint}"),
             ));
         };
@@ -150,7 +152,11 @@ pub fn parse_model(
         if f.side.get(..1) != known.side.get(..1) {
             return Err(bad(
                 &field("side"),
-                format!("is {}, but {name} is on side \"{}\"", quoted(&f.side), known.side),
+                format!(
+                    "is {}, but {name} is on side \"{}\"",
+                    quoted(&f.side),
+                    known.side
+                ),
             ));
         }
         index(&field("vertex"), f.vertex)?;
@@ -200,7 +206,9 @@ pub fn parse_model(
                     if vertices.len() > count {
                         return Err(bad(
                             &field,
-                            format!("lists more vertices than the mesh's {count}: parts must not overlap"),
+                            format!(
+                                "lists more vertices than the mesh's {count}: parts must not overlap"
+                            ),
                         ));
                     }
                 }
@@ -236,10 +244,13 @@ pub fn parse_model(
     }
     let mut model =
         Model::new(mesh, features, parts).map_err(|e| IoError::parse(path, 0, e.to_string()))?;
-    if let Some(file) = &raw.modes {
-        let modes_path = path.parent().unwrap_or(Path::new(".")).join(file);
-        let modes = Modes::from_bytes(&load_bytes(&modes_path)?, model.mesh.positions.len())
-            .map_err(|e| IoError::parse(&modes_path, 0, format!("modes: {e}")))?;
+    let modes_path = raw
+        .modes
+        .as_ref()
+        .map(|file| path.parent().unwrap_or(Path::new(".")).join(file));
+    if let Some(modes_path) = &modes_path {
+        let modes = Modes::from_bytes(&load_bytes(modes_path)?, model.mesh.positions.len())
+            .map_err(|e| IoError::parse(modes_path, 0, format!("modes: {e}")))?;
         model = model
             .with_modes(modes)
             .map_err(|e| IoError::parse(path, 0, format!("modes: {e}")))?;
@@ -248,18 +259,29 @@ pub fn parse_model(
         model,
         units,
         mesh_path,
+        modes_path,
     })
 }
 
 /// A TOML error with its line, and the key where the crate's message lacks
 /// it (a duplicate key).
 fn toml_error(text: &str, path: &Path, e: &toml::de::Error) -> IoError {
-    let span = e.span().map(|s| s.start.min(text.len())..s.end.min(text.len()));
-    let line = span
-        .as_ref()
-        .map_or(0, |s| text.as_bytes()[..s.start].iter().filter(|&&b| b == b'\n').count() + 1);
+    let span = e
+        .span()
+        .map(|s| s.start.min(text.len())..s.end.min(text.len()));
+    let line = span.as_ref().map_or(0, |s| {
+        text.as_bytes()[..s.start]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count()
+            + 1
+    });
     let mut message = e.message().trim_end().to_string();
-    if let Some(s) = span.filter(|s| message.starts_with("duplicate key") && text.is_char_boundary(s.start) && text.is_char_boundary(s.end)) {
+    if let Some(s) = span.filter(|s| {
+        message.starts_with("duplicate key")
+            && text.is_char_boundary(s.start)
+            && text.is_char_boundary(s.end)
+    }) {
         message = format!("{message} {}", quoted(text[s].trim()));
     }
     IoError::parse(path, line, message)
@@ -367,7 +389,7 @@ mod tests {
         // Names against the vocabulary, sides against the names.
         check(
             &format!("{head}[features]\nnose_tipp = {{ vertex = 0, side = \"mid\" }}\n"),
-            "features.'nose_tipp': not a feature of the vocabulary (assets/vocabulary.toml); did you mean 'nose_tip'?",
+            "features.nose_tipp: not a feature of the vocabulary (assets/vocabulary.toml); did you mean 'nose_tip'?",
         );
         check(
             &format!("{head}[features]\neye_r_outer = {{ vertex = 0, side = \"l\" }}\n"),
@@ -391,6 +413,9 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(!e.contains('\u{1b}') && e.len() < 300, "{e}");
-        assert!(e.contains("\\u{1b}[31mxxx") && e.contains("more characters"), "{e}");
+        assert!(
+            e.contains("\\u{1b}[31mxxx") && e.contains("more characters"),
+            "{e}"
+        );
     }
 }

@@ -32,7 +32,7 @@ pub fn lens_mm_of_focal(focal_px: f64, size_px: [u32; 2]) -> f64 {
 /// `FocalPlaneResolutionUnit`). `None` where the photo holds neither, or
 /// cannot be read.
 pub fn focal_from_exif(path: &Path, size_px: [u32; 2]) -> Option<FocalFromExif> {
-    let file = std::fs::File::open(path).ok()?;
+    let file = super::read::open_regular(path).ok()?;
     // EXIF sits in the first 64 KiB of a JPEG (APP1 is at most that long).
     let mut reader = std::io::BufReader::new(std::io::Read::take(file, 1 << 20));
     let exif = exif::Reader::new().read_from_container(&mut reader).ok()?;

@@ -72,7 +72,7 @@ pub fn read_gltf(path: &Path) -> Result<Mesh, IoError> {
     };
     if !indices.len().is_multiple_of(3) || indices.iter().any(|&i| i as usize >= positions.len()) {
         return Err(bad(
-            "the indices do not form triangles over the vertices".into(),
+            "the indices do not form triangles over the vertices".into()
         ));
     }
     let triangles: Vec<[u32; 3]> = indices
@@ -101,7 +101,10 @@ fn glb_chunks(bytes: &[u8]) -> Result<(&[u8], Option<&[u8]>), String> {
         Some(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
     };
     let (Some(version), Some(length)) = (word(4), word(8)) else {
-        return Err(format!("{} bytes, less than its 12-byte header", bytes.len()));
+        return Err(format!(
+            "{} bytes, less than its 12-byte header",
+            bytes.len()
+        ));
     };
     if version != 2 {
         return Err(format!("version {version}; glTF 2 is read"));
@@ -185,7 +188,11 @@ fn check_type(a: &gltf::Accessor, what: &str) -> Result<(), String> {
 
 /// Whether every element the accessor reads lies in its view, and the view
 /// in its buffer of `buffer_len` bytes.
-fn check_range(a: &gltf::Accessor, view: &gltf::buffer::View, buffer_len: usize) -> Result<(), String> {
+fn check_range(
+    a: &gltf::Accessor,
+    view: &gltf::buffer::View,
+    buffer_len: usize,
+) -> Result<(), String> {
     let view_end = view.offset().checked_add(view.length());
     if view_end.is_none_or(|end| end > buffer_len) {
         return Err(format!(
@@ -234,7 +241,10 @@ fn load_buffer(path: &Path, buffer: &gltf::Buffer, bin: Option<&[u8]>) -> Result
         }
         gltf::buffer::Source::Uri(uri) => {
             let name = percent_decoded(uri).ok_or_else(|| {
-                bad(format!("uri {}: invalid percent-encoding", super::quoted(uri)))
+                bad(format!(
+                    "uri {}: invalid percent-encoding",
+                    super::quoted(uri)
+                ))
             })?;
             if name.contains(':') || Path::new(&name).is_absolute() {
                 return Err(bad(format!(
@@ -242,7 +252,10 @@ fn load_buffer(path: &Path, buffer: &gltf::Buffer, bin: Option<&[u8]>) -> Result
                     super::quoted(uri)
                 )));
             }
-            read_bytes(&path.parent().unwrap_or(Path::new(".")).join(name), DATA_LIMIT)?
+            read_bytes(
+                &path.parent().unwrap_or(Path::new(".")).join(name),
+                DATA_LIMIT,
+            )?
         }
     };
     if data.len() < buffer.length() {

@@ -66,6 +66,21 @@ pub fn quoted(text: &str) -> String {
     out + "'"
 }
 
+/// A name as a key in a field path (`front.points.chin`): as it is where
+/// it is a plain identifier, else [`quoted`].
+pub fn key(name: &str) -> String {
+    let plain = !name.is_empty()
+        && name.len() <= 60
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+    if plain {
+        name.to_string()
+    } else {
+        quoted(name)
+    }
+}
+
 fn at_line(line: usize) -> String {
     match line {
         0 => String::new(),

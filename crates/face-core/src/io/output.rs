@@ -10,7 +10,7 @@ use super::IoError;
 use super::definition::{LoadedModel, parse_model};
 use super::export::{glb_bytes, obj_text};
 use super::views::Units;
-use super::write::write_atomic;
+use super::write::write_all_atomic;
 use crate::adapt::Adaptation;
 use crate::model::Mesh;
 
@@ -92,7 +92,7 @@ pub fn mesh_files(
     }
 }
 
-/// Writes [`mesh_files`] atomically, each file whole or not at all.
+/// Writes [`mesh_files`] atomically: all of them, each whole, or none.
 pub fn write_mesh(
     mesh: &Mesh,
     a: &Adaptation,
@@ -101,8 +101,7 @@ pub fn write_mesh(
     source: &str,
     out: &Path,
 ) -> Result<(), IoError> {
-    for (path, bytes) in mesh_files(mesh, a, units, frame, source, out) {
-        write_atomic(&path, &bytes)?;
-    }
-    Ok(())
+    let files = mesh_files(mesh, a, units, frame, source, out);
+    let files: Vec<(&Path, &[u8])> = files.iter().map(|(p, b)| (p.as_path(), &b[..])).collect();
+    write_all_atomic(&files)
 }

@@ -70,7 +70,7 @@ pub fn read_text(path: &Path, limit: u64) -> Result<String, IoError> {
 
 /// Opens `path` for reading without blocking on a FIFO, and refuses it
 /// unless it is a regular file.
-fn open_regular(path: &Path) -> Result<std::fs::File, IoError> {
+pub fn open_regular(path: &Path) -> Result<std::fs::File, IoError> {
     let err = |error| IoError::File {
         path: path.to_path_buf(),
         error,
@@ -119,7 +119,10 @@ mod tests {
         let big = d.join("big.json");
         std::fs::write(&big, vec![b' '; 2000]).unwrap();
         let e = read_text(&big, 1000).unwrap_err().to_string();
-        assert!(e.ends_with("is 2000 bytes; faceadapt reads at most 1000 bytes from such a file"), "{e}");
+        assert!(
+            e.ends_with("is 2000 bytes; faceadapt reads at most 1000 bytes from such a file"),
+            "{e}"
+        );
         std::fs::remove_dir_all(&d).unwrap();
     }
 

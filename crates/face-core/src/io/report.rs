@@ -301,6 +301,12 @@ impl Report {
 }
 
 impl Report {
+    /// The report with `warnings` about its input (marks ignored) first.
+    pub fn with_input_warnings(mut self, warnings: &[String]) -> Report {
+        self.warnings.splice(0..0, warnings.iter().cloned());
+        self
+    }
+
     /// The report with the cameras that were estimated for it, and the
     /// estimate's warnings first among its warnings.
     pub fn with_cameras(mut self, estimated: &Estimated) -> Report {

@@ -8,11 +8,12 @@ use nalgebra::{Matrix3, Point2, Point3, Rotation3, Translation3, UnitQuaternion}
 use serde::Deserialize;
 use serde::de::{self, MapAccess, Visitor};
 
-use super::IoError;
 use super::read::{TEXT_LIMIT, read_text};
+use super::{IoError, key, quoted};
 use crate::adapt::Views;
 use crate::calibrate::KnownLength;
 use crate::camera::{Camera, ProfileSide, Rig};
+use crate::model::Model;
 
 /// A length unit of the rig (and of OBJ output).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -69,6 +70,8 @@ pub struct ViewsFile {
     pub images: [Option<PathBuf>; 2],
     /// Image sizes in pixels, if given (required for `estimate`).
     pub sizes: [Option<[u32; 2]>; 2],
+    /// The `.pts` files the marks were read from, resolved like the photos.
+    pub pts: [Option<PathBuf>; 2],
 }
 
 /// How a views file describes its cameras.
@@ -115,6 +118,44 @@ impl ViewsFile {
         }
     }
 
+    /// Drops the marks of features that `model` lacks (a face-only mesh
+    /// has no `head_top`), saying which in the returned warnings; a name
+    /// that is no feature of the vocabulary is a typo, an error naming the
+    /// nearest one. `path` names the file in both.
+    pub fn keep_features_of(&mut self, model: &Model, path: &Path) -> Result<Vec<String>, IoError> {
+        let mut warnings = Vec::new();
+        for (points, view) in self.points.iter_mut().zip(["front", "profile"]) {
+            for name in points.keys() {
+                if model.feature_index(name).is_some() || super::vocabulary::entry(name).is_some() {
+                    continue;
+                }
+                let hint = match super::vocabulary::nearest(name) {
+                    Some(n) => format!("; did you mean '{n}'?"),
+                    None => String::new(),
+                };
+                return Err(IoError::parse(
+                    path,
+                    0,
+                    format!(
+                        "{view}.points.{}: not a feature of the vocabulary (assets/vocabulary.toml){hint}",
+                        key(name)
+                    ),
+                ));
+            }
+            points.retain(|name, _| {
+                let known = model.feature_index(name).is_some();
+                if !known {
+                    warnings.push(format!(
+                        "{}: {view}.points.{name}: the model has no such feature; the mark is ignored",
+                        path.display()
+                    ));
+                }
+                known
+            });
+        }
+        Ok(warnings)
+    }
+
     /// The marks with the file's own cameras (`None` for `estimate`).
     pub fn views(&self) -> Option<Views> {
         self.rig().map(|rig| self.views_with(rig))
@@ -159,6 +200,7 @@ impl PairCamera {
 }
 
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct Raw {
     format: String,
     camera: RawCamera,
@@ -167,6 +209,7 @@ struct Raw {
 }
 
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct RawCamera {
     model: String,
     focal_px: Option<f64>,
@@ -194,6 +237,7 @@ struct RawKnownLength {
 }
 
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct RawPinhole {
     fx: f64,
     fy: f64,
@@ -206,6 +250,7 @@ struct RawPinhole {
 }
 
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct RawView {
     image: Option<String>,
     size_px: Option<[u32; 2]>,
@@ -234,10 +279,11 @@ impl<'de> Deserialize<'de> for Points {
                 while let Some(name) = map.next_key::<String>()? {
                     let value: [f64; 2] = map
                         .next_value()
-                        .map_err(|e| de::Error::custom(format!("point '{name}': {e}")))?;
+                        .map_err(|e| de::Error::custom(format!("point {}: {e}", quoted(&name))))?;
                     if out.insert(name.clone(), value).is_some() {
                         return Err(de::Error::custom(format!(
-                            "feature '{name}' is given twice"
+                            "feature {} is given twice",
+                            quoted(&name)
                         )));
                     }
                 }
@@ -290,6 +336,19 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
             Some(v) => Err(bad(field, format!("must be a positive number, got {v}"))),
         }
     };
+    // Lengths and focal lengths a camera can have: the rest would only
+    // show later, blamed on a mark.
+    let within = |field: &str, v: Option<f64>, (lo, hi): (f64, f64)| -> Result<f64, IoError> {
+        let v = positive(field, v)?;
+        if (lo..=hi).contains(&v) {
+            Ok(v)
+        } else {
+            Err(bad(
+                field,
+                format!("{v:e} is not between {lo:e} and {hi:e}"),
+            ))
+        }
+    };
     let pair = |field: &str, v: Option<[f64; 2]>| -> Result<[f64; 2], IoError> {
         let v = v.ok_or_else(|| bad(field, "missing".into()))?;
         if v.iter().all(|c| c.is_finite()) {
@@ -302,8 +361,8 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
     let camera = match c.model.as_str() {
         "orthogonal-pair" => {
             let camera = PairCamera {
-                focal_px: positive("camera.focal_px", c.focal_px)?,
-                baseline: positive("camera.baseline", c.baseline)?,
+                focal_px: within("camera.focal_px", c.focal_px, FOCAL_PX)?,
+                baseline: within("camera.baseline", c.baseline, LENGTH)?,
                 units,
                 side,
                 principal_px: [
@@ -338,7 +397,7 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
                     )),
                     None => Ok((None, false)),
                     Some(f) => Ok((
-                        Some(positive(&format!("{field}.focal_px"), Some(f))?),
+                        Some(within(&format!("{field}.focal_px"), Some(f), FOCAL_PX)?),
                         locked,
                     )),
                 }
@@ -346,7 +405,7 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
             let known_length = match &c.known_length {
                 None => None,
                 Some(k) => {
-                    let length = positive("camera.known_length.length", Some(k.length))?;
+                    let length = within("camera.known_length.length", Some(k.length), LENGTH)?;
                     if k.between[0] == k.between[1] {
                         return Err(bad(
                             "camera.known_length.between",
@@ -399,28 +458,39 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
     };
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut points = [BTreeMap::new(), BTreeMap::new()];
+    let mut pts_paths = [None, None];
     for (k, (name, view)) in [("front", &raw.front), ("profile", &raw.profile)]
         .into_iter()
         .enumerate()
     {
-        for (feature, px) in &view.points.0 {
-            let field = format!("{name}.points.{feature}");
+        // Where a mark may be: in the image, give or take half of it, or
+        // within a million pixels where the size is not given.
+        let inside = |field: &str, px: [f64; 2]| -> Result<Point2<f64>, IoError> {
             if !px.iter().all(|c| c.is_finite()) {
-                return Err(bad(&field, "coordinates must be finite numbers".into()));
+                return Err(bad(field, "coordinates must be finite numbers".into()));
             }
-            if let Some([w, h]) = view.size_px {
-                let (w, h) = (w as f64, h as f64);
-                if px[0] < -0.5 * w || px[0] > 1.5 * w || px[1] < -0.5 * h || px[1] > 1.5 * h {
-                    return Err(bad(
-                        &field,
-                        format!("[{}, {}] is far outside the {w} x {h} image", px[0], px[1]),
-                    ));
-                }
+            let [w, h] = view
+                .size_px
+                .map_or([2e6 / 3.0; 2], |[w, h]| [w as f64, h as f64]);
+            if px[0] < -0.5 * w || px[0] > 1.5 * w || px[1] < -0.5 * h || px[1] > 1.5 * h {
+                let image = match view.size_px {
+                    Some(_) => format!("the {w} x {h} image"),
+                    None => "any image".into(),
+                };
+                return Err(bad(
+                    field,
+                    format!("[{}, {}] is far outside {image}", px[0], px[1]),
+                ));
             }
-            points[k].insert(feature.clone(), Point2::new(px[0], px[1]));
+            Ok(Point2::new(px[0], px[1]))
+        };
+        for (feature, px) in &view.points.0 {
+            let field = format!("{name}.points.{}", key(feature));
+            points[k].insert(feature.clone(), inside(&field, *px)?);
         }
         if let Some(pts) = &view.pts {
             let pts_path = dir.join(pts);
+            pts_paths[k] = Some(pts_path.clone());
             let text = read_text(&pts_path, TEXT_LIMIT)?;
             let landmarks = super::pts::parse_pts(&text, &pts_path)?;
             if landmarks.len() != 68 {
@@ -434,7 +504,10 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
                 ));
             }
             for (index, feature) in super::pts::ibug68_names() {
-                let p = landmarks[index];
+                let p = inside(
+                    &format!("{name}.pts ({}, point {})", pts_path.display(), index + 1),
+                    [landmarks[index].x, landmarks[index].y],
+                )?;
                 if points[k].insert(feature.clone(), p).is_some() {
                     return Err(bad(
                         &format!("{name}.points.{feature}"),
@@ -454,16 +527,37 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
             raw.profile.image.map(|i| dir.join(i)),
         ],
         sizes: [raw.front.size_px, raw.profile.size_px],
+        pts: pts_paths,
     })
 }
+
+/// The focal lengths, in pixels, a views file may give.
+const FOCAL_PX: (f64, f64) = (1.0, 1e6);
+/// The lengths (a baseline, a known length, a camera's distance), in the
+/// file's units, a views file may give.
+const LENGTH: (f64, f64) = (1e-6, 1e6);
 
 fn pinhole(p: &RawPinhole) -> Result<Camera, String> {
     let nums = [p.fx, p.fy, p.cx, p.cy]
         .into_iter()
         .chain(p.rotation.iter().flatten().copied())
         .chain(p.centre);
-    if !nums.into_iter().all(f64::is_finite) || p.fx <= 0.0 || p.fy <= 0.0 {
-        return Err("fx, fy must be positive and every number finite".into());
+    if !nums
+        .into_iter()
+        .all(|v| v.is_finite() && v.abs() <= LENGTH.1)
+    {
+        return Err(format!(
+            "every number must be finite and within +-{:e}",
+            LENGTH.1
+        ));
+    }
+    for (name, f) in [("fx", p.fx), ("fy", p.fy)] {
+        if !(FOCAL_PX.0..=FOCAL_PX.1).contains(&f) {
+            return Err(format!(
+                "{name}: {f:e} is not between {:e} and {:e} pixels",
+                FOCAL_PX.0, FOCAL_PX.1
+            ));
+        }
     }
     let r = Matrix3::from_fn(|i, j| p.rotation[i][j]);
     if (r * r.transpose() - Matrix3::identity()).norm() > 1e-6 || r.determinant() < 0.0 {
