@@ -415,3 +415,124 @@ fn marks_of_features_the_model_lacks_are_dropped_with_a_warning() {
     );
     assert!(s.join("head.glb").is_file());
 }
+
+/// The example views with every right and left name swapped.
+fn swapped(text: &str) -> String {
+    text.replace("_r_", "_R_")
+        .replace("_l_", "_r_")
+        .replace("_R_", "_l_")
+        .replace("_r\"", "_R\"")
+        .replace("_l\"", "_r\"")
+        .replace("_R\"", "_l\"")
+}
+
+#[test]
+fn marks_with_right_and_left_swapped_are_named() {
+    let s = Scratch::new("mirrored");
+    for f in ["front.jpg", "profile.jpg"] {
+        std::fs::copy(example_views().with_file_name(f), s.join(f)).unwrap();
+    }
+    let text = std::fs::read_to_string(example_views()).unwrap();
+    s.write("views.json", &text);
+    let o = s.run(&["adapt", "--views", "views.json", "--out", "head.glb"]);
+    assert!(!stderr(&o).contains("mirror image"), "{}", stderr(&o));
+    s.write("views.json", swapped(&text));
+    let o = s.run(&["adapt", "--views", "views.json", "--out", "head.glb"]);
+    let e = stderr(&o);
+    eprintln!("{e}");
+    assert!(
+        e.contains("warning: the points fit the head's mirror image far better than the head"),
+        "{e}"
+    );
+}
+
+/// The shipped head's OBJ with each vertex turned by `turn`.
+fn turned_obj(turn: impl Fn([f64; 3]) -> [f64; 3]) -> String {
+    let obj = std::fs::read_to_string(root().join("assets/ict-head/head.obj")).unwrap();
+    obj.lines()
+        .map(|l| match l.strip_prefix("v ") {
+            Some(rest) => {
+                let c: Vec<f64> = rest
+                    .split_whitespace()
+                    .map(|v| v.parse().unwrap())
+                    .collect();
+                let [x, y, z] = turn([c[0], c[1], c[2]]);
+                format!("v {x} {y} {z}\n")
+            }
+            None => format!("{l}\n"),
+        })
+        .collect()
+}
+
+#[test]
+fn a_z_up_mesh_says_which_axes_to_declare_and_then_adapts_the_same() {
+    let s = Scratch::new("z-up");
+    let def = std::fs::read_to_string(root().join("assets/ict-head/head.toml")).unwrap();
+    let no_modes = def.replacen("modes = \"identity.modes\"", "", 1);
+    let views = example_views();
+    let adapt = |out: &str| {
+        s.run(&[
+            "adapt",
+            "--views",
+            views.to_str().unwrap(),
+            "--model",
+            "head.toml",
+            "--out",
+            out,
+            "--stage",
+            "rigid",
+        ])
+    };
+    // The reference: the model frame's mesh.
+    s.write("head.obj", turned_obj(|p| p));
+    s.write("head.toml", &no_modes);
+    assert_eq!(adapt("reference.glb").status.code(), Some(0));
+    // Blender's frame: z up, the face looking along -y.
+    s.write("head.obj", turned_obj(|[x, y, z]| [x, -z, y]));
+    assert_refused(
+        &adapt("head.glb"),
+        "head.toml: features: the features say the mesh's up is +z",
+    );
+    assert_refused(
+        &adapt("head.glb"),
+        "add axes = { up = \"+z\", forward = \"-y\" }",
+    );
+    s.write(
+        "head.toml",
+        no_modes.replacen(
+            "units = \"cm\"",
+            "units = \"cm\"\naxes = { up = \"+z\", forward = \"-y\" }",
+            1,
+        ),
+    );
+    let o = adapt("head.glb");
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let a = read_mesh(&s.join("head.glb")).unwrap().positions;
+    let b = read_mesh(&s.join("reference.glb")).unwrap().positions;
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(p, q)| (p - q).norm())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-6, "{worst} m");
+    // A mirrored mesh.
+    s.write("head.obj", turned_obj(|[x, y, z]| [-x, y, z]));
+    s.write("head.toml", &no_modes);
+    assert_refused(
+        &adapt("head.glb"),
+        "the mesh is mirrored, or the definition's right and left features are swapped",
+    );
+}
+
+#[test]
+fn a_mesh_in_the_wrong_unit_is_named() {
+    let s = Scratch::new("units");
+    let o = adapt_with_definition(&s, |d| d.replacen("units = \"cm\"", "units = \"m\"", 1));
+    let e = stderr(&o);
+    assert!(
+        e.contains(
+            "warning: the outer eye corners are 8.918 m apart, 99.088 times a person's 9 cm"
+        ) && e.contains("is the mesh in cm (units = \"cm\")?"),
+        "{e}"
+    );
+}

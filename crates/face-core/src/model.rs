@@ -136,6 +136,12 @@ pub struct Part {
 /// would lose the face).
 pub const MAX_COORDINATE: f64 = 1e6;
 
+/// The most vertices a model may have. Preparing one (the border's
+/// harmonic weights) takes about 9 s and 1.7 GB per million vertices with
+/// the shipped head's nine parts (docs/reliability.md); a denser mesh
+/// follows a coarse model through [`crate::binding::Binding`].
+pub const MAX_VERTICES: usize = 1_500_000;
+
 /// What is wrong with a model definition.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ModelError {
@@ -293,6 +299,11 @@ impl Model {
         parts: Vec<PartDef>,
     ) -> Result<Model, ModelError> {
         let n = mesh.positions.len();
+        if n > MAX_VERTICES {
+            return Err(ModelError::BadMesh(format!(
+                "the mesh has {n} vertices; a model may have at most {MAX_VERTICES} (bind a denser mesh to a coarse model: docs/reliability.md)"
+            )));
+        }
         if n == 0 || mesh.triangles.is_empty() {
             return Err(ModelError::BadMesh(
                 "the mesh has no vertices or no triangles".into(),
@@ -643,5 +654,19 @@ pub(crate) mod tests {
             seen_in: SeenIn::default(),
         }];
         assert!(matches!(err(vec![], sided), ModelError::MissingMirror(..)));
+        // A feature listed three times in one part (this panicked).
+        assert!(matches!(
+            err(vec![part("p", &["a", "a", "a"], vec![0])], f.clone()),
+            ModelError::FeatureTwiceInPart { .. }
+        ));
+        // Too large, or too far out, to be a head.
+        let mut huge = mesh.clone();
+        huge.positions.resize(MAX_VERTICES + 1, Point3::origin());
+        let e = Model::new(huge, f.clone(), vec![]).unwrap_err().to_string();
+        assert!(e.contains("a model may have at most 1500000"), "{e}");
+        let mut far = mesh.clone();
+        far.positions[3].y = 1e300;
+        let e = Model::new(far, f, vec![]).unwrap_err().to_string();
+        assert!(e.contains("vertex 3 has the coordinate 1e300"), "{e}");
     }
 }

@@ -211,6 +211,14 @@ pub enum Warning {
     NoGuideSpline,
     /// The residual spline could not be fitted; skipped.
     NoResidualSpline,
+    /// The points fit the model's mirror image much better than the model:
+    /// the marks' right and left are probably swapped.
+    Mirrored {
+        /// The rigid fit's rms distance, rig units.
+        rms: f64,
+        /// The rms of the fit with each feature's node its mirror's.
+        mirrored_rms: f64,
+    },
     /// The fitted face is far outside the population of the shape modes.
     Atypical {
         /// Its Mahalanobis norm.
@@ -268,6 +276,10 @@ impl std::fmt::Display for Warning {
             Warning::NoResidualSpline => {
                 f.write_str("the residual spline could not be fitted; skipped")
             }
+            Warning::Mirrored { rms, mirrored_rms } => write!(
+                f,
+                "the points fit the head's mirror image far better than the head (rms {mirrored_rms:.3} against {rms:.3} rig units): are right and left swapped in the marks? (_r is the subject's own right, on the left of a frontal photo)"
+            ),
             Warning::Atypical { norm, limit } => write!(
                 f,
                 "the fitted face is far outside the population of the model's shape modes (Mahalanobis norm {norm:.1}; 99.9 % of faces are below {limit:.1}): check the marks and the camera"
@@ -435,6 +447,12 @@ pub enum AdaptError {
 /// scale of [`crate::prior::PriorFit::robust_scale`]).
 pub const SUSPECT_WEIGHT: f64 = 0.3;
 
+/// A rigid fit onto the mirror image this much better than onto the head
+/// itself is reported ([`Warning::Mirrored`]): the example person's marks
+/// with right and left swapped fit 15 times better mirrored (rms 0.39 cm
+/// against 6.05 cm); as marked, no warning is given.
+pub const MIRRORED: f64 = 0.5;
+
 /// [`adapt_with`] with the default options.
 pub fn adapt(model: &Model, views: &Views) -> Result<Adaptation, AdaptError> {
     adapt_with(model, views, &AdaptOptions::default())
@@ -477,6 +495,14 @@ pub fn adapt_with(
     } else {
         points::fit_on(model, &ids, &placed, options)?
     };
+    if let Some(mirrored_rms) = points::mirrored_rms(model, &ids, &placed, options)
+        && mirrored_rms < MIRRORED * rigid.rms
+    {
+        warnings.push(Warning::Mirrored {
+            rms: rigid.rms,
+            mirrored_rms,
+        });
+    }
     rigid_s += t2.elapsed().as_secs_f64();
 
     // 3b. The identity prior.

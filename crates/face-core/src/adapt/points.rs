@@ -91,6 +91,31 @@ pub(super) fn fit_on(
     })
 }
 
+/// The rms of the rigid fit of features `ids` with each feature's node
+/// swapped for its mirror's (`None` where no feature has one, or the fit
+/// fails).
+pub(super) fn mirrored_rms(
+    model: &Model,
+    ids: &[usize],
+    placed: &[Option<PlacedPoint>],
+    options: &AdaptOptions,
+) -> Option<f64> {
+    if !ids.iter().any(|&i| model.mirror[i].is_some()) {
+        return None;
+    }
+    let nodes: Vec<_> = ids
+        .iter()
+        .map(|&i| model.node(model.mirror[i].unwrap_or(i)))
+        .collect();
+    let targets: Vec<_> = ids
+        .iter()
+        .filter_map(|&i| placed[i].as_ref().map(|p| p.point_in_rig))
+        .collect();
+    fit_rigid(&nodes, &targets, &[], &options.rigid)
+        .ok()
+        .map(|f| f.rms)
+}
+
 /// The 3D points of stage 1.
 pub(super) struct Placed {
     /// Per feature, its point (`None`: not marked).

@@ -38,6 +38,14 @@ struct Raw {
     parts: Vec<RawPart>,
     layout: Option<RawLayout>,
     modes: Option<String>,
+    axes: Option<RawAxes>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawAxes {
+    up: String,
+    forward: String,
 }
 
 #[derive(Deserialize)]
@@ -105,7 +113,19 @@ pub fn parse_model(
         })?,
     };
     let mesh_path = path.parent().unwrap_or(Path::new(".")).join(&raw.mesh);
-    let mesh = load_mesh(&mesh_path)?;
+    let mut mesh = load_mesh(&mesh_path)?;
+    if let Some(a) = &raw.axes {
+        if raw.modes.is_some() && (a.up != "+y" || a.forward != "+z") {
+            return Err(bad(
+                "axes",
+                "shape modes need the mesh in the model frame (+y up, +z forward); turn the mesh and its modes first".into(),
+            ));
+        }
+        let r = super::axes::rotation(&a.up, &a.forward).map_err(|m| bad("axes", m))?;
+        for p in &mut mesh.positions {
+            *p = nalgebra::Point3::from(r * p.coords);
+        }
+    }
     let count = mesh.positions.len();
     // Indices are checked before anything is made of them (a range of
     // four billion would otherwise be expanded first).
@@ -185,6 +205,14 @@ pub fn parse_model(
             seen_in,
         });
     }
+    super::axes::check(&features, &mesh.positions).map_err(|m| {
+        let field = if raw.axes.is_some() {
+            "axes"
+        } else {
+            "features"
+        };
+        bad(field, m)
+    })?;
     let mut parts: Vec<PartDef> = Vec::new();
     let mut specs = Vec::new();
     for (k, p) in raw.parts.iter().enumerate() {
@@ -244,6 +272,9 @@ pub fn parse_model(
     }
     let mut model =
         Model::new(mesh, features, parts).map_err(|e| IoError::parse(path, 0, e.to_string()))?;
+    if let Some(w) = size_warning(&model, units) {
+        model.warnings.push(w);
+    }
     let modes_path = raw
         .modes
         .as_ref()
@@ -261,6 +292,31 @@ pub fn parse_model(
         mesh_path,
         modes_path,
     })
+}
+
+/// A warning where the outer eye corners are ten times closer or farther
+/// than a person's (about 9 cm): the mesh is probably in another unit.
+fn size_warning(model: &Model, units: Units) -> Option<String> {
+    let node = |n: &str| model.feature_index(n).map(|i| model.node(i));
+    let metres = (node("eye_r_outer")? - node("eye_l_outer")?).norm() * units.metres();
+    let ratio = metres / 0.09;
+    if (0.1..=10.0).contains(&ratio) {
+        return None;
+    }
+    let guess = [Units::Mm, Units::Cm, Units::M]
+        .into_iter()
+        .min_by(|a, b| {
+            let off = |u: Units| (metres / units.metres() * u.metres() / 0.09).ln().abs();
+            off(*a).total_cmp(&off(*b))
+        })
+        .unwrap_or(units);
+    Some(format!(
+        "the outer eye corners are {:.3} {} apart, {ratio:.3} times a person's 9 cm: is the mesh in {} (units = \"{}\")?",
+        metres / units.metres(),
+        units.name(),
+        guess.name(),
+        guess.name()
+    ))
 }
 
 /// A TOML error with its line, and the key where the crate's message lacks

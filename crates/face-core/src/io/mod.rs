@@ -1,6 +1,7 @@
 //! Reading and writing files: meshes and the ICT-FaceKit data.
 //!
 //! This is the only part of `face-core` that touches the file system.
+pub mod axes;
 pub mod definition;
 pub mod exif;
 pub mod export;
