@@ -141,7 +141,8 @@ fn adapt_with_definition(s: &Scratch, edit: impl Fn(String) -> String) -> std::p
 
 #[test]
 fn definitions_that_would_panic_or_allocate_without_bound() {
-    let cases: &[(&str, &dyn Fn(String) -> String, &str)] = &[
+    type Edit<'a> = &'a dyn Fn(String) -> String;
+    let cases: &[(&str, Edit, &str)] = &[
         (
             "thrice",
             &|d| {
@@ -270,7 +271,8 @@ fn misspelt_keys_are_refused_not_ignored() {
 
 #[test]
 fn marks_that_cannot_place_a_head() {
-    let edits: [(&str, &dyn Fn(usize, &mut Vec<f64>), &str); 3] = [
+    type Edit<'a> = &'a dyn Fn(usize, &mut Vec<f64>);
+    let edits: [(&str, Edit, &str); 3] = [
         (
             "one-line",
             &|i, p| *p = vec![1000.0 + 10.0 * i as f64, 1500.0 + 20.0 * i as f64],

@@ -141,6 +141,10 @@ impl Ord for Ordered {
     }
 }
 
+/// The default layout for a head measured in cm: parts reach 1 cm (measured
+/// best on synthetic people: docs/accuracy.md).
+pub const DEFAULT_LAYOUT_IN_CM: Layout = Layout::Local { radius: 1.0 };
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -61,6 +61,7 @@ pub mod spline;
 pub mod subdivide;
 pub mod surface;
 pub mod symmetry;
+#[cfg(any(test, feature = "eval"))]
 pub mod synthetic;
 pub mod triangulate;
 

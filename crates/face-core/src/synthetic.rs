@@ -490,8 +490,7 @@ pub const SHIPPED_MODES: usize = 75;
 /// The layout measured best on synthetic people (the ICT head is in cm).
 pub const DEFAULT_LAYOUT: Layout = DEFAULT_LAYOUT_IN_CM;
 
-/// The default layout for a head measured in cm: parts reach 1 cm.
-pub const DEFAULT_LAYOUT_IN_CM: Layout = Layout::Local { radius: 1.0 };
+pub use crate::layout::DEFAULT_LAYOUT_IN_CM;
 
 /// Mean distance (rig units) from the given vertices of `adapted` to the
 /// true surface `truth` (same triangles).

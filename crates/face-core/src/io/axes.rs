@@ -42,11 +42,14 @@ fn axis(name: &str) -> Result<Vector3<f64>, String> {
     Ok(v)
 }
 
+/// A feature's name and position.
+type Named = (&'static str, Vector3<f64>);
+
 /// Checks that `features` on `positions` (in the model frame) point up,
 /// forward and left along +y, +z and +x; the error says what the features
 /// say instead.
 pub fn check(features: &[Feature], positions: &[Point3<f64>]) -> Result<(), String> {
-    let at = |names: &[&'static str]| -> Option<(&'static str, Vector3<f64>)> {
+    let at = |names: &[&'static str]| -> Option<Named> {
         names.iter().find_map(|n| {
             let f = features.iter().find(|f| f.name == *n)?;
             Some((*n, positions.get(f.vertex as usize)?.coords))
@@ -58,7 +61,7 @@ pub fn check(features: &[Feature], positions: &[Point3<f64>]) -> Result<(), Stri
     let up = at(&["head_top", "glabella", "nasion"]).zip(at(&["chin", "lip_lower", "subnasale"]));
     let forward = at(&["nose_tip"]).zip(eyes.map(|(r, l)| mean(r, l)).or(at(&["head_back"])));
     let left = eyes.map(|(r, l)| (l, r));
-    let says = |(to, from): ((&str, Vector3<f64>), (&str, Vector3<f64>))| {
+    let says = |(to, from): (Named, Named)| {
         let d = to.1 - from.1;
         let k = d.iamax();
         let name = format!(

@@ -257,7 +257,7 @@ pub fn parse_model(
             Some(("paper", _)) => Layout::Paper,
             Some(("local", Some(r))) if r > 0.0 && r.is_finite() => Layout::Local { radius: r },
             None | Some(("local", None)) => {
-                crate::synthetic::DEFAULT_LAYOUT_IN_CM.scaled(1.0 / units.metres() / 100.0)
+                crate::layout::DEFAULT_LAYOUT_IN_CM.scaled(1.0 / units.metres() / 100.0)
             }
             Some((kind, _)) => {
                 return Err(bad(

@@ -132,7 +132,7 @@ fn glb_chunks(bytes: &[u8]) -> Result<(&[u8], Option<&[u8]>), String> {
         at = end;
     }
     match chunks.as_slice() {
-        [(kind, json), rest @ ..] if kind == b"JSON" => {
+        [([b'J', b'S', b'O', b'N'], json), rest @ ..] => {
             let bin = rest
                 .iter()
                 .find(|(kind, _)| kind == b"BIN\0")

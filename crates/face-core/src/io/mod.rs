@@ -6,6 +6,7 @@ pub mod definition;
 pub mod exif;
 pub mod export;
 pub mod gltf_mesh;
+#[cfg(any(test, feature = "eval"))]
 pub mod ict;
 pub mod obj;
 pub mod output;

@@ -14,9 +14,7 @@ use super::write::write_all_atomic;
 use crate::adapt::Adaptation;
 use crate::model::Mesh;
 
-const HEAD_TOML: &str = include_str!("../../../../assets/ict-head/head.toml");
-const HEAD_OBJ: &str = include_str!("../../../../assets/ict-head/head.obj");
-const HEAD_MODES: &[u8] = include_bytes!("../../../../assets/ict-head/identity.modes");
+use faceadapt_assets::{HEAD_MODES, HEAD_OBJ, HEAD_TOML};
 
 /// The generic head shipped with faceadapt (ICT-FaceKit, `assets/ict-head`),
 /// with its identity modes.

@@ -5,7 +5,7 @@ use std::sync::OnceLock;
 use serde::Deserialize;
 
 /// The vocabulary's text, embedded.
-pub const VOCABULARY: &str = include_str!("../../../../assets/vocabulary.toml");
+pub use faceadapt_assets::VOCABULARY;
 
 /// One feature of the vocabulary.
 #[derive(Clone, Debug, Deserialize)]

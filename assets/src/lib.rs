@@ -1,0 +1,13 @@
+//! What faceadapt ships, embedded: the generic head (`ict-head/`, made by
+//! `cargo run -p xtask -- assets` from ICT-FaceKit, MIT, whose notice is
+//! `ict-head/LICENSE-ICT-FaceKit.txt`) and the feature vocabulary. A crate
+//! of its own so that `face-core` packages without reaching outside itself.
+
+/// The head's `face-model/1` definition.
+pub const HEAD_TOML: &str = include_str!("../ict-head/head.toml");
+/// The head's mesh (OBJ, in cm).
+pub const HEAD_OBJ: &str = include_str!("../ict-head/head.obj");
+/// The head's identity modes (`face-modes/1`).
+pub const HEAD_MODES: &[u8] = include_bytes!("../ict-head/identity.modes");
+/// The feature vocabulary: the names a definition and a views file use.
+pub const VOCABULARY: &str = include_str!("../vocabulary.toml");
