@@ -11,6 +11,12 @@ cargo fmt --all --check
 echo "== cargo clippy -D warnings"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
+echo "== cargo doc -D warnings"
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked
+
+echo "== cargo package face-core (with faceadapt-assets, the head it embeds)"
+cargo package --no-verify --locked -p faceadapt-assets -p face-core
+
 echo "== cargo test --workspace (the README's test command)"
 cargo test --workspace
 # The binaries the tests built (a `cargo run -p` would rebuild with other features).

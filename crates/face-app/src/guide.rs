@@ -125,7 +125,7 @@ pub fn steps_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
     out
 }
 
-/// "Export <name>.glb": one click, to the default path beside the project;
+/// "Export `<name>.glb`": one click, to the default path beside the project;
 /// disabled, saying why, while there is no head.
 pub fn export_button(ui: &mut egui::Ui, app: &FaceApp) -> Option<Command> {
     let path = app.default_path(Pick::ExportMesh);

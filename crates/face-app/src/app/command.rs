@@ -8,7 +8,7 @@ use crate::document::{CameraMode, EstimateSetup};
 use crate::project::Settings;
 use crate::viewport::Orbit;
 
-/// What the UI asks for. Only [`FaceApp::run`] changes the app's state.
+/// What the UI asks for. Only [`super::FaceApp::run`] changes the app's state.
 #[derive(Clone, Debug)]
 #[must_use]
 pub enum Command {

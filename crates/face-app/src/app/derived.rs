@@ -36,7 +36,7 @@ pub struct Derived {
     pub suspect: std::collections::BTreeSet<String>,
     /// The cameras the adaptation ran on.
     pub rig: Option<Rig>,
-    /// The camera estimate (in [`CameraMode::Estimate`]), or why there is none.
+    /// The camera estimate (in [`crate::document::CameraMode::Estimate`]), or why there is none.
     pub estimate: Option<Result<RigEstimate, String>>,
     /// What the last estimate was made from, besides the marks: a warm
     /// start needs the same.

@@ -1,7 +1,7 @@
 //! The whole method in one call, stage by stage: the marks become 3D
-//! points ([`points`]), the head is placed on them (rigid), the identity
-//! prior fits its shape ([`identity`]), the parts fit what is left
-//! ([`parts`]), every vertex follows ([`mesh`]).
+//! points (`points`), the head is placed on them (rigid), the identity
+//! prior fits its shape (`identity`), the parts fit what is left
+//! (`parts`), every vertex follows (`mesh`).
 use std::collections::BTreeMap;
 use std::time::Instant;
 
