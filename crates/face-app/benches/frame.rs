@@ -38,6 +38,11 @@ fn drag_in(c: &mut Criterion, dir: &str, what: &str) {
             )
         });
     h.run_steps(2);
+    // The photos are read on threads of their own: measure with them shown.
+    while h.state().photos_loading() {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+        h.step();
+    }
     let ctx = h.ctx.clone();
     let Some(Mark::At(start)) = h.state().document().marks[0].get("nose_tip").copied() else {
         panic!("the example places the nose tip");

@@ -1,15 +1,27 @@
 //! Reading a photo: JPEG or PNG, turned upright by its EXIF orientation.
+//! Only a regular file of at most [`DATA_LIMIT`] bytes is read, and only a
+//! photo of at most [`MAX_MEGAPIXELS`] is decoded: a small file that
+//! declares a huge image costs an error, not gigabytes.
 use std::path::Path;
 
-use image::{DynamicImage, RgbaImage};
+use face_core::io::read::{DATA_LIMIT, read_bytes};
+use image::{DynamicImage, ImageReader, Limits, RgbaImage};
+
+/// The largest photo the app opens, in megapixels (phones take up to 50).
+pub const MAX_MEGAPIXELS: u64 = 100;
+
+/// The most bytes the decoder may allocate: a photo of [`MAX_MEGAPIXELS`]
+/// in 16-bit RGBA, with room for the decoder's own buffers.
+const MAX_DECODER_ALLOC: u64 = 1 << 30;
 
 /// Reads `path` and applies its EXIF orientation; the error names the file.
 pub fn read_photo(path: &Path) -> Result<RgbaImage, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let bytes = read_bytes(path, DATA_LIMIT).map_err(|e| e.to_string())?;
     decode_photo(&bytes).map_err(|e| format!("{}: {e}", path.display()))
 }
 
-/// Decodes photo bytes (see [`read_photo`]).
+/// Decodes photo bytes (see [`read_photo`]); the size is checked from the
+/// header before any pixel is decoded.
 pub fn decode_photo(bytes: &[u8]) -> Result<RgbaImage, String> {
     let format = image::guess_format(bytes).map_err(|_| "not a JPEG or PNG image".to_string())?;
     if !matches!(format, image::ImageFormat::Jpeg | image::ImageFormat::Png) {
@@ -21,8 +33,24 @@ pub fn decode_photo(bytes: &[u8]) -> Result<RgbaImage, String> {
     if format == image::ImageFormat::Jpeg && !bytes[..end].ends_with(&[0xFF, 0xD9]) {
         return Err("the JPEG is truncated (it has no end-of-image marker)".into());
     }
-    let img = image::load_from_memory_with_format(bytes, format)
-        .map_err(|e| format!("cannot decode the {format:?} image: {e}"))?;
+    let cannot = |e: image::ImageError| format!("cannot decode the {format:?} image: {e}");
+    let reader = |limits| {
+        let mut r = ImageReader::with_format(std::io::Cursor::new(bytes), format);
+        r.limits(limits);
+        r
+    };
+    // The header alone (no limits needed: nothing is allocated for pixels).
+    let (w, h) = reader(Limits::no_limits())
+        .into_dimensions()
+        .map_err(cannot)?;
+    if u64::from(w) * u64::from(h) > MAX_MEGAPIXELS * 1_000_000 {
+        return Err(format!(
+            "the photo is {w} x {h} pixels; the app opens photos of at most {MAX_MEGAPIXELS} megapixels"
+        ));
+    }
+    let mut limits = Limits::default();
+    limits.max_alloc = Some(MAX_DECODER_ALLOC);
+    let img = reader(limits).decode().map_err(cannot)?;
     Ok(upright(img, orientation(bytes)).to_rgba8())
 }
 

@@ -65,6 +65,8 @@ enum Grab {
 pub struct Overlay<'a> {
     /// The photo's texture, if one is loaded.
     pub texture: Option<&'a egui::TextureHandle>,
+    /// The name of the photo being read for this view, if one is.
+    pub loading: Option<&'a str>,
     /// The image size in pixels.
     pub size: [u32; 2],
     /// The wireframe, in screen coordinates of `mapping` (built by the caller).
@@ -363,16 +365,18 @@ pub fn photo_ui(
     let title = painter.layout_no_wrap(view.to_string(), font.clone(), Color32::WHITE);
     label(&painter, rect.left_top() + Vec2::new(8.0, 6.0), title);
     // What to do, over the marks.
-    let say = match (overlay.texture, overlay.anchor) {
-        (None, _) => Some(format!(
+    let say = match (overlay.loading, overlay.texture, overlay.anchor) {
+        (Some(name), _, _) => Some(format!("Loading {name}…")),
+        (None, None, _) => Some(format!(
             "Drop a {view} photo here\nor use File > Open {view} photo…"
         )),
-        (Some(_), Some((_, how))) => Some(format!("Click {how}")),
+        (None, Some(_), Some((_, how))) => Some(format!("Click {how}")),
         _ => None,
     };
     if let Some(text) = say {
         let galley = painter.layout(text, font, Color32::WHITE, rect.width() - 24.0);
-        let at = match overlay.anchor.filter(|_| overlay.texture.is_some()) {
+        let anchors = overlay.loading.is_none() && overlay.texture.is_some();
+        let at = match overlay.anchor.filter(|_| anchors) {
             // Anchors: at the bottom, so the face stays in sight.
             Some(_) => Pos2::new(
                 rect.center().x - galley.size().x / 2.0,

@@ -5,6 +5,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use face_core::io::read::{TEXT_LIMIT, read_text};
 use face_core::io::resolve::focal_guesses;
 use face_core::io::views::{CameraSpec, parse_views, views_json};
 use serde::{Deserialize, Serialize};
@@ -83,7 +84,7 @@ struct Raw {
 
 /// Reads a project or a views file (told apart by their `format`).
 pub fn read_project(path: &Path) -> Result<Project, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text = read_text(path, TEXT_LIMIT).map_err(|e| e.to_string())?;
     parse_project(&text, path)
 }
 

@@ -182,7 +182,7 @@ fn a_real_portrait_asks_for_its_anchors_and_lays_out_from_them() {
     let ctx = h.ctx.clone();
     h.state_mut()
         .run(&ctx, Command::OpenPhoto(View::Front, photo));
-    h.run_steps(2);
+    settle(&mut h);
     assert!(h.state().last_error().is_none(), "{:?}", h.state().messages);
     assert_eq!(h.state().document().sizes[0], Some([512, 512]));
     assert!(
@@ -293,7 +293,7 @@ fn recovery_keeps_each_sessions_work_until_restored_or_discarded() {
     // Restore: the work, its photos; the waiting file is now this session's.
     let ctx = h.ctx.clone();
     h.state_mut().run(&ctx, Command::Restore);
-    h.run_steps(2);
+    settle(&mut h);
     assert_eq!(h.state().document().marks, edited.marks);
     assert!(h.state().photo_loaded(View::Front) && h.state().photo_loaded(View::Profile));
     assert!(!first.exists() && own.exists());
@@ -425,7 +425,7 @@ fn a_second_photo_being_anchored_keeps_the_one_photo_head() {
     let ctx = h.ctx.clone();
     h.state_mut()
         .run(&ctx, Command::OpenPhoto(View::Profile, profile));
-    h.run_steps(2);
+    settle(&mut h);
     click_image(&mut h, View::Profile, truth[1]["nose_tip"]);
     let e = h.state().derived.estimate.clone().unwrap().unwrap();
     assert_eq!(

@@ -1,25 +1,26 @@
-//! Files: opening, saving, exporting, photos' textures and the recovery file.
+//! Files: opening, saving, exporting, installing photos and the recovery file.
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use egui::TextureHandle;
 use face_core::camera::View;
 use face_core::io::output::{Frame, MESH_EXTENSIONS, extension, write_mesh};
 use face_core::io::report::Report;
 use face_core::io::write::write_atomic;
 
+use super::photo_load::Photo;
 use super::{AUTOSAVE_EVERY, Autosaved, Command, Derived, FaceApp, PathPrompt, Pick};
-use crate::document::{Document, default_camera, slot};
+use crate::document::{Document, VIEWS, default_camera, slot};
 use crate::edit::{Edit, History};
-use crate::photo::read_photo;
 use crate::photo_view::PhotoState;
 use crate::project::{project_json, read_project};
 
 impl FaceApp {
     pub(super) fn open(&mut self, ctx: &egui::Context, path: &Path) {
         if is_photo(path) {
-            let photos = &self.history.doc.photos;
-            let view = if photos[0].is_none() || photos[1].is_some() {
+            // A photo still loading counts as there: two photos opened
+            // at once go to the front and the profile.
+            let there = |k: usize| self.history.doc.photos[k].is_some() || self.loads[k].is_some();
+            let view = if !there(0) || there(1) {
                 View::Front
             } else {
                 View::Profile
@@ -42,32 +43,46 @@ impl FaceApp {
         }
     }
 
-    /// The document's photos' textures (after opening or restoring).
+    /// Starts loading the document's photos' textures (after opening or
+    /// restoring).
     pub(super) fn load_photos(&mut self, ctx: &egui::Context) {
-        for k in 0..2 {
-            if let Some(p) = self.history.doc.photos[k].clone()
-                && let Err(e) = self.texture(ctx, &p)
+        for view in VIEWS {
+            if let Some(p) = self.history.doc.photos[slot(view)].clone()
+                && !self.textures.contains_key(&p)
             {
-                self.say(e, true);
+                self.start_load(ctx, view, &p, false);
             }
         }
     }
 
     /// A new history at `doc` (opening a file is not an undoable edit);
-    /// `dirty`: it is not what the project file holds.
+    /// `dirty`: it is not what the project file holds. Photos still
+    /// loading for the old document are dropped.
     pub(super) fn reset(&mut self, doc: Document, dirty: bool) {
         self.saved = (!dirty).then(|| doc.clone());
         self.history = History::new(doc);
         self.derived = Derived::default();
+        self.loads = Default::default();
         // Work not in a project file is written at the next autosave.
         self.autosaved = Autosaved::new(if dirty { u64::MAX } else { 0 });
     }
 
+    /// Opens the photo `path` for `view`: at once where its texture is
+    /// there, else once read off the UI thread.
     pub(super) fn open_photo(&mut self, ctx: &egui::Context, view: View, path: &Path) {
-        let size = match self.texture(ctx, path) {
-            Ok((_, size)) => size,
-            Err(e) => return self.say(format!("Not opened: {e}"), true),
-        };
+        match self.textures.get(path).cloned() {
+            Some(photo) => {
+                self.loads[slot(view)] = None;
+                self.install_photo(view, path, &photo);
+            }
+            None => self.start_load(ctx, view, path, true),
+        }
+    }
+
+    /// Makes the loaded `photo` `view`'s: one undo step with the cameras
+    /// fitted to it and, where its EXIF data gives one, its focal length.
+    pub(super) fn install_photo(&mut self, view: View, path: &Path, photo: &Photo) {
+        let size = photo.size;
         let k = slot(view);
         let group = self.action();
         let doc = &self.history.doc;
@@ -86,7 +101,7 @@ impl FaceApp {
             Some(group.clone()),
         );
         // An estimate starts from the photo's EXIF focal length.
-        if let Some(f) = face_core::io::exif::focal_from_exif(path, size) {
+        if let Some(f) = &photo.focal {
             let mut setup = self.history.doc.estimate.clone();
             setup.focal_px[k] = Some(f.focal_px);
             setup.locked[k] = false;
@@ -99,41 +114,6 @@ impl FaceApp {
             format!("Opened the {view} photo {}.", path.display()),
             false,
         );
-    }
-
-    /// The texture of a photo, decoded once, and the photo's size. The
-    /// texture is scaled down where the GPU's limit is below the photo's
-    /// size; marks stay in the photo's own pixels.
-    pub(super) fn texture(
-        &mut self,
-        ctx: &egui::Context,
-        path: &Path,
-    ) -> Result<(TextureHandle, [u32; 2]), String> {
-        if let Some(t) = self.textures.get(path) {
-            return Ok(t.clone());
-        }
-        let mut img = read_photo(path)?;
-        let size = [img.width(), img.height()];
-        let limit = ctx.input(|i| i.max_texture_side).max(64) as u32;
-        if size[0] > limit || size[1] > limit {
-            let s = limit as f64 / size[0].max(size[1]) as f64;
-            let (w, h) = ((size[0] as f64 * s) as u32, (size[1] as f64 * s) as u32);
-            img = image::imageops::resize(
-                &img,
-                w.max(1),
-                h.max(1),
-                image::imageops::FilterType::Triangle,
-            );
-        }
-        let pixels = [img.width() as usize, img.height() as usize];
-        let image = egui::ColorImage::from_rgba_unmultiplied(pixels, img.as_raw());
-        let t = ctx.load_texture(
-            path.display().to_string(),
-            image,
-            egui::TextureOptions::LINEAR,
-        );
-        self.textures.insert(path.to_path_buf(), (t.clone(), size));
-        Ok((t, size))
     }
 
     pub(super) fn write(&mut self, path: &Path, bytes: &[u8], what: &str) -> bool {

@@ -113,7 +113,17 @@ impl FaceApp {
                     return;
                 };
                 let said = self.messages.len();
-                self.run(ctx, command_for(prompt.pick, path));
+                self.run(ctx, command_for(prompt.pick, path.clone()));
+                // A photo being read: the prompt comes back if it fails.
+                if let Some(load) = self
+                    .loads
+                    .iter_mut()
+                    .flatten()
+                    .find(|l| l.open && l.path == path)
+                {
+                    load.prompt = Some(prompt);
+                    return;
+                }
                 // Saved as the close dialog asked: now close.
                 if self.ui.close_after_save && !self.dirty() {
                     self.ui.close_after_save = false;

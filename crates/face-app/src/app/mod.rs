@@ -6,6 +6,7 @@ mod derived;
 mod files;
 mod handle;
 mod marks;
+mod photo_load;
 mod recovery;
 mod ui;
 
@@ -18,7 +19,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use egui::{Pos2, TextureHandle};
+use egui::Pos2;
 use face_core::adapt::Adaptation;
 use face_core::camera::View;
 use face_core::io::definition::LoadedModel;
@@ -134,7 +135,10 @@ pub struct FaceApp {
     /// The document as the project file holds it (None: it holds other
     /// work, e.g. restored work not saved yet).
     saved: Option<Document>,
-    textures: HashMap<PathBuf, (TextureHandle, [u32; 2])>,
+    /// Every photo loaded, by path.
+    textures: HashMap<PathBuf, photo_load::Photo>,
+    /// Per view: the photo being read, if one is.
+    loads: [Option<photo_load::PhotoLoad>; 2],
     recovery: Recovery,
     /// Unsaved work of an earlier session offered for restoring, and its file.
     recovered: Option<(PathBuf, crate::project::Project)>,
@@ -191,6 +195,7 @@ impl FaceApp {
             opened: None,
             saved: Some(Document::default()),
             textures: HashMap::new(),
+            loads: Default::default(),
             recovery,
             recovered: None,
             autosaved: Autosaved::new(0),

@@ -12,6 +12,7 @@ use crate::wireframe::wireframe;
 
 impl eframe::App for FaceApp {
     fn logic(&mut self, ctx: &egui::Context, _frame: &mut eframe::Frame) {
+        self.poll_loads(ctx);
         // Files dropped on the window.
         let dropped: Vec<PathBuf> = ctx.input(|i| {
             i.raw
@@ -81,7 +82,11 @@ impl FaceApp {
                 let texture = self.history.doc.photos[k]
                     .as_ref()
                     .and_then(|p| self.textures.get(p))
-                    .map(|(t, _)| t.clone());
+                    .map(|p| p.texture.clone());
+                let loading = self
+                    .loading(view)
+                    .and_then(|p| p.file_name())
+                    .map(|n| n.to_string_lossy().into_owned());
                 let anchoring = self.next_anchor(view);
                 ui.allocate_ui(egui::vec2(width, height), |ui| {
                     let state = &mut self.ui.photos[k];
@@ -128,6 +133,7 @@ impl FaceApp {
                         .map(|(_, n)| n.as_str());
                     let overlay = Overlay {
                         texture: texture.as_ref(),
+                        loading: loading.as_deref(),
                         size,
                         wireframe: wire,
                         residual_px: &self.derived.residual_px[k],

@@ -43,7 +43,23 @@ pub fn app_sized(open: Vec<PathBuf>, dir: &Path, size: egui::Vec2) -> Harness<'s
             )
         });
     h.run_steps(3);
+    settle(&mut h);
     h
+}
+
+/// Runs frames until no photo is loading (each is read on a thread of its
+/// own), then two more, for what the photos change.
+pub fn settle(h: &mut Harness<'_, FaceApp>) {
+    let start = std::time::Instant::now();
+    while h.state().photos_loading() {
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(60),
+            "the photos are still loading after a minute"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+        h.step();
+    }
+    h.run_steps(2);
 }
 
 #[derive(Debug)]
@@ -64,6 +80,7 @@ pub fn drop_file(h: &mut Harness<'_, FaceApp>, path: &Path, at: Pos2) {
         .dropped_files
         .push(Arc::new(Dropped(path.to_path_buf())));
     h.run_steps(2);
+    settle(h);
 }
 
 pub fn mark(h: &Harness<'_, FaceApp>, view: View, name: &str) -> Option<Mark> {
