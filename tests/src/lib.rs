@@ -2,6 +2,8 @@
 //! binary, built fresh, run with a time limit; scratch directories.
 // Test support: a failed unwrap is a failed test.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
+pub mod fuzz;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};

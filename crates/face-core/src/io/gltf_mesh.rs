@@ -18,14 +18,41 @@ use crate::model::{Mesh, MeshUvs};
 /// Reads `path` (`.gltf` or `.glb`) as a mesh.
 pub fn read_gltf(path: &Path) -> Result<Mesh, IoError> {
     let bytes = read_bytes(path, DATA_LIMIT)?;
+    parse_gltf(&bytes, path, &|p| read_bytes(p, DATA_LIMIT))
+}
+
+/// Parses glTF or GLB `bytes` as a mesh; `path` names the file in errors
+/// and anchors buffer URIs, whose files `load` reads.
+pub fn parse_gltf(
+    bytes: &[u8],
+    path: &Path,
+    load: &dyn Fn(&Path) -> Result<Vec<u8>, IoError>,
+) -> Result<Mesh, IoError> {
     let bad = |m: String| IoError::parse(path, 0, m);
     let (json, bin) = if bytes.starts_with(b"glTF") {
-        glb_chunks(&bytes).map_err(|m| bad(format!("not a valid GLB: {m}")))?
+        glb_chunks(bytes).map_err(|m| bad(format!("not a valid GLB: {m}")))?
     } else {
-        (&bytes[..], None)
+        (bytes, None)
     };
     let root = gltf::json::Root::from_slice(json)
         .map_err(|e| bad(format!("not a readable glTF file: {e}")))?;
+    // gltf-json 1.4's validation indexes the accessors with each POSITION
+    // before it checks the index.
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            if let Some(index) = prim
+                .attributes
+                .values()
+                .find(|i| i.value() >= root.accessors.len())
+            {
+                return Err(bad(format!(
+                    "meshes[{m}].primitives[{p}].attributes: accessor {} does not exist (there are {})",
+                    index.value(),
+                    root.accessors.len()
+                )));
+            }
+        }
+    }
     let doc = gltf::Document::from_json(root).map_err(|e| bad(invalid(e)))?;
     let prim = doc
         .meshes()
@@ -55,7 +82,7 @@ pub fn read_gltf(path: &Path) -> Result<Mesh, IoError> {
             .ok_or_else(|| bad(format!("{field}: sparse accessors are not read")))?;
         let buffer = view.buffer();
         if buffers[buffer.index()].is_none() {
-            buffers[buffer.index()] = Some(load_buffer(path, &buffer, bin)?);
+            buffers[buffer.index()] = Some(load_buffer(path, &buffer, bin, load)?);
         }
         let data = buffers[buffer.index()].as_deref().unwrap_or_default();
         check_range(accessor, &view, data.len()).map_err(|m| bad(format!("{field}: {m}")))?;
@@ -203,14 +230,23 @@ fn check_range(
         ));
     }
     let size = a.size();
-    let stride = view.stride().unwrap_or(size).max(size);
+    let stride = view.stride().unwrap_or(size);
+    if stride < size {
+        return Err(format!(
+            "bufferViews[{}].byteStride {stride} is less than an element's {size} bytes",
+            view.index()
+        ));
+    }
     let end = match a.count() {
-        0 => Some(0),
+        0 => None,
         n => (n - 1)
             .checked_mul(stride)
             .and_then(|s| s.checked_add(a.offset()))
             .and_then(|s| s.checked_add(size)),
     };
+    if a.count() == 0 {
+        return Err("holds no elements".into());
+    }
     if end.is_none_or(|end| end > view.length()) {
         return Err(format!(
             "{} elements of {size} bytes from byte {} run past bufferViews[{}] of {} bytes",
@@ -225,7 +261,12 @@ fn check_range(
 
 /// A buffer's bytes: the GLB's binary chunk, a base64 `data:` URI or a
 /// file beside `path`.
-fn load_buffer(path: &Path, buffer: &gltf::Buffer, bin: Option<&[u8]>) -> Result<Vec<u8>, IoError> {
+fn load_buffer(
+    path: &Path,
+    buffer: &gltf::Buffer,
+    bin: Option<&[u8]>,
+    load: &dyn Fn(&Path) -> Result<Vec<u8>, IoError>,
+) -> Result<Vec<u8>, IoError> {
     let field = format!("buffers[{}]", buffer.index());
     let bad = |m: String| IoError::parse(path, 0, format!("{field}: {m}"));
     let data = match buffer.source() {
@@ -252,10 +293,7 @@ fn load_buffer(path: &Path, buffer: &gltf::Buffer, bin: Option<&[u8]>) -> Result
                     super::quoted(uri)
                 )));
             }
-            read_bytes(
-                &path.parent().unwrap_or(Path::new(".")).join(name),
-                DATA_LIMIT,
-            )?
+            load(&path.parent().unwrap_or(Path::new(".")).join(name))?
         }
     };
     if data.len() < buffer.length() {
