@@ -23,7 +23,7 @@ use crate::model::Mesh;
 use crate::modes::Modes;
 
 /// Precomputed harmonic weights of the border nodes.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub(crate) struct BorderWeights {
     parts: usize,
     /// For each vertex, its row in `weights`, or `u32::MAX` for a part node
@@ -84,6 +84,66 @@ pub(crate) fn adjacency(vertex_count: usize, triangles: &[[u32; 3]]) -> (Vec<u32
 }
 
 impl BorderWeights {
+    /// The weights as bytes (`io::prepared`): the counts, then `row_of` and
+    /// `weights`, little-endian.
+    pub(crate) fn to_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(24 + 4 * (self.row_of.len() + self.weights.len()));
+        for n in [
+            self.parts,
+            self.stride,
+            self.row_of.len(),
+            self.weights.len(),
+        ] {
+            out.extend((n as u64).to_le_bytes());
+        }
+        out.extend(self.row_of.iter().flat_map(|r| r.to_le_bytes()));
+        out.extend(self.weights.iter().flat_map(|w| w.to_le_bytes()));
+        out
+    }
+
+    /// The weights of [`Self::to_bytes`], `None` where the bytes are not
+    /// such or are not for `vertices` vertices and `parts` parts.
+    pub(crate) fn from_bytes(bytes: &[u8], vertices: usize, parts: usize) -> Option<BorderWeights> {
+        let count = |k: usize| -> Option<usize> {
+            let b = bytes.get(8 * k..8 * k + 8)?;
+            usize::try_from(u64::from_le_bytes(b.try_into().ok()?)).ok()
+        };
+        let (p, stride, rows, weights) = (count(0)?, count(1)?, count(2)?, count(3)?);
+        let end = 32usize
+            .checked_add(rows.checked_mul(4)?)?
+            .checked_add(weights.checked_mul(4)?)?;
+        if p != parts
+            || rows != vertices
+            || end != bytes.len()
+            || stride == 0
+            || weights % stride != 0
+        {
+            return None;
+        }
+        let words = |from: usize, n: usize| {
+            bytes[from..from + 4 * n]
+                .chunks_exact(4)
+                .map(|c| [c[0], c[1], c[2], c[3]])
+        };
+        let row_of: Vec<u32> = words(32, rows).map(u32::from_le_bytes).collect();
+        let weights: Vec<f32> = words(32 + 4 * rows, weights)
+            .map(f32::from_le_bytes)
+            .collect();
+        let table_rows = weights.len() / stride;
+        if row_of
+            .iter()
+            .any(|&r| r != NO_ROW && r as usize >= table_rows)
+        {
+            return None;
+        }
+        Some(BorderWeights {
+            parts,
+            row_of,
+            weights,
+            stride,
+        })
+    }
+
     /// Solves the harmonic systems once. Border vertices in a connected
     /// piece that touches no part (a loose eyeball, say) cannot be
     /// interpolated: they stay rigid, and a warning says how many.

@@ -298,6 +298,18 @@ impl Model {
         features: Vec<Feature>,
         parts: Vec<PartDef>,
     ) -> Result<Model, ModelError> {
+        Model::prepared(mesh, features, parts, None)
+    }
+
+    /// [`Model::new`], with the border's weights (as bytes) and warnings
+    /// taken from an earlier preparation (`io::prepared`) where they fit
+    /// this mesh and these parts, else solved for.
+    pub(crate) fn prepared(
+        mesh: Mesh,
+        features: Vec<Feature>,
+        parts: Vec<PartDef>,
+        border: Option<(&[u8], Vec<String>)>,
+    ) -> Result<Model, ModelError> {
         let n = mesh.positions.len();
         if n > MAX_VERTICES {
             return Err(ModelError::BadMesh(format!(
@@ -427,16 +439,25 @@ impl Model {
         if features.len() < 3 {
             return Err(ModelError::TooFewNodes(features.len()));
         }
-        let (border, warnings) = BorderWeights::new(
-            &mesh,
-            &owner,
-            validated.len(),
-            &features
-                .iter()
-                .map(|f| mesh.positions[f.vertex as usize])
-                .collect::<Vec<_>>(),
-        )
-        .map_err(ModelError::Border)?;
+        let prepared = border.and_then(|(bytes, warnings)| {
+            Some((
+                BorderWeights::from_bytes(bytes, n, validated.len())?,
+                warnings,
+            ))
+        });
+        let (border, warnings) = match prepared {
+            Some(prepared) => prepared,
+            None => BorderWeights::new(
+                &mesh,
+                &owner,
+                validated.len(),
+                &features
+                    .iter()
+                    .map(|f| mesh.positions[f.vertex as usize])
+                    .collect::<Vec<_>>(),
+            )
+            .map_err(ModelError::Border)?,
+        };
         let symmetry_plane = {
             let pos = |i: usize| mesh.positions[features[i].vertex as usize];
             let midline: Vec<_> = (0..features.len())

@@ -112,10 +112,19 @@ impl Modes {
             }
             // The file is mode-major; memory is vertex-major.
             let per_mode = 3 * n;
+            let data = &bytes[16 + 4 * count..];
             let mut q = vec![0i16; count * per_mode];
-            for (j, b) in bytes[16 + 4 * count..].chunks_exact(2).enumerate() {
-                let (k, i) = (j / per_mode, j % per_mode);
-                q[i * count + k] = i16::from_le_bytes([b[0], b[1]]);
+            // A transpose in blocks of values, so that both the reads and
+            // the writes stay in cache (a plain one took 12 ms of a 25 ms start).
+            const BLOCK: usize = 64;
+            for start in (0..per_mode).step_by(BLOCK) {
+                let end = (start + BLOCK).min(per_mode);
+                for k in 0..count {
+                    let row = &data[2 * (k * per_mode + start)..2 * (k * per_mode + end)];
+                    for (i, b) in (start..end).zip(row.chunks_exact(2)) {
+                        q[i * count + k] = i16::from_le_bytes([b[0], b[1]]);
+                    }
+                }
             }
             return Ok(Modes {
                 count,

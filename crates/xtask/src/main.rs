@@ -7,6 +7,8 @@
 //!   nodes, face parts by vertex ranges from the default layout);
 //! - `assets/ict-head/identity.modes`: the first identity modes, quantised
 //!   (`face-modes/1`), for the identity prior;
+//! - `assets/ict-head/head.prepared`: its border weights, prepared
+//!   (`face-prepared/1`), so that a run need not solve for them;
 //! - `assets/ict-head/LICENSE-ICT-FaceKit.txt`: the upstream notice;
 //! - `assets/vocabulary.toml`: the feature vocabulary;
 //! - `assets/examples/person-1/views.json`: a synthetic person photographed
@@ -241,6 +243,14 @@ fn run() -> Result<(), String> {
         .map_err(|e| e.to_string())?
         .truncated(SHIPPED_MODES);
     write_atomic(&head_dir.join("identity.modes"), &modes.to_bytes()).map_err(|e| e.to_string())?;
+    // The head prepared from the files just written, as a user's run reads them.
+    let shipped = face_core::io::definition::read_model(&head_dir.join("head.toml"))
+        .map_err(|e| e.to_string())?;
+    write_atomic(
+        &head_dir.join("head.prepared"),
+        &face_core::io::prepared::prepared_bytes(&shipped.model),
+    )
+    .map_err(|e| e.to_string())?;
 
     let mut vocab = String::from(
         "# The feature vocabulary: the points a user marks on the photos.\n\

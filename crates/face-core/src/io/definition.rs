@@ -95,6 +95,18 @@ pub fn parse_model(
     load_mesh: &dyn Fn(&Path) -> Result<Mesh, IoError>,
     load_bytes: &dyn Fn(&Path) -> Result<Vec<u8>, IoError>,
 ) -> Result<LoadedModel, IoError> {
+    parse_prepared_model(text, path, load_mesh, load_bytes, None)
+}
+
+/// [`parse_model`], with the border weights (as bytes) and warnings of
+/// an earlier preparation where they fit (`io::prepared`).
+pub(crate) fn parse_prepared_model(
+    text: &str,
+    path: &Path,
+    load_mesh: &dyn Fn(&Path) -> Result<Mesh, IoError>,
+    load_bytes: &dyn Fn(&Path) -> Result<Vec<u8>, IoError>,
+    border: Option<(&[u8], Vec<String>)>,
+) -> Result<LoadedModel, IoError> {
     let raw: Raw = toml::from_str(text).map_err(|e| toml_error(text, path, &e))?;
     let bad = |field: &str, msg: String| IoError::parse(path, 0, format!("{field}: {msg}"));
     if raw.format != "face-model/1" {
@@ -270,8 +282,8 @@ pub fn parse_model(
         };
         parts.extend(layout_parts(&mesh, &features, &specs, layout));
     }
-    let mut model =
-        Model::new(mesh, features, parts).map_err(|e| IoError::parse(path, 0, e.to_string()))?;
+    let mut model = Model::prepared(mesh, features, parts, border)
+        .map_err(|e| IoError::parse(path, 0, e.to_string()))?;
     if let Some(w) = size_warning(&model, units) {
         model.warnings.push(w);
     }

@@ -10,6 +10,7 @@ pub mod gltf_mesh;
 pub mod ict;
 pub mod obj;
 pub mod output;
+pub mod prepared;
 pub mod pts;
 pub mod read;
 pub mod report;

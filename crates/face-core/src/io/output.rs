@@ -7,18 +7,38 @@ use std::path::{Path, PathBuf};
 use nalgebra::Point3;
 
 use super::IoError;
-use super::definition::{LoadedModel, parse_model};
+use super::definition::{LoadedModel, parse_model, parse_prepared_model};
 use super::export::{glb_bytes, obj_text};
 use super::views::Units;
 use super::write::write_all_atomic;
 use crate::adapt::Adaptation;
 use crate::model::Mesh;
 
-use faceadapt_assets::{HEAD_MODES, HEAD_OBJ, HEAD_TOML};
+use faceadapt_assets::{HEAD_MODES, HEAD_OBJ, HEAD_PREPARED, HEAD_TOML};
 
 /// The generic head shipped with faceadapt (ICT-FaceKit, `assets/ict-head`),
-/// with its identity modes.
+/// with its identity modes: its mesh and border weights as prepared in
+/// `head.prepared` (what [`shipped_head_unprepared`] makes from its OBJ).
 pub fn shipped_head() -> Result<LoadedModel, IoError> {
+    let Some((mesh, border, warnings)) = super::prepared::parse_prepared(HEAD_PREPARED) else {
+        return shipped_head_unprepared();
+    };
+    let mesh = std::cell::Cell::new(Some(mesh));
+    parse_prepared_model(
+        HEAD_TOML,
+        Path::new("<shipped head>/head.toml"),
+        &|p| match mesh.take() {
+            Some(m) => Ok(m),
+            None => super::obj::parse_obj(HEAD_OBJ, p),
+        },
+        &|_| Ok(HEAD_MODES.to_vec()),
+        Some((border, warnings)),
+    )
+}
+
+/// The shipped head as [`shipped_head`], but prepared afresh from its OBJ
+/// (what `head.prepared` must equal).
+pub fn shipped_head_unprepared() -> Result<LoadedModel, IoError> {
     parse_model(
         HEAD_TOML,
         Path::new("<shipped head>/head.toml"),
@@ -102,4 +122,31 @@ pub fn write_mesh(
     let files = mesh_files(mesh, a, units, frame, source, out);
     let files: Vec<(&Path, &[u8])> = files.iter().map(|(p, b)| (p.as_path(), &b[..])).collect();
     write_all_atomic(&files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_prepared_head_is_what_its_obj_gives_and_is_used() {
+        let prepared = shipped_head().unwrap().model;
+        let fresh = shipped_head_unprepared().unwrap().model;
+        let stale = "assets/ict-head/head.prepared is stale: run `cargo run -p xtask -- assets`";
+        let (mesh, bytes, warnings) =
+            super::super::prepared::parse_prepared(HEAD_PREPARED).expect(stale);
+        assert!(mesh == fresh.mesh, "{stale}");
+        let border = crate::border::BorderWeights::from_bytes(
+            bytes,
+            fresh.mesh.positions.len(),
+            fresh.parts.len(),
+        );
+        assert!(border.as_ref() == Some(&fresh.border), "{stale}");
+        assert_eq!(warnings, fresh.warnings);
+        assert!(prepared.border == fresh.border && prepared.warnings == fresh.warnings);
+        assert!(prepared.mesh == fresh.mesh);
+        // A preparation that does not fit is solved afresh, not trusted.
+        let other = crate::border::BorderWeights::from_bytes(bytes, 10, fresh.parts.len());
+        assert!(other.is_none());
+    }
 }
