@@ -38,6 +38,52 @@ pub struct Findings {
     pub slowest: Duration,
 }
 
+impl Findings {
+    /// Panics (failing the test) if an input panicked `parser` or took a
+    /// second or more, or if the mutations reached few of its errors.
+    pub fn assert_clean(&self, parser: &str) {
+        let shown: Vec<String> = self
+            .panics
+            .iter()
+            .take(3)
+            .map(|(input, m)| {
+                format!(
+                    "{m}: {:?}",
+                    String::from_utf8_lossy(&input[..input.len().min(300)])
+                )
+            })
+            .collect();
+        assert!(
+            self.panics.is_empty(),
+            "{parser}: {} panics, e.g. {shown:#?}",
+            self.panics.len()
+        );
+        assert!(
+            self.slowest < Duration::from_secs(1),
+            "{parser}: an input took {:?}",
+            self.slowest
+        );
+        assert!(
+            self.error_kinds > 3,
+            "{parser}: the mutations reach few errors ({})",
+            self.error_kinds
+        );
+    }
+
+    /// The run as a row of docs/reliability.md's table.
+    pub fn row(&self, parser: &str, seconds: f64) -> String {
+        format!(
+            "| {parser} | {seconds:.0} | {} | {:.0} | {} | {} | {} | {:.1} ms |",
+            self.runs,
+            self.runs as f64 / seconds,
+            self.accepted,
+            self.error_kinds,
+            self.panics.len(),
+            self.slowest.as_secs_f64() * 1e3
+        )
+    }
+}
+
 /// A xorshift generator: deterministic per seed, no dependency.
 pub struct Rng(u64);
 
@@ -234,7 +280,10 @@ const MODE_VERTICES: usize = 4;
 
 /// The seed inputs of `parser`.
 pub fn seeds(parser: &str) -> Vec<Vec<u8>> {
-    let read = |p: &str| std::fs::read(root().join(p)).unwrap_or_default();
+    let read = |p: &str| {
+        let path = root().join(p);
+        std::fs::read(&path).unwrap_or_else(|e| panic!("the fuzzer's seed {}: {e}", path.display()))
+    };
     match parser {
         "views" => vec![
             read("assets/examples/person-1/views.json"),

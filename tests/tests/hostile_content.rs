@@ -383,6 +383,84 @@ fn names_built_to_flood_or_drive_a_terminal_are_shown_short_and_escaped() {
 }
 
 #[test]
+fn keys_and_words_from_a_file_are_shown_escaped_and_short_too() {
+    let s = Scratch::new("flood-key");
+    let flood = format!("\u{1b}]0;owned\u{7}{}", "y".repeat(1 << 20));
+    for (name, edit) in [
+        (
+            "key",
+            &(|v: &mut Value, f: &str| v["camera"][f] = json!(1)) as &dyn Fn(&mut Value, &str),
+        ),
+        ("format", &|v: &mut Value, f: &str| v["format"] = json!(f)),
+        ("model", &|v: &mut Value, f: &str| {
+            v["camera"]["model"] = json!(f)
+        }),
+        ("image", &|v: &mut Value, f: &str| {
+            v["camera"] = json!({"model": "estimate"});
+            v["front"]["image"] = json!(f);
+            v["front"]["pts"] = json!(f);
+        }),
+    ] {
+        let mut v = views_json();
+        edit(&mut v, &flood);
+        let o = adapt_views(&s, &v);
+        let e = stderr(&o);
+        assert_eq!(
+            o.status.code(),
+            Some(2),
+            "{name}: {}",
+            &e[..e.len().min(300)]
+        );
+        assert!(e.len() < 2500, "{name}: {} bytes of message", e.len());
+        assert!(!e.contains('\u{1b}') && !e.contains('\u{7}'), "{name}: {e}");
+    }
+}
+
+#[test]
+fn a_key_of_another_camera_is_refused_not_ignored() {
+    let s = Scratch::new("other-camera");
+    let mut v = views_json();
+    v["camera"]["model"] = json!("estimate");
+    let o = adapt_views(&s, &v);
+    assert_refused(
+        &o,
+        "camera.focal_px: is not a key of the 'estimate' camera (a focal length guess goes in camera.front.focal_px",
+    );
+}
+
+#[test]
+fn sparse_accessors_and_meshes_beyond_the_limits_are_refused_while_read() {
+    let s = Scratch::new("sparse");
+    s.write("buf.bin", triangle());
+    let sparse = gltf("buf.bin", "").replace(
+        "\"count\":3,",
+        "\"count\":3,\"sparse\":{\"count\":1,\"indices\":{\"bufferView\":0,\"componentType\":5125},\"values\":{\"bufferView\":0}},",
+    );
+    let p = s.write("sparse.gltf", sparse);
+    let e = read_mesh(&p).unwrap_err().to_string();
+    assert!(
+        e.contains("accessors[0] (POSITION): sparse accessors are not read"),
+        "{e}"
+    );
+    let many = s.write(
+        "many.obj",
+        "v 0 0 0\n".repeat(face_core::model::MAX_VERTICES + 1),
+    );
+    let t = Instant::now();
+    let e = read_mesh(&many).unwrap_err().to_string();
+    assert!(e.contains(":1500001: more than 1500000 vertices"), "{e}");
+    assert!(t.elapsed().as_secs() < 5);
+    let claims = gltf("buf.bin", "").replace("\"count\":3", "\"count\":2000000");
+    let e = read_mesh(&s.write("claims.gltf", claims))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("2000000 elements; a model may have at most 1500000 vertices"),
+        "{e}"
+    );
+}
+
+#[test]
 fn a_byte_order_mark_is_no_error() {
     let s = Scratch::new("bom");
     let text = std::fs::read_to_string(example_views()).unwrap();

@@ -120,7 +120,13 @@ fn no_input_blocks_never_ends_or_is_read_beyond_its_limit() {
                 eprintln!("skipped {kind} as {how}: this system cannot make one");
                 continue;
             }
-            let good = s.write("out/head.glb", b"a good head from before");
+            // Where the run would write: the batch names its output after the views.
+            let out = if kind == "manifest" {
+                "out/views.glb"
+            } else {
+                "out/head.glb"
+            };
+            let good = s.write(out, b"a good head from before");
             let args: Vec<&str> = args.iter().map(String::as_str).collect();
             let t = std::time::Instant::now();
             let o = s.run(&args);

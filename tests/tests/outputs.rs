@@ -34,17 +34,14 @@ fn no_output_replaces_an_input() {
     let g = views_in(&s, "views.glb");
     let o = s.run(&["adapt", "--views", &g, "--out", "views.glb"]);
     assert_refused(&o, "--out views.glb is the views file");
-    // A photo.
-    let o = s.run(&[
-        "adapt",
-        "--views",
-        &v,
-        "--out",
-        "head.glb",
-        "--resolved-views",
-        "front.jpg",
-    ]);
-    assert_refused(&o, "must end in .json");
+    // A photo (named as a mesh may be).
+    std::fs::copy(s.join("front.jpg"), s.join("front.glb")).unwrap();
+    let text = std::fs::read_to_string(s.join(&v))
+        .unwrap()
+        .replacen("front.jpg", "front.glb", 1);
+    s.write("photo.json", text);
+    let o = s.run(&["adapt", "--views", "photo.json", "--out", "front.glb"]);
+    assert_refused(&o, "--out front.glb is the front photo");
     // Two outputs in one file.
     let o = s.run(&[
         "adapt",
@@ -147,6 +144,25 @@ fn batch_outputs_stay_inside_the_directory_under_distinct_names() {
         assert_refused(&o, want);
         assert!(!s.join("x.glb").exists() && !s.join("abs").exists());
         assert_eq!(std::fs::read_dir(s.join("out")).unwrap().count(), 0);
+    }
+    // A misspelt key is an error, not a name taken from the file name.
+    s.write("people.jsonl", r#"{"views":"views.json","nmae":"x"}"#);
+    let o = s.run(&["adapt", "--batch", "people.jsonl", "--out-dir", "out"]);
+    assert_refused(&o, "people.jsonl:1: expected a JSON string or");
+    // A link inside --out-dir that leads out of it.
+    #[cfg(unix)]
+    {
+        std::fs::create_dir(s.join("elsewhere")).unwrap();
+        std::os::unix::fs::symlink(s.join("elsewhere"), s.join("out/link")).unwrap();
+        s.write("people.jsonl", r#"{"views":"views.json","name":"link/x"}"#);
+        let o = s.run(&["adapt", "--batch", "people.jsonl", "--out-dir", "out"]);
+        assert!(
+            stderr(&o).contains("the folder leads out of --out-dir"),
+            "{}",
+            stderr(&o)
+        );
+        assert_eq!(o.status.code(), Some(2));
+        assert_eq!(std::fs::read_dir(s.join("elsewhere")).unwrap().count(), 0);
     }
     let _ = v;
 }

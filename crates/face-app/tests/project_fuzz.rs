@@ -3,7 +3,7 @@
 //! (`scripts/fuzz.sh`).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 use std::path::Path;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use face_app::project::{Settings, parse_project, project_json, read_project};
 use faceadapt_tests::fuzz::fuzz_with;
@@ -26,36 +26,8 @@ fn no_mutated_project_panics_the_parser() {
         s => (Duration::from_secs(s), u64::MAX),
     };
     let parse = |input: &[u8]| parse_project(&String::from_utf8_lossy(input), &path).map(drop);
+    let t = Instant::now();
     let f = fuzz_with(&corpus, &parse, 11, budget, runs);
-    let shown: Vec<String> = f
-        .panics
-        .iter()
-        .take(3)
-        .map(|(input, m)| {
-            format!(
-                "{m}: {:?}",
-                String::from_utf8_lossy(&input[..input.len().min(300)])
-            )
-        })
-        .collect();
-    assert!(
-        f.panics.is_empty(),
-        "{} panics, e.g. {shown:#?}",
-        f.panics.len()
-    );
-    assert!(
-        f.slowest < Duration::from_secs(2),
-        "an input took {:?}",
-        f.slowest
-    );
-    println!(
-        "| project | {} | {} | {:.0} | {} | {} | {} | {:.1} ms |",
-        budget.as_secs(),
-        f.runs,
-        f.runs as f64 / budget.as_secs_f64(),
-        f.accepted,
-        f.error_kinds,
-        f.panics.len(),
-        f.slowest.as_secs_f64() * 1e3
-    );
+    f.assert_clean("project");
+    println!("{}", f.row("project", t.elapsed().as_secs_f64()));
 }

@@ -17,13 +17,20 @@ use crate::job::{
     adapt_views, check_output, inputs, load_model, load_views, mesh_outputs,
     refuse_overwriting_inputs, write_files,
 };
-use crate::{AdaptArgs, Failure};
+use crate::{AdaptArgs, Failure, shown};
 
 #[derive(Deserialize)]
 #[serde(untagged)]
 enum Line {
     Path(String),
-    Entry { views: String, name: Option<String> },
+    Entry(Entry),
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Entry {
+    views: String,
+    name: Option<String>,
 }
 
 struct Case {
@@ -89,7 +96,7 @@ fn inside(name: &str) -> Result<PathBuf, &'static str> {
 
 fn cases(manifest: &Path, out_dir: &Path, ext: &str) -> Result<Vec<Case>, Failure> {
     let (text, base) = manifest_text(manifest)?;
-    let shown = if manifest == Path::new("-") {
+    let source = if manifest == Path::new("-") {
         "standard input".to_string()
     } else {
         manifest.display().to_string()
@@ -102,12 +109,12 @@ fn cases(manifest: &Path, out_dir: &Path, ext: &str) -> Result<Vec<Case>, Failur
         if raw.is_empty() {
             continue;
         }
-        let bad = |m: String| Failure::Input(anyhow!("{shown}:{}: {m}", i + 1));
+        let bad = |m: String| Failure::Input(anyhow!("{source}:{}: {m}", i + 1));
         let line: Line = serde_json::from_str(raw)
             .map_err(|e| bad(format!("expected a JSON string or {{\"views\": ...}}: {e}")))?;
         let (views, name) = match line {
             Line::Path(p) => (p, None),
-            Line::Entry { views, name } => (views, name),
+            Line::Entry(Entry { views, name }) => (views, name),
         };
         let views = base.join(views);
         let name = name.unwrap_or_else(|| {
@@ -136,7 +143,7 @@ fn cases(manifest: &Path, out_dir: &Path, ext: &str) -> Result<Vec<Case>, Failur
     }
     if out.is_empty() {
         return Err(Failure::Input(anyhow!(
-            "{shown}: the manifest lists no views files"
+            "{source}: the manifest lists no views files"
         )));
     }
     Ok(out)
@@ -147,9 +154,23 @@ fn run_case(
     args: &AdaptArgs,
     model: &LoadedModel,
     manifest: &Path,
+    out_dir: &Path,
     case: &Case,
 ) -> Result<Vec<String>, Failure> {
     check_output(&case.out, MESH_EXTENSIONS)?;
+    // The name stays inside --out-dir in text; a link inside it must not
+    // lead out either.
+    let real = |p: &Path| std::fs::canonicalize(p).ok();
+    let dir = case.out.parent().unwrap_or(out_dir);
+    if let (Some(top), Some(dir)) = (real(out_dir), real(dir))
+        && !dir.starts_with(&top)
+    {
+        return Err(Failure::Input(anyhow!(
+            "{}: the folder leads out of --out-dir (to {}): refusing to write there",
+            case.out.display(),
+            dir.display()
+        )));
+    }
     let (views, warnings) = load_views(model, &case.views)?;
     let mut inputs = inputs(args.model.as_deref(), model, &case.views, &views);
     inputs.push(("the manifest".into(), manifest.to_path_buf()));
@@ -190,7 +211,7 @@ pub(crate) fn run(args: &AdaptArgs, manifest: &Path) -> Result<(), Failure> {
     let results: Vec<(usize, PathBuf, Result<Vec<String>, String>)> = cases
         .par_iter()
         .map(|case| {
-            let result = run_case(args, &model, manifest, case).map_err(|f| f.message());
+            let result = run_case(args, &model, manifest, out_dir, case).map_err(|f| f.message());
             bar.inc(1);
             (case.line, case.views.clone(), result)
         })
@@ -198,7 +219,11 @@ pub(crate) fn run(args: &AdaptArgs, manifest: &Path) -> Result<(), Failure> {
     bar.finish_and_clear();
     for (line, views, result) in &results {
         for w in result.as_ref().map_or(&[][..], |w| &w[..]) {
-            eprintln!("  line {line} ({}): warning: {w}", views.display());
+            eprintln!(
+                "  line {line} ({}): warning: {}",
+                shown(&views.display().to_string()),
+                shown(w)
+            );
         }
     }
     let mut failures: Vec<(usize, &PathBuf, &String)> = results
@@ -217,7 +242,10 @@ pub(crate) fn run(args: &AdaptArgs, manifest: &Path) -> Result<(), Failure> {
     }
     failures.sort_by_key(|f| f.0);
     for (line, views, message) in &failures {
-        eprintln!("  line {line} ({}): {message}", views.display());
+        eprintln!(
+            "  line {line} ({}): {message}",
+            shown(&views.display().to_string())
+        );
     }
     Err(Failure::Input(anyhow!(
         "{} of {} cases failed",

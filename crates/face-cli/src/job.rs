@@ -12,7 +12,7 @@ use face_core::io::resolve::{Resolved, resolve};
 use face_core::io::views::{CameraSpec, ViewsFile, read_views, views_json};
 use face_core::io::write::write_all_atomic;
 
-use crate::{AdaptArgs, Failure};
+use crate::{AdaptArgs, Failure, shown};
 
 /// The model named by `--model`, or the shipped head.
 pub(crate) fn load_model(path: Option<&Path>) -> Result<LoadedModel, Failure> {
@@ -55,7 +55,7 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
     )?;
     let load_s = t0.elapsed().as_secs_f64();
     for w in &input_warnings {
-        eprintln!("warning: {w}");
+        eprintln!("warning: {}", shown(&w.to_string()));
     }
     let (resolved, adaptation) = adapt_views(&model, &views, views_path, args.stage.into())?;
     if let Some(e) = &resolved.estimated {
@@ -83,11 +83,11 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
         }
         eprintln!("{}", est.summary());
         for w in &est.warnings {
-            eprintln!("warning: {w}");
+            eprintln!("warning: {}", shown(&w.to_string()));
         }
     }
     for w in &adaptation.warnings {
-        eprintln!("warning: {w}");
+        eprintln!("warning: {}", shown(&w.to_string()));
     }
     // Every output is made first, then all are written together.
     let t = Instant::now();

@@ -140,11 +140,18 @@ impl Failure {
             Failure::Internal(_) => 1,
         }
     }
+    /// The message, safe to print (control characters escaped, capped).
     pub(crate) fn message(&self) -> String {
         match self {
-            Failure::Input(e) | Failure::Internal(e) => format!("{e:#}"),
+            Failure::Input(e) | Failure::Internal(e) => shown(&format!("{e:#}")),
         }
     }
+}
+
+/// Text from files made safe to print: control characters escaped, at most
+/// 2,000 characters.
+pub(crate) fn shown(text: &str) -> String {
+    face_core::io::printable(text, 2000)
 }
 
 fn main() -> ExitCode {

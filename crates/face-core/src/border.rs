@@ -33,6 +33,40 @@ pub(crate) struct BorderWeights {
     /// part, zero-padded to a multiple of [`LANES`].
     weights: Vec<f32>,
     stride: usize,
+    /// [`fingerprint`] of what the weights were solved from.
+    fingerprint: u64,
+}
+
+/// A hash (FNV-1a) of everything the border weights depend on: the mesh,
+/// which part owns each vertex, the number of parts and the spline centres.
+/// Prepared weights are used only where it matches.
+pub(crate) fn fingerprint(
+    mesh: &Mesh,
+    owner: &[Option<u32>],
+    parts: usize,
+    centres: &[Point3<f64>],
+) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bytes: &[u8]| {
+        for &b in bytes {
+            h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    };
+    for p in mesh.positions.iter().chain(centres) {
+        for c in p.coords.iter() {
+            eat(&c.to_le_bytes());
+        }
+    }
+    for t in &mesh.triangles {
+        for v in t {
+            eat(&v.to_le_bytes());
+        }
+    }
+    for o in owner {
+        eat(&o.unwrap_or(u32::MAX).to_le_bytes());
+    }
+    eat(&(parts as u64).to_le_bytes());
+    h
 }
 
 const NO_ROW: u32 = u32::MAX;
@@ -89,12 +123,13 @@ impl BorderWeights {
     pub(crate) fn to_bytes(&self) -> Vec<u8> {
         let mut out = Vec::with_capacity(24 + 4 * (self.row_of.len() + self.weights.len()));
         for n in [
-            self.parts,
-            self.stride,
-            self.row_of.len(),
-            self.weights.len(),
+            self.fingerprint,
+            self.parts as u64,
+            self.stride as u64,
+            self.row_of.len() as u64,
+            self.weights.len() as u64,
         ] {
-            out.extend((n as u64).to_le_bytes());
+            out.extend(n.to_le_bytes());
         }
         out.extend(self.row_of.iter().flat_map(|r| r.to_le_bytes()));
         out.extend(self.weights.iter().flat_map(|w| w.to_le_bytes()));
@@ -102,14 +137,25 @@ impl BorderWeights {
     }
 
     /// The weights of [`Self::to_bytes`], `None` where the bytes are not
-    /// such or are not for `vertices` vertices and `parts` parts.
-    pub(crate) fn from_bytes(bytes: &[u8], vertices: usize, parts: usize) -> Option<BorderWeights> {
-        let count = |k: usize| -> Option<usize> {
-            let b = bytes.get(8 * k..8 * k + 8)?;
-            usize::try_from(u64::from_le_bytes(b.try_into().ok()?)).ok()
+    /// such or were solved from other inputs than those of `fingerprint`,
+    /// `vertices` vertices and `parts` parts.
+    pub(crate) fn from_bytes(
+        bytes: &[u8],
+        fingerprint: u64,
+        vertices: usize,
+        parts: usize,
+    ) -> Option<BorderWeights> {
+        let word = |k: usize| -> Option<u64> {
+            Some(u64::from_le_bytes(
+                bytes.get(8 * k..8 * k + 8)?.try_into().ok()?,
+            ))
         };
-        let (p, stride, rows, weights) = (count(0)?, count(1)?, count(2)?, count(3)?);
-        let end = 32usize
+        let count = |k: usize| -> Option<usize> { usize::try_from(word(k)?).ok() };
+        if word(0)? != fingerprint {
+            return None;
+        }
+        let (p, stride, rows, weights) = (count(1)?, count(2)?, count(3)?, count(4)?);
+        let end = 40usize
             .checked_add(rows.checked_mul(4)?)?
             .checked_add(weights.checked_mul(4)?)?;
         if p != parts
@@ -125,8 +171,8 @@ impl BorderWeights {
                 .chunks_exact(4)
                 .map(|c| [c[0], c[1], c[2], c[3]])
         };
-        let row_of: Vec<u32> = words(32, rows).map(u32::from_le_bytes).collect();
-        let weights: Vec<f32> = words(32 + 4 * rows, weights)
+        let row_of: Vec<u32> = words(40, rows).map(u32::from_le_bytes).collect();
+        let weights: Vec<f32> = words(40 + 4 * rows, weights)
             .map(f32::from_le_bytes)
             .collect();
         let table_rows = weights.len() / stride;
@@ -141,6 +187,7 @@ impl BorderWeights {
             row_of,
             weights,
             stride,
+            fingerprint,
         })
     }
 
@@ -263,6 +310,7 @@ impl BorderWeights {
                 row_of: final_row,
                 weights,
                 stride,
+                fingerprint: fingerprint(mesh, owner, parts, centres),
             },
             warnings,
         ))

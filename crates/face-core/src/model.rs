@@ -142,6 +142,10 @@ pub const MAX_COORDINATE: f64 = 1e6;
 /// follows a coarse model through [`crate::binding::Binding`].
 pub const MAX_VERTICES: usize = 1_500_000;
 
+/// The most triangles a model may have: four times [`MAX_VERTICES`] (a
+/// closed mesh has about twice as many triangles as vertices).
+pub const MAX_TRIANGLES: usize = 4 * MAX_VERTICES;
+
 /// What is wrong with a model definition.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ModelError {
@@ -439,24 +443,21 @@ impl Model {
         if features.len() < 3 {
             return Err(ModelError::TooFewNodes(features.len()));
         }
+        let centres: Vec<Point3<f64>> = features
+            .iter()
+            .map(|f| mesh.positions[f.vertex as usize])
+            .collect();
         let prepared = border.and_then(|(bytes, warnings)| {
+            let fingerprint = crate::border::fingerprint(&mesh, &owner, validated.len(), &centres);
             Some((
-                BorderWeights::from_bytes(bytes, n, validated.len())?,
+                BorderWeights::from_bytes(bytes, fingerprint, n, validated.len())?,
                 warnings,
             ))
         });
         let (border, warnings) = match prepared {
             Some(prepared) => prepared,
-            None => BorderWeights::new(
-                &mesh,
-                &owner,
-                validated.len(),
-                &features
-                    .iter()
-                    .map(|f| mesh.positions[f.vertex as usize])
-                    .collect::<Vec<_>>(),
-            )
-            .map_err(ModelError::Border)?,
+            None => BorderWeights::new(&mesh, &owner, validated.len(), &centres)
+                .map_err(ModelError::Border)?,
         };
         let symmetry_plane = {
             let pos = |i: usize| mesh.positions[features[i].vertex as usize];

@@ -33,15 +33,7 @@ fn main() -> ExitCode {
     let mut failed = false;
     for p in parsers {
         let f = fuzz(p, seed, Duration::from_secs(seconds), u64::MAX);
-        println!(
-            "| {p} | {seconds} | {} | {:.0} | {} | {} | {} | {:.1} ms |",
-            f.runs,
-            f.runs as f64 / seconds as f64,
-            f.accepted,
-            f.error_kinds,
-            f.panics.len(),
-            f.slowest.as_secs_f64() * 1e3
-        );
+        println!("{}", f.row(p, seconds as f64));
         let dir = faceadapt_tests::root().join("target/fuzz-crashes");
         for (k, (input, message)) in f.panics.iter().enumerate().take(20) {
             let _ = std::fs::create_dir_all(&dir);

@@ -55,46 +55,73 @@ pub fn check(features: &[Feature], positions: &[Point3<f64>]) -> Result<(), Stri
             Some((*n, positions.get(f.vertex as usize)?.coords))
         })
     };
-    let mean =
-        |a: (&'static str, Vector3<f64>), b: (&'static str, Vector3<f64>)| (a.0, (a.1 + b.1) / 2.0);
+    let between = |(to, from): (Named, Named)| (to.1 - from.1, format!("{} from {}", to.0, from.0));
     let eyes = at(&["eye_r_outer"]).zip(at(&["eye_l_outer"]));
-    let up = at(&["head_top", "glabella", "nasion"]).zip(at(&["chin", "lip_lower", "subnasale"]));
-    let forward = at(&["nose_tip"]).zip(eyes.map(|(r, l)| mean(r, l)).or(at(&["head_back"])));
-    let left = eyes.map(|(r, l)| (l, r));
-    let says = |(to, from): (Named, Named)| {
-        let d = to.1 - from.1;
+    let up = at(&["head_top", "glabella", "nasion"])
+        .zip(at(&["chin", "lip_lower", "subnasale"]))
+        .map(between);
+    let eyes_mid = eyes.map(|(r, l)| ("the eyes' middle", (r.1 + l.1) / 2.0));
+    let forward = at(&["nose_tip"])
+        .zip(eyes_mid.or(at(&["head_back"])))
+        .map(|pair| {
+            // Across the up direction: the nose points down as much as forward.
+            let (mut d, how) = between(pair);
+            if let Some((u, _)) = &up
+                && u.norm() > 0.0
+            {
+                let u = u.normalize();
+                d -= u * d.dot(&u);
+            }
+            (d, how)
+        });
+    let left = eyes.map(|(r, l)| between((l, r)));
+    let name = |d: &Vector3<f64>| {
         let k = d.iamax();
-        let name = format!(
-            "{}{}",
-            if d[k] < 0.0 { "-" } else { "+" },
-            ["x", "y", "z"][k]
-        );
-        (name, format!("{} from {}", to.0, from.0))
+        (
+            k,
+            format!(
+                "{}{}",
+                if d[k] < 0.0 { "-" } else { "+" },
+                ["x", "y", "z"][k]
+            ),
+        )
     };
-    let up = up.map(says);
-    let forward = forward.map(says);
-    let wrong =
-        |said: &Option<(String, String)>, want: &str| said.as_ref().is_some_and(|(s, _)| s != want);
+    let up = up.map(|(d, how)| (name(&d), how));
+    let forward = forward.map(|(d, how)| (name(&d), how));
+    let wrong = |said: &Option<((usize, String), String)>, want: &str| {
+        said.as_ref().is_some_and(|((_, s), _)| s != want)
+    };
     if wrong(&up, "+y") || wrong(&forward, "+z") {
-        let (u, f) = (
-            up.clone().map_or("+y".into(), |s| s.0),
-            forward.clone().map_or("+z".into(), |s| s.0),
-        );
-        let how: Vec<String> = [up, forward]
+        let how: Vec<String> = [&up, &forward]
             .into_iter()
             .zip(["up", "forward"])
-            .filter_map(|(s, what)| s.map(|(axis, how)| format!("{what} is {axis} ({how})")))
+            .filter_map(|(s, what)| {
+                s.as_ref()
+                    .map(|((_, axis), how)| format!("{what} is {axis} ({how})"))
+            })
             .collect();
+        let (u, f) = (
+            up.as_ref().map_or((1, "+y".to_string()), |s| s.0.clone()),
+            forward
+                .as_ref()
+                .map_or((2, "+z".to_string()), |s| s.0.clone()),
+        );
+        let hint = if u.0 == f.0 {
+            "; they do not give the axes clearly: check the features' vertices".to_string()
+        } else {
+            format!(": add axes = {{ up = \"{}\", forward = \"{}\" }}", u.1, f.1)
+        };
         return Err(format!(
-            "the features say the mesh's {}, not the model frame's +y up and +z forward: add axes = {{ up = \"{u}\", forward = \"{f}\" }}",
+            "the features say the mesh's {}, not the model frame's +y up and +z forward{hint}",
             how.join(" and ")
         ));
     }
-    if let Some((axis, how)) = left.map(says)
-        && axis != "+x"
+    if let Some((d, how)) = left
+        && name(&d).1 != "+x"
     {
         return Err(format!(
-            "the subject's left is {axis} ({how}), not +x: the mesh is mirrored, or the definition's right and left features are swapped"
+            "the subject's left is {} ({how}), not +x: the mesh is mirrored, or the definition's right and left features are swapped",
+            name(&d).1
         ));
     }
     Ok(())
@@ -143,5 +170,17 @@ mod tests {
         let e = check(&features, &mirrored).unwrap_err();
         assert!(e.contains("the mesh is mirrored"), "{e}");
         assert!(rotation("+y", "+y").is_err() && rotation("up", "+z").is_err());
+        // A head pitched 20 degrees nose-down is still +y up and +z forward
+        // (its nose points down as much as forward).
+        let pitch = nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), 20f64.to_radians());
+        let shipped_like = [
+            Point3::new(0.0, 10.0, 0.0),
+            Point3::new(0.0, -10.0, 1.0),
+            Point3::new(0.0, -3.0, 4.5),
+            Point3::new(-4.0, 0.0, 0.0),
+            Point3::new(4.0, 0.0, 0.0),
+        ];
+        let pitched: Vec<Point3<f64>> = shipped_like.iter().map(|p| pitch * p).collect();
+        check(&features, &pitched).unwrap();
     }
 }

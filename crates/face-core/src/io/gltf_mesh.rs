@@ -13,7 +13,7 @@ use nalgebra::Point3;
 
 use super::IoError;
 use super::read::{DATA_LIMIT, read_bytes};
-use crate::model::{Mesh, MeshUvs};
+use crate::model::{MAX_TRIANGLES, MAX_VERTICES, Mesh, MeshUvs};
 
 /// Reads `path` (`.gltf` or `.glb`) as a mesh.
 pub fn read_gltf(path: &Path) -> Result<Mesh, IoError> {
@@ -77,6 +77,20 @@ pub fn parse_gltf(
         let Some(accessor) = accessor else { continue };
         let field = format!("accessors[{}] ({what})", accessor.index());
         check_type(accessor, what).map_err(|m| bad(format!("{field}: {m}")))?;
+        if accessor.sparse().is_some() {
+            return Err(bad(format!("{field}: sparse accessors are not read")));
+        }
+        let most = if what == "indices" {
+            3 * MAX_TRIANGLES
+        } else {
+            MAX_VERTICES
+        };
+        if accessor.count() > most {
+            return Err(bad(format!(
+                "{field}: {} elements; a model may have at most {MAX_VERTICES} vertices and {MAX_TRIANGLES} triangles (docs/reliability.md)",
+                accessor.count()
+            )));
+        }
         let view = accessor
             .view()
             .ok_or_else(|| bad(format!("{field}: sparse accessors are not read")))?;

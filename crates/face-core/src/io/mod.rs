@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum IoError {
     /// The file could not be read or written.
-    #[error("{path}: {error}")]
+    #[error("{}: {error}", printable(&path.display().to_string(), PATH_MAX))]
     File {
         /// The file.
         path: PathBuf,
@@ -33,7 +33,12 @@ pub enum IoError {
         error: std::io::Error,
     },
     /// The file's content is malformed.
-    #[error("{path}{}: {message}", at_line(*line))]
+    #[error(
+        "{}{}: {}",
+        printable(&path.display().to_string(), PATH_MAX),
+        at_line(*line),
+        printable(message, MESSAGE_MAX)
+    )]
     Parse {
         /// The file.
         path: PathBuf,
@@ -52,6 +57,28 @@ impl IoError {
             message: message.into(),
         }
     }
+}
+
+/// The most characters of a path, and of a message, an [`IoError`] shows.
+const PATH_MAX: usize = 200;
+const MESSAGE_MAX: usize = 600;
+
+/// `text` safe to print: control characters escaped (so that no escape
+/// code from a file reaches a terminal), at most `max` characters of it.
+pub fn printable(text: &str, max: usize) -> String {
+    let mut out = String::new();
+    for (i, c) in text.chars().enumerate() {
+        if i == max {
+            let more = text.chars().count() - max;
+            return format!("{out}... ({more} more characters)");
+        }
+        if c.is_control() {
+            out.extend(c.escape_debug());
+        } else {
+            out.push(c);
+        }
+    }
+    out
 }
 
 /// `text` for a message: quoted, control characters escaped (so that no

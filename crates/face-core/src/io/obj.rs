@@ -10,8 +10,9 @@ use std::path::Path;
 
 use nalgebra::Point3;
 
-use super::IoError;
 use super::read::{DATA_LIMIT, read_text};
+use super::{IoError, quoted};
+use crate::model::{MAX_TRIANGLES, MAX_VERTICES};
 use crate::model::{Mesh, MeshUvs};
 
 /// Reads an OBJ file.
@@ -34,6 +35,11 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<Mesh, IoError> {
             Some("v") => {
                 let c = numbers::<3>(&mut it)
                     .ok_or_else(|| err("a vertex needs three finite numbers: 'v x y z'".into()))?;
+                if positions.len() == MAX_VERTICES {
+                    return Err(err(format!(
+                        "more than {MAX_VERTICES} vertices, the most a model may have (docs/reliability.md)"
+                    )));
+                }
                 positions.push(Point3::new(c[0], c[1], c[2]));
             }
             Some("vt") => {
@@ -48,16 +54,16 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<Mesh, IoError> {
                     let mut parts = token.split('/');
                     let v = resolve(parts.next(), positions.len()).ok_or_else(|| {
                         err(format!(
-                            "bad vertex reference '{token}' ({} vertices so far)",
+                            "bad vertex reference {} ({} vertices so far)",
+                            quoted(token),
                             positions.len()
                         ))
                     })?;
                     let vt = match parts.next() {
                         Some("") | None => None,
-                        s => Some(
-                            resolve(s, texcoords.len())
-                                .ok_or_else(|| err(format!("bad texture reference '{token}'")))?,
-                        ),
+                        s => Some(resolve(s, texcoords.len()).ok_or_else(|| {
+                            err(format!("bad texture reference {}", quoted(token)))
+                        })?),
                     };
                     corners.push((v, vt));
                 }
@@ -65,6 +71,11 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<Mesh, IoError> {
                     return Err(err(format!(
                         "a face needs at least three corners, got {}",
                         corners.len()
+                    )));
+                }
+                if triangles.len() + corners.len() > MAX_TRIANGLES {
+                    return Err(err(format!(
+                        "more than {MAX_TRIANGLES} triangles, the most a model may have (docs/reliability.md)"
                     )));
                 }
                 for k in 1..corners.len() - 1 {

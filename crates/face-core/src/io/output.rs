@@ -136,17 +136,23 @@ mod tests {
         let (mesh, bytes, warnings) =
             super::super::prepared::parse_prepared(HEAD_PREPARED).expect(stale);
         assert!(mesh == fresh.mesh, "{stale}");
-        let border = crate::border::BorderWeights::from_bytes(
-            bytes,
-            fresh.mesh.positions.len(),
-            fresh.parts.len(),
-        );
+        let centres: Vec<_> = fresh
+            .features
+            .iter()
+            .map(|f| fresh.mesh.positions[f.vertex as usize])
+            .collect();
+        let fingerprint =
+            crate::border::fingerprint(&fresh.mesh, &fresh.owner, fresh.parts.len(), &centres);
+        let n = fresh.mesh.positions.len();
+        let border =
+            crate::border::BorderWeights::from_bytes(bytes, fingerprint, n, fresh.parts.len());
         assert!(border.as_ref() == Some(&fresh.border), "{stale}");
         assert_eq!(warnings, fresh.warnings);
         assert!(prepared.border == fresh.border && prepared.warnings == fresh.warnings);
         assert!(prepared.mesh == fresh.mesh);
-        // A preparation that does not fit is solved afresh, not trusted.
-        let other = crate::border::BorderWeights::from_bytes(bytes, 10, fresh.parts.len());
-        assert!(other.is_none());
+        // Weights solved from anything else are solved afresh, not trusted.
+        let moved =
+            crate::border::BorderWeights::from_bytes(bytes, fingerprint ^ 1, n, fresh.parts.len());
+        assert!(moved.is_none());
     }
 }

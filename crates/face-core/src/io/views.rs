@@ -358,6 +358,38 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
         }
     };
     let c = &raw.camera;
+    // A key of another camera model would be ignored: an error instead.
+    let given = [
+        ("focal_px", c.focal_px.is_some()),
+        ("baseline", c.baseline.is_some()),
+        ("front_principal_px", c.front_principal_px.is_some()),
+        ("profile_principal_px", c.profile_principal_px.is_some()),
+        ("front", c.front.is_some()),
+        ("profile", c.profile.is_some()),
+        ("known_length", c.known_length.is_some()),
+    ];
+    let allowed: &[&str] = match c.model.as_str() {
+        "orthogonal-pair" => &[
+            "focal_px",
+            "baseline",
+            "front_principal_px",
+            "profile_principal_px",
+        ],
+        "calibrated-pair" => &["front", "profile"],
+        _ => &["front", "profile", "known_length"],
+    };
+    if let Some((key, _)) = given.iter().find(|(k, g)| *g && !allowed.contains(k)) {
+        let hint = match (c.model.as_str(), *key) {
+            ("estimate", "focal_px") => {
+                " (a focal length guess goes in camera.front.focal_px or camera.profile.focal_px)"
+            }
+            _ => "",
+        };
+        return Err(bad(
+            &format!("camera.{key}"),
+            format!("is not a key of the {} camera{hint}", quoted(&c.model)),
+        ));
+    }
     let camera = match c.model.as_str() {
         "orthogonal-pair" => {
             let camera = PairCamera {
