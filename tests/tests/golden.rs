@@ -42,7 +42,7 @@ fn check(example: &str) {
     let (worst, at) = positions
         .iter()
         .zip(want.chunks_exact(3))
-        .map(|(p, w)| ((p.x - w[0]).hypot(p.y - w[1]).hypot(p.z - w[2])))
+        .map(|(p, w)| (p.x - w[0]).hypot(p.y - w[1]).hypot(p.z - w[2]))
         .enumerate()
         .map(|(i, d)| (d, i))
         .fold((0.0, 0), |a, b| if b.0 > a.0 { b } else { a });
