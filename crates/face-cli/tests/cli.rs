@@ -481,7 +481,7 @@ fn batch_keeps_going_and_summarises() {
 #[test]
 fn a_modes_file_that_fits_nothing_is_refused_naming_it() {
     let toml = "format = \"face-model/1\"\nmesh = \"m.obj\"\nmodes = \"bad.modes\"\n\
-        [features]\nnose_tip = { vertex = 0, side = \"mid\" }\nchin = { vertex = 1, side = \"mid\" }\n\
+        [features]\nnose_tip = { vertex = 3, side = \"mid\" }\nchin = { vertex = 0, side = \"mid\" }\n\
         nasion = { vertex = 2, side = \"mid\" }\n";
     let mesh: (&str, &[u8]) = ("m.obj", TETRA.as_bytes());
     // Neither face-modes/1 nor whole f32 modes of 4 vertices (48 bytes each).
