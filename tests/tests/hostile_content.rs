@@ -616,3 +616,29 @@ fn a_mesh_in_the_wrong_unit_is_named() {
         "{e}"
     );
 }
+
+#[test]
+fn a_point_of_three_numbers_or_a_mesh_as_the_model_says_what_is_expected() {
+    let s = Scratch::new("expected");
+    let mut v = views_json();
+    v["front"]["points"]["chin"] = json!([1.0, 2.0, 3.0]);
+    assert_refused(
+        &adapt_views(&s, &v),
+        "point 'chin': expected [x, y] in pixels, got 3 numbers",
+    );
+    let mesh = root().join("assets/ict-head/head.obj");
+    let views = example_views();
+    let o = s.run(&[
+        "adapt",
+        "--views",
+        views.to_str().unwrap(),
+        "--model",
+        mesh.to_str().unwrap(),
+        "--out",
+        "h.glb",
+    ]);
+    assert_refused(
+        &o,
+        "head.obj: is a mesh: a model is a face-model/1 definition (TOML)",
+    );
+}

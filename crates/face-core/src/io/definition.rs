@@ -82,6 +82,13 @@ struct RawLayout {
 /// mesh's first primitive) and its shape modes if it names them, and
 /// validates the model.
 pub fn read_model(path: &Path) -> Result<LoadedModel, IoError> {
+    if let Some("obj" | "glb" | "gltf") = super::output::extension(path).as_deref() {
+        return Err(IoError::parse(
+            path,
+            0,
+            "is a mesh: a model is a face-model/1 definition (TOML) that names its mesh, its features and parts (docs/formats.md)",
+        ));
+    }
     let read = |p: &Path| read_bytes(p, DATA_LIMIT);
     parse_model(&read_text(path, TEXT_LIMIT)?, path, &read_mesh, &read)
 }

@@ -277,9 +277,17 @@ impl<'de> Deserialize<'de> for Points {
             fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Points, A::Error> {
                 let mut out = BTreeMap::new();
                 while let Some(name) = map.next_key::<String>()? {
-                    let value: [f64; 2] = map
+                    let value: Vec<f64> = map
                         .next_value()
                         .map_err(|e| de::Error::custom(format!("point {}: {e}", quoted(&name))))?;
+                    let [x, y] = value[..] else {
+                        return Err(de::Error::custom(format!(
+                            "point {}: expected [x, y] in pixels, got {} numbers",
+                            quoted(&name),
+                            value.len()
+                        )));
+                    };
+                    let value = [x, y];
                     if out.insert(name.clone(), value).is_some() {
                         return Err(de::Error::custom(format!(
                             "feature {} is given twice",
