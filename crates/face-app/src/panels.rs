@@ -263,11 +263,20 @@ pub fn status_ui(ui: &mut egui::Ui, app: &FaceApp) {
                 }
                 None => {}
             }
-            if let Some(m) = app
+            // The last message; and an error said just before it, which a
+            // success arriving at once (the other photo of two) would hide.
+            let last = app
                 .messages
                 .last()
-                .filter(|m| m.error || m.at.elapsed() < MESSAGE_FOR)
-            {
+                .filter(|m| m.error || m.at.elapsed() < MESSAGE_FOR);
+            let hidden_error = last.filter(|m| !m.error).and_then(|_| {
+                let earlier = &app.messages[..app.messages.len() - 1];
+                earlier
+                    .iter()
+                    .rev()
+                    .find(|m| m.error && m.at.elapsed() < MESSAGE_FOR)
+            });
+            for m in hidden_error.into_iter().chain(last) {
                 ui.separator();
                 let colour = if m.error {
                     Color32::LIGHT_RED
