@@ -1,13 +1,12 @@
 //! `--batch`: many views files, all cores, one summary.
 use std::collections::BTreeSet;
-use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
 use face_core::io::IoError;
 use face_core::io::definition::LoadedModel;
 use face_core::io::quoted;
-use face_core::io::read::{TEXT_LIMIT, read_text};
+use face_core::io::read::{TEXT_LIMIT, read_text, read_text_from};
 use rayon::prelude::*;
 use serde::Deserialize;
 
@@ -43,17 +42,8 @@ struct Case {
 /// relative paths then start from the working directory).
 fn manifest_text(manifest: &Path) -> Result<(String, PathBuf), Failure> {
     if manifest == Path::new("-") {
-        let mut text = String::new();
-        std::io::stdin()
-            .take(TEXT_LIMIT + 1)
-            .read_to_string(&mut text)
-            .map_err(|e| Failure::Input(anyhow!("standard input: {e}")))?;
-        if text.len() as u64 > TEXT_LIMIT {
-            return Err(Failure::Input(anyhow!(
-                "standard input: a manifest of more than {} MB",
-                TEXT_LIMIT >> 20
-            )));
-        }
+        let text = read_text_from(std::io::stdin(), Path::new("standard input"), TEXT_LIMIT)
+            .map_err(|e| Failure::Input(anyhow!(e)))?;
         return Ok((text, PathBuf::from(".")));
     }
     let text = read_text(manifest, TEXT_LIMIT).map_err(|e| match e {

@@ -251,16 +251,13 @@ fn check_range(
             view.index()
         ));
     }
-    let end = match a.count() {
-        0 => None,
-        n => (n - 1)
-            .checked_mul(stride)
-            .and_then(|s| s.checked_add(a.offset()))
-            .and_then(|s| s.checked_add(size)),
-    };
     if a.count() == 0 {
         return Err("holds no elements".into());
     }
+    let end = (a.count() - 1)
+        .checked_mul(stride)
+        .and_then(|s| s.checked_add(a.offset()))
+        .and_then(|s| s.checked_add(size));
     if end.is_none_or(|end| end > view.length()) {
         return Err(format!(
             "{} elements of {size} bytes from byte {} run past bufferViews[{}] of {} bytes",

@@ -19,31 +19,39 @@ pub const DATA_LIMIT: u64 = 256 * MB;
 /// bytes.
 pub fn read_bytes(path: &Path, limit: u64) -> Result<Vec<u8>, IoError> {
     let file = open_regular(path)?;
-    let too_large = |size: String| {
-        IoError::parse(
-            path,
-            0,
-            format!(
-                "the file is {size}; faceadapt reads at most {} from such a file",
-                size_text(limit)
-            ),
-        )
-    };
     let len = file.metadata().map(|m| m.len()).unwrap_or(0);
     if len > limit {
-        return Err(too_large(size_text(len)));
+        return Err(too_large(path, &size_text(len), limit));
     }
-    let mut bytes = Vec::with_capacity(len as usize);
-    file.take(limit + 1)
+    capped(file, path, limit, len)
+}
+
+/// At most `limit` bytes of `reader` (`name` naming it in errors), more
+/// being an error; `len` the size expected.
+fn capped(reader: impl Read, name: &Path, limit: u64, len: u64) -> Result<Vec<u8>, IoError> {
+    let mut bytes = Vec::with_capacity(len.min(limit) as usize);
+    reader
+        .take(limit + 1)
         .read_to_end(&mut bytes)
         .map_err(|error| IoError::File {
-            path: path.to_path_buf(),
+            path: name.to_path_buf(),
             error,
         })?;
     if bytes.len() as u64 > limit {
-        return Err(too_large("larger than that (it grew while read)".into()));
+        return Err(too_large(name, &format!("over {}", size_text(limit)), limit));
     }
     Ok(bytes)
+}
+
+fn too_large(name: &Path, size: &str, limit: u64) -> IoError {
+    IoError::parse(
+        name,
+        0,
+        format!(
+            "the file is {size}; faceadapt reads at most {} from such a file",
+            size_text(limit)
+        ),
+    )
 }
 
 fn size_text(bytes: u64) -> String {
@@ -56,11 +64,20 @@ fn size_text(bytes: u64) -> String {
 
 /// `path`'s text, as [`read_bytes`], UTF-8 with any byte-order mark removed.
 pub fn read_text(path: &Path, limit: u64) -> Result<String, IoError> {
-    let bytes = read_bytes(path, limit)?;
+    text(read_bytes(path, limit)?, path)
+}
+
+/// The text of `reader` (standard input, say), as [`read_text`]: at most
+/// `limit` bytes, UTF-8, no byte-order mark; `name` names it in errors.
+pub fn read_text_from(reader: impl Read, name: &Path, limit: u64) -> Result<String, IoError> {
+    text(capped(reader, name, limit, 0)?, name)
+}
+
+fn text(bytes: Vec<u8>, name: &Path) -> Result<String, IoError> {
     let mut text = String::from_utf8(bytes).map_err(|e| {
         let at = e.utf8_error().valid_up_to();
         let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
-        IoError::parse(path, line, format!("not UTF-8 text (byte {at})"))
+        IoError::parse(name, line, format!("not UTF-8 text (byte {at})"))
     })?;
     if text.starts_with('\u{feff}') {
         text.drain(..'\u{feff}'.len_utf8());
