@@ -38,7 +38,11 @@ fn capped(reader: impl Read, name: &Path, limit: u64, len: u64) -> Result<Vec<u8
             error,
         })?;
     if bytes.len() as u64 > limit {
-        return Err(too_large(name, &format!("over {}", size_text(limit)), limit));
+        return Err(too_large(
+            name,
+            &format!("over {}", size_text(limit)),
+            limit,
+        ));
     }
     Ok(bytes)
 }
