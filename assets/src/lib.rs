@@ -14,3 +14,9 @@ pub const HEAD_MODES: &[u8] = include_bytes!("../ict-head/identity.modes");
 pub const HEAD_PREPARED: &[u8] = include_bytes!("../ict-head/head.prepared");
 /// The feature vocabulary: the names a definition and a views file use.
 pub const VOCABULARY: &str = include_str!("../vocabulary.toml");
+/// MediaPipe's short-range face detector (BlazeFace, TFLite; Apache-2.0,
+/// `mediapipe/LICENSE`).
+pub const FACE_DETECTOR: &[u8] = include_bytes!("../mediapipe/face_detection_short_range.tflite");
+/// MediaPipe's 468-point face landmark model (TFLite; Apache-2.0,
+/// `mediapipe/LICENSE`).
+pub const FACE_LANDMARKS: &[u8] = include_bytes!("../mediapipe/face_landmark.tflite");

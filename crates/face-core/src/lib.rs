@@ -49,6 +49,7 @@ pub mod binding;
 pub mod border;
 pub mod calibrate;
 pub mod camera;
+pub mod initial_marks;
 pub mod io;
 pub mod layout;
 pub mod model;

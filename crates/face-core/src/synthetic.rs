@@ -6,6 +6,8 @@
 //! `max_turn_deg`, placed in front of the paper's rig and its feature
 //! vertices projected, with Gaussian pixel noise. The frontal view sees every
 //! feature but `head_back`; the profile sees the midline and its own side.
+pub mod photo;
+
 use std::collections::BTreeMap;
 
 use nalgebra::{Matrix3, Point2, Point3, Rotation3, Unit, Vector2, Vector3};

@@ -11,6 +11,9 @@
 //!   (`face-prepared/1`), so that a run need not solve for them;
 //! - `assets/ict-head/LICENSE-ICT-FaceKit.txt`: the upstream notice;
 //! - `assets/vocabulary.toml`: the feature vocabulary;
+//! - `assets/mediapipe/`: MediaPipe's face detector and 468-point landmark
+//!   models with their licence (Apache-2.0), copied unchanged from
+//!   `../shared/data/mediapipe` (also alone: `cargo run -p xtask -- mediapipe`);
 //! - `assets/examples/person-1/views.json`: a synthetic person photographed
 //!   by the paper's rig (seed 1, f 2400 px, b 100 cm, 0.5 px noise), for the
 //!   README's first command, with `front.jpg` and `profile.jpg`: renders of
@@ -24,10 +27,10 @@
 //!   phone user has.
 //!
 //! `cargo run -p xtask -- assets` (from the repository root).
+mod landmarks;
+
 use std::fmt::Write as _;
 use std::path::Path;
-
-mod photo;
 
 use face_core::calibrate::KnownLength;
 use face_core::io::export::obj_text;
@@ -140,6 +143,26 @@ fn ranges(vertices: &[u32]) -> String {
     out.join(", ")
 }
 
+/// MediaPipe's face detector and landmark models, copied unchanged from
+/// `../shared/data/mediapipe` (Apache-2.0, the wheel's own licence beside
+/// them) into `assets/mediapipe/`.
+fn mediapipe() -> Result<(), String> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let from = root.join("../shared/data/mediapipe");
+    let to = root.join("assets/mediapipe");
+    std::fs::create_dir_all(&to).map_err(|e| e.to_string())?;
+    for name in [
+        "face_detection_short_range.tflite",
+        "face_landmark.tflite",
+        "LICENSE",
+    ] {
+        let bytes = std::fs::read(from.join(name))
+            .map_err(|e| format!("{}: {e}", from.join(name).display()))?;
+        write_atomic(&to.join(name), &bytes).map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
 fn main() {
     if let Err(e) = run() {
         eprintln!("xtask: {e}");
@@ -149,9 +172,13 @@ fn main() {
 
 fn run() -> Result<(), String> {
     let task = std::env::args().nth(1).unwrap_or_default();
-    if task != "assets" {
-        return Err("usage: cargo run -p xtask -- assets".into());
+    match task.as_str() {
+        "assets" => {}
+        "mediapipe" => return mediapipe(),
+        "landmarks" => return landmarks::run(),
+        _ => return Err("usage: cargo run -p xtask -- assets | mediapipe | landmarks".into()),
     }
+    mediapipe()?;
     let dir = locate().ok_or("../shared/data/ict-facekit not found (set FACEADAPT_ICT_DIR)")?;
     let data = IctData::load(&dir).map_err(|e| e.to_string())?;
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
@@ -321,7 +348,12 @@ fn run() -> Result<(), String> {
         ("front.jpg", &scene.views.rig.front),
         ("profile.jpg", &scene.views.rig.profile),
     ] {
-        let img = photo::render(cam, &scene.truth_in_rig, &data.neutral.triangles, size);
+        let img = face_core::synthetic::photo::render(
+            cam,
+            &scene.truth_in_rig,
+            &data.neutral.triangles,
+            size,
+        );
         let mut jpeg = Vec::new();
         image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 85)
             .encode_image(&img)
@@ -378,7 +410,7 @@ fn phone_example(data: &IctData, dir: &Path) -> Result<(), String> {
         ("front.jpg", &scene.views.rig.front, scene.lenses_mm[0]),
         ("profile.jpg", &scene.views.rig.profile, scene.lenses_mm[1]),
     ] {
-        let img = photo::render(
+        let img = face_core::synthetic::photo::render(
             cam,
             &scene.truth_in_rig,
             &data.neutral.triangles,

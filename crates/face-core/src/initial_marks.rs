@@ -3,8 +3,8 @@
 //! the profile); every other point is the head as a phone would photograph
 //! it, moved, turned and scaled onto those clicks. The user then only
 //! corrects them.
-use face_core::camera::{ProfileSide, Rig, View};
-use face_core::model::Model;
+use crate::camera::{ProfileSide, Rig, View};
+use crate::model::Model;
 use nalgebra::{Matrix3, Point2, Point3, Vector2, Vector3};
 
 /// The features clicked first in a view, in order, with how to find them:
@@ -261,7 +261,7 @@ pub fn laid_out(
     let (_, shot) = (-steps..=steps)
         .filter_map(|k| sized(YAW_RANGE * f64::from(k) / f64::from(steps.max(1))))
         .min_by(|a, b| a.0.total_cmp(&b.0))?;
-    let normals = face_core::io::export::vertex_normals(head, &model.mesh.triangles);
+    let normals = crate::io::export::vertex_normals(head, &model.mesh.triangles);
     let (map, _) = Similarity::fit(&pairs(&shoot(shot), to), turn)?;
     let seen = photographed(model, head, &normals, photo, shot);
     Some(onto(seen, &map, to))
@@ -290,7 +290,7 @@ pub fn projected(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use face_core::io::output::shipped_head;
+    use crate::io::output::shipped_head;
 
     fn get(marks: &[(String, Point2<f64>)], n: &str) -> Point2<f64> {
         marks.iter().find(|(k, _)| k == n).map(|(_, p)| *p).unwrap()

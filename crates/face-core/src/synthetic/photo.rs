@@ -1,25 +1,66 @@
-//! Renders the example person's two photos: a z-buffered, smoothly shaded
-//! picture of the true synthetic head through each camera of the rig, so
-//! the app opens on photos whose feature points are known exactly.
-use face_core::camera::Camera;
-use face_core::io::export::vertex_normals;
+//! Photos of synthetic people: a z-buffered, smoothly shaded picture of a
+//! true head through a camera, so that tests and examples have photos whose
+//! feature points are known exactly.
+use crate::camera::Camera;
+use crate::io::export::vertex_normals;
 use image::{Rgb, RgbImage};
 use nalgebra::{Point3, Vector3};
+
+/// How a photo looks: skin colour, where the light comes from, and the
+/// background.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Look {
+    /// Skin colour (sRGB, 0..255 per channel), fully lit.
+    pub skin: [f64; 3],
+    /// The direction towards the light, in the camera's frame (x right,
+    /// y down, z forward: a light behind the camera has a negative z).
+    pub light: Vector3<f64>,
+    /// Light that reaches every surface, as a share of full light.
+    pub ambient: f64,
+    /// A flat background colour; `None`: a grey top-to-bottom gradient.
+    pub background: Option<[u8; 3]>,
+}
+
+impl Default for Look {
+    fn default() -> Self {
+        Look {
+            skin: SKIN,
+            light: Vector3::new(-0.3, -0.5, -1.0),
+            ambient: 0.3,
+            background: None,
+        }
+    }
+}
 
 const SKIN: [f64; 3] = [222.0, 180.0, 155.0];
 const INSIDE: [f64; 3] = [60.0, 35.0, 35.0];
 
-/// The head `positions` (rig frame) with `triangles`, seen by `camera`.
+/// The head `positions` (rig frame) with `triangles`, seen by `camera`, in
+/// the default [`Look`].
 pub fn render(
     camera: &Camera,
     positions: &[Point3<f64>],
     triangles: &[[u32; 3]],
-    [w, h]: [u32; 2],
+    size: [u32; 2],
 ) -> RgbImage {
-    let mut img = RgbImage::from_fn(w, h, |_, y| {
-        let t = y as f64 / h as f64;
-        let g = (95.0 + 40.0 * t) as u8;
-        Rgb([g, g, (g as f64 * 1.08).min(255.0) as u8])
+    render_with(camera, positions, triangles, size, &Look::default())
+}
+
+/// The head `positions` (rig frame) with `triangles`, seen by `camera`.
+pub fn render_with(
+    camera: &Camera,
+    positions: &[Point3<f64>],
+    triangles: &[[u32; 3]],
+    [w, h]: [u32; 2],
+    look: &Look,
+) -> RgbImage {
+    let mut img = RgbImage::from_fn(w, h, |_, y| match look.background {
+        Some(c) => Rgb(c),
+        None => {
+            let t = y as f64 / h as f64;
+            let g = (95.0 + 40.0 * t) as u8;
+            Rgb([g, g, (g as f64 * 1.08).min(255.0) as u8])
+        }
     });
     let normals = vertex_normals(positions, triangles);
     let rotation = camera.camera_from_rig.rotation;
@@ -27,7 +68,7 @@ pub fn render(
         .iter()
         .map(|p| camera.point_in_camera(p))
         .collect();
-    let light = Vector3::new(-0.3, -0.5, -1.0).normalize();
+    let light = look.light.normalize();
     let mut depth = vec![f64::INFINITY; (w * h) as usize];
     for t in triangles {
         let [a, b, c] = t.map(|i| cam[i as usize]);
@@ -69,7 +110,8 @@ pub fn render(
                 let n = (na * wa + nb * wb + nc * wc).normalize();
                 let colour = if facing {
                     let diffuse = n.dot(&light).max(0.0);
-                    SKIN.map(|s| s * (0.3 + 0.7 * diffuse))
+                    look.skin
+                        .map(|s| s * (look.ambient + (1.0 - look.ambient) * diffuse))
                 } else {
                     INSIDE
                 };

@@ -1,4 +1,5 @@
-//! Reading a photo: JPEG or PNG, turned upright by its EXIF orientation.
+//! Reading a photo: JPEG or PNG, turned upright by its EXIF orientation
+//! (the app, the CLI and the detector all read photos here).
 //! Only a regular file of at most [`DATA_LIMIT`] bytes is read, and only a
 //! photo of at most [`MAX_MEGAPIXELS`] is decoded: a small file that
 //! declares a huge image costs an error, not gigabytes.
@@ -7,7 +8,7 @@ use std::path::Path;
 use face_core::io::read::{DATA_LIMIT, read_bytes};
 use image::{DynamicImage, ImageReader, Limits, RgbaImage};
 
-/// The largest photo the app opens, in megapixels (phones take up to 50).
+/// The largest photo read, in megapixels (phones take up to 50).
 pub const MAX_MEGAPIXELS: u64 = 100;
 
 /// The most bytes the decoder may allocate: a photo of [`MAX_MEGAPIXELS`]

@@ -1,0 +1,238 @@
+//! The face in a photo and its 468 landmarks: the detector on the whole
+//! photo (then, if it finds none, on overlapping tiles for a small face and
+//! on the photo turned by quarter turns for one saved without its EXIF
+//! orientation), the largest face's square enlarged 1.5 times and turned
+//! upright by its eye line, the landmark network on that crop, and once more
+//! on the square the landmarks themselves give.
+use nalgebra::{Point2, Point3, Vector2};
+
+use crate::detector::{self, Detection};
+use crate::network::{self, NetworkError};
+use crate::sampling::{Pyramid, Square, crop};
+
+/// The landmark network's input side.
+const LANDMARK_SIDE: usize = 192;
+/// How much larger than the detected box the landmarks' square is.
+const ENLARGE: f64 = 1.5;
+/// Landmarks of the outer eye corners, on the image's left and right
+/// (MediaPipe's canonical face mesh): they turn the second square upright.
+pub const EYE_OUTER: [usize; 2] = [33, 263];
+/// A face smaller than this (its box's side, photo pixels) is too small to
+/// place feature points on.
+pub const MIN_FACE_PX: f64 = 48.0;
+
+/// A face found in a photo.
+#[derive(Clone, Debug)]
+pub struct Face {
+    /// The detector's score, 0..1.
+    pub score: f64,
+    /// The landmark network's face presence, 0..1.
+    pub presence: f64,
+    /// The square the landmarks were found in (photo pixels).
+    pub square: Square,
+    /// The 468 landmarks: photo pixels, and a relative depth (photo pixels,
+    /// smaller nearer the camera).
+    pub landmarks: Vec<Point3<f64>>,
+    /// Other faces the detector found (the largest one is taken).
+    pub others: usize,
+    /// The quarter turns (clockwise) by which the photo had to be turned for
+    /// the face to be upright; 0 for an upright photo.
+    pub quarter_turns: u8,
+}
+
+impl Face {
+    /// A landmark in photo pixels.
+    pub fn at(&self, k: usize) -> Point2<f64> {
+        self.landmarks[k].xy()
+    }
+
+    /// The distance between the outer eye corners, photo pixels.
+    pub fn eye_span(&self) -> f64 {
+        (self.at(EYE_OUTER[1]) - self.at(EYE_OUTER[0])).norm()
+    }
+
+    /// The face's own axes in the photo: x from the image-left eye to the
+    /// image-right eye, y a quarter turn clockwise from it (down the face).
+    pub fn axes(&self) -> (Vector2<f64>, Vector2<f64>) {
+        let x = (self.at(EYE_OUTER[1]) - self.at(EYE_OUTER[0])).normalize();
+        (x, Vector2::new(-x.y, x.x))
+    }
+}
+
+/// Why no face was found.
+#[derive(Debug, thiserror::Error)]
+pub enum FaceError {
+    /// No face in the photo.
+    #[error(
+        "no face found (the photo was searched whole, in tiles and turned by quarter turns); \
+         the face should be turned less than about 60 degrees from the camera, be lit, and fill at \
+         least a tenth of the photo's shorter side"
+    )]
+    NoFace,
+    /// The face is too small.
+    #[error(
+        "the face is only {px:.0} pixels across; feature points need at least {MIN_FACE_PX:.0} (a closer or larger photo)"
+    )]
+    TooSmall {
+        /// The face's box side in pixels.
+        px: f64,
+    },
+    /// The networks could not run.
+    #[error(transparent)]
+    Network(#[from] NetworkError),
+}
+
+/// The largest face in `pyramid`'s photo.
+pub fn find_face(pyramid: &Pyramid) -> Result<Face, FaceError> {
+    let size = pyramid.size();
+    let whole = Square::letterbox(size);
+    let mut tries: Vec<(Square, u8)> = vec![(whole, 0)];
+    tries.extend(tiles(size).into_iter().map(|s| (s, 0)));
+    for turns in 1..4u8 {
+        tries.push((turned(whole, turns), turns));
+    }
+    for (square, turns) in tries {
+        let found = detect(pyramid, &square)?;
+        let Some(largest) = found
+            .iter()
+            .max_by(|a, b| (a.1.size[0] * a.1.size[1]).total_cmp(&(b.1.size[0] * b.1.size[1])))
+        else {
+            continue;
+        };
+        let (mut square, mut detection) = largest.clone();
+        // A face lying on its side (a photo without its EXIF orientation)
+        // gives the detector's keypoints poorly: it is detected again in
+        // the photo turned by the quarter turns its eye line says.
+        let mut turns = turns;
+        let eye_line = |s: &Square, d: &Detection| {
+            s.to_photo(d.keypoints[1].x, d.keypoints[1].y, 1.0)
+                - s.to_photo(d.keypoints[0].x, d.keypoints[0].y, 1.0)
+        };
+        let roll = {
+            let e = eye_line(&square, &detection);
+            e.y.atan2(e.x)
+        };
+        if roll.abs() > std::f64::consts::FRAC_PI_4 {
+            let quarter =
+                (-(roll / std::f64::consts::FRAC_PI_2).round() as i64).rem_euclid(4) as u8;
+            let again = turned(square, (turns + quarter) % 4);
+            if let Some(best) = detect(pyramid, &again)?
+                .into_iter()
+                .max_by(|a, b| (a.1.size[0] * a.1.size[1]).total_cmp(&(b.1.size[0] * b.1.size[1])))
+            {
+                (square, detection) = best;
+                turns = (turns + quarter) % 4;
+            }
+        }
+        let side = square.side * detection.size[0].max(detection.size[1]);
+        if side < MIN_FACE_PX {
+            return Err(FaceError::TooSmall { px: side });
+        }
+        let photo = |p: Point2<f64>| square.to_photo(p.x, p.y, 1.0);
+        let eyes = [photo(detection.keypoints[0]), photo(detection.keypoints[1])];
+        let first = Square {
+            centre: photo(detection.centre),
+            side: side * ENLARGE,
+            x_axis: (eyes[1] - eyes[0])
+                .try_normalize(1e-12)
+                .unwrap_or(square.x_axis),
+        };
+        let (rough, _) = landmarks(pyramid, &first)?;
+        let second = square_of(&rough);
+        let (points, presence) = landmarks(pyramid, &second)?;
+        return Ok(Face {
+            score: detection.score,
+            presence,
+            square: second,
+            landmarks: points,
+            others: found.len() - 1,
+            quarter_turns: turns,
+        });
+    }
+    Err(FaceError::NoFace)
+}
+
+/// The faces the detector finds in `square`, with that square.
+fn detect(pyramid: &Pyramid, square: &Square) -> Result<Vec<(Square, Detection)>, NetworkError> {
+    let net = network::detector()?;
+    let input = crop(pyramid, square, detector::SIDE, 1.0 / 127.5, -1.0);
+    let out = net.run(input)?;
+    Ok(detector::decode(&out[0], &out[1])
+        .into_iter()
+        .map(|d| (*square, d))
+        .collect())
+}
+
+/// Overlapping squares of half the photo's longer side, for a face the whole
+/// photo shows too small.
+fn tiles(size: [u32; 2]) -> Vec<Square> {
+    let [w, h] = size.map(f64::from);
+    let side = w.max(h) / 2.0;
+    let steps = |len: f64| -> Vec<f64> {
+        let n = ((len - side) / (side / 2.0)).ceil().max(0.0) as usize;
+        (0..=n)
+            .map(|k| side / 2.0 + (len - side).max(0.0) * k as f64 / n.max(1) as f64)
+            .collect()
+    };
+    let mut out = Vec::new();
+    for y in steps(h) {
+        for x in steps(w) {
+            out.push(Square {
+                centre: Point2::new(x, y),
+                side,
+                x_axis: Vector2::x(),
+            });
+        }
+    }
+    out
+}
+
+/// `square` seen turned by `turns` quarter turns clockwise.
+fn turned(square: Square, turns: u8) -> Square {
+    let x_axis = match turns % 4 {
+        0 => Vector2::new(1.0, 0.0),
+        1 => Vector2::new(0.0, -1.0),
+        2 => Vector2::new(-1.0, 0.0),
+        _ => Vector2::new(0.0, 1.0),
+    };
+    Square { x_axis, ..square }
+}
+
+/// The 468 landmarks found in `square`, in photo pixels, and the face
+/// presence.
+fn landmarks(pyramid: &Pyramid, square: &Square) -> Result<(Vec<Point3<f64>>, f64), NetworkError> {
+    let net = network::landmarks()?;
+    let n = LANDMARK_SIDE as f64;
+    let out = net.run(crop(pyramid, square, LANDMARK_SIDE, 1.0 / 255.0, 0.0))?;
+    let points = out[0]
+        .chunks_exact(3)
+        .map(|c| {
+            let p = square.to_photo(f64::from(c[0]), f64::from(c[1]), n);
+            Point3::new(p.x, p.y, f64::from(c[2]) * square.side / n)
+        })
+        .collect();
+    let presence = 1.0 / (1.0 + (-f64::from(out[1][0])).exp());
+    Ok((points, presence))
+}
+
+/// The square the landmarks give: upright by the outer eye corners, about
+/// their bounding box in that frame, enlarged like the detector's.
+fn square_of(landmarks: &[Point3<f64>]) -> Square {
+    let [a, b] = EYE_OUTER.map(|k| landmarks[k].xy());
+    let x = (b - a).try_normalize(1e-12).unwrap_or(Vector2::x());
+    let y = Vector2::new(-x.y, x.x);
+    let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
+    for p in landmarks {
+        let q = [p.xy().coords.dot(&x), p.xy().coords.dot(&y)];
+        for k in 0..2 {
+            lo[k] = lo[k].min(q[k]);
+            hi[k] = hi[k].max(q[k]);
+        }
+    }
+    let centre = x * (lo[0] + hi[0]) / 2.0 + y * (lo[1] + hi[1]) / 2.0;
+    Square {
+        centre: Point2::from(centre),
+        side: (hi[0] - lo[0]).max(hi[1] - lo[1]) * ENLARGE,
+        x_axis: x,
+    }
+}

@@ -1,0 +1,134 @@
+//! faceadapt's feature points from MediaPipe's landmarks: each feature is a
+//! landmark moved by a fixed offset in the face's own frame, by the table
+//! `mapping.json`, which `cargo run -p xtask -- landmarks` measures on
+//! rendered synthetic people whose feature pixels are known. The table also
+//! holds each feature's measured error, which becomes its confidence.
+use std::collections::BTreeMap;
+use std::sync::OnceLock;
+
+use nalgebra::Point2;
+use serde::{Deserialize, Serialize};
+
+use crate::face::Face;
+
+/// The measured table.
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Mapping {
+    /// `faceadapt-landmarks/1`.
+    pub format: String,
+    /// How it was measured (people, photos, command).
+    pub measured_on: String,
+    /// One entry per feature of the frontal photo.
+    pub features: Vec<FeatureMap>,
+    /// The profile's features, as `profile` places them: their measured
+    /// errors, in eye spans.
+    pub profile: Vec<Measured>,
+}
+
+/// A feature's measured error, eye spans.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Measured {
+    /// The vocabulary's name.
+    pub name: String,
+    /// Median error on the held-out photos.
+    pub median: f64,
+    /// 95th-percentile error on the held-out photos.
+    pub p95: f64,
+}
+
+/// One feature: a landmark and an offset, both in eye spans (the distance
+/// between the outer eye corners) along the face's axes (x from the
+/// image-left eye to the image-right eye, y down the face).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct FeatureMap {
+    /// The vocabulary's name.
+    pub name: String,
+    /// The landmark (index into MediaPipe's 468).
+    pub landmark: usize,
+    /// The offset from the landmark, eye spans.
+    pub offset: [f64; 2],
+    /// Median error on the held-out photos, eye spans.
+    pub median: f64,
+    /// 95th-percentile error on the held-out photos, eye spans.
+    pub p95: f64,
+}
+
+/// The shipped table.
+pub fn mapping() -> &'static Mapping {
+    static MAPPING: OnceLock<Mapping> = OnceLock::new();
+    MAPPING.get_or_init(|| serde_json::from_str(include_str!("mapping.json")).unwrap_or_default())
+}
+
+/// A feature point found in a photo.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Found {
+    /// Photo pixels.
+    #[serde(serialize_with = "pixel")]
+    pub at: Point2<f64>,
+    /// The error expected of it, photo pixels (its measured median).
+    pub expected_error_px: f64,
+    /// 0..1: the face's presence times how reliably the feature is placed
+    /// (`exp(-p95 / 0.05)`, p95 in eye spans: 0.37 for a feature whose
+    /// 95th-percentile error is a twentieth of the eye span).
+    pub confidence: f64,
+}
+
+fn pixel<S: serde::Serializer>(p: &Point2<f64>, s: S) -> Result<S::Ok, S::Error> {
+    let round = |c: f64| (c * 10.0).round() / 10.0;
+    [round(p.x), round(p.y)].serialize(s)
+}
+
+/// A feature whose measured 95th-percentile error exceeds this (eye spans)
+/// is not placed automatically: a point that far off misleads the fit more
+/// than a missing one (the head's top in the frontal photo, which the
+/// landmarks do not reach; the profile's laid-out brows, cheeks and jaw).
+pub const MAX_P95: f64 = 0.15;
+
+/// The confidence of a feature of 95th-percentile error `p95` (eye spans)
+/// on a face of presence `presence`.
+pub fn confidence(presence: f64, p95: f64) -> f64 {
+    presence * (-p95 / 0.05).exp()
+}
+
+/// The features `face` gives by `mapping`.
+pub fn front_points(face: &Face, mapping: &Mapping) -> BTreeMap<String, Found> {
+    let (x, y) = face.axes();
+    let span = face.eye_span();
+    mapping
+        .features
+        .iter()
+        .filter(|f| f.landmark < face.landmarks.len() && f.p95 <= MAX_P95)
+        .map(|f| {
+            let at = face.at(f.landmark) + (x * f.offset[0] + y * f.offset[1]) * span;
+            let found = Found {
+                at,
+                expected_error_px: f.median * span,
+                confidence: confidence(face.presence, f.p95),
+            };
+            (f.name.clone(), found)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_table_reads_and_names_distinct_features() {
+        let m: Mapping = serde_json::from_str(include_str!("mapping.json")).unwrap();
+        assert_eq!(m.format, "faceadapt-landmarks/1");
+        let mut names: Vec<_> = m.features.iter().map(|f| &f.name).collect();
+        names.sort();
+        names.dedup();
+        assert_eq!(names.len(), m.features.len());
+        assert!(
+            m.features
+                .iter()
+                .all(|f| f.landmark < 468 && f.p95 >= f.median)
+        );
+    }
+}

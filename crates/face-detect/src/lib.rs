@@ -1,0 +1,102 @@
+//! Automatic feature points: finds the face in a frontal photo with
+//! MediaPipe's face detector and 468 landmarks (run by tract, pure Rust),
+//! maps the landmarks to faceadapt's feature vocabulary by a measured
+//! table, and lays out the profile's points on its silhouette.
+//!
+//! ```no_run
+//! let photo = image::open("front.jpg").unwrap().to_rgb8();
+//! let front = face_detect::front(photo).unwrap();
+//! println!("nose tip at {}", front.points["nose_tip"].at);
+//! ```
+use std::collections::BTreeMap;
+
+use face_core::camera::ProfileSide;
+use face_core::model::Model;
+use image::RgbImage;
+use nalgebra::Point3;
+
+pub mod detector;
+pub mod face;
+pub mod features;
+pub mod network;
+pub mod photo;
+pub mod profile;
+pub mod sampling;
+pub mod silhouette;
+
+pub use face::{Face, FaceError};
+pub use features::Found;
+pub use profile::{ProfileError, ProfilePoints};
+
+/// The frontal photo's points.
+#[derive(Clone, Debug)]
+pub struct FrontPoints {
+    /// The face, with its 468 landmarks.
+    pub face: Face,
+    /// The vocabulary's features, by name.
+    pub points: BTreeMap<String, Found>,
+    /// What a user should know: other faces, a turned photo, points outside it.
+    pub warnings: Vec<String>,
+}
+
+/// The features of the largest face in a frontal `photo` (upright: EXIF
+/// orientation applied).
+pub fn front(photo: RgbImage) -> Result<FrontPoints, FaceError> {
+    let pyramid = sampling::Pyramid::new(photo);
+    let face = face::find_face(&pyramid)?;
+    let mut points = features::front_points(&face, features::mapping());
+    let mut warnings = Vec::new();
+    if face.others > 0 {
+        warnings.push(format!(
+            "{} other face(s) found; the largest one was taken",
+            face.others
+        ));
+    }
+    let (x, _) = face.axes();
+    let roll = x.y.atan2(x.x).to_degrees();
+    if face.quarter_turns != 0 || roll.abs() > 45.0 {
+        warnings.push(format!(
+            "the face lies turned: the photo needs turning by about {:.0} degrees clockwise to be upright (its EXIF orientation is probably lost)",
+            if face.quarter_turns != 0 { 90.0 * f64::from(face.quarter_turns) } else { (-roll).rem_euclid(360.0) }
+        ));
+    }
+    let [w, h] = pyramid.size().map(f64::from);
+    let outside: Vec<String> = points
+        .iter()
+        .filter(|(_, p)| !(p.at.x >= 0.0 && p.at.y >= 0.0 && p.at.x < w && p.at.y < h))
+        .map(|(n, _)| n.clone())
+        .collect();
+    if !outside.is_empty() {
+        warnings.push(format!(
+            "the face is cut by the photo's border: {} left out",
+            outside.join(", ")
+        ));
+        points.retain(|n, _| !outside.contains(n));
+    }
+    Ok(FrontPoints {
+        face,
+        points,
+        warnings,
+    })
+}
+
+/// The profile points of `model` (its generic head `head`, model frame) in
+/// a profile `photo` taken with a lens of `focal_px`; `side` if known. Only
+/// the points whose measured 95th-percentile error is within
+/// [`features::MAX_P95`] are kept.
+pub fn profile(
+    photo: RgbImage,
+    model: &Model,
+    head: &[Point3<f64>],
+    focal_px: f64,
+    side: Option<ProfileSide>,
+) -> Result<ProfilePoints, ProfileError> {
+    let mut found =
+        profile::profile_points(&sampling::Pyramid::new(photo), model, head, focal_px, side)?;
+    let reliable = |name: &String| {
+        let measured = features::mapping().profile.iter().find(|m| &m.name == name);
+        measured.is_none_or(|m| m.p95 <= features::MAX_P95)
+    };
+    found.points.retain(|name, _| reliable(name));
+    Ok(found)
+}

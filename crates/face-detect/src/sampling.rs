@@ -1,0 +1,174 @@
+//! Network inputs cut from a photo: a square of the photo, turned and
+//! scaled, sampled bilinearly from a box-filtered pyramid so that a 12
+//! megapixel photo shrunk to 128 pixels does not alias.
+use image::RgbImage;
+use nalgebra::{Point2, Vector2};
+
+/// A photo and its halvings (each pixel the mean of four).
+pub struct Pyramid {
+    levels: Vec<RgbImage>,
+}
+
+impl Pyramid {
+    /// Halves `photo` until its longer side is under 64 pixels.
+    pub fn new(photo: RgbImage) -> Pyramid {
+        let mut levels = vec![photo];
+        while let Some(last) = levels.last() {
+            let (w, h) = last.dimensions();
+            if w.max(h) < 64 || w < 2 || h < 2 {
+                break;
+            }
+            let half = RgbImage::from_fn(w / 2, h / 2, |x, y| {
+                let mut sum = [0u16; 3];
+                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                    let p = last.get_pixel(2 * x + dx, 2 * y + dy).0;
+                    for c in 0..3 {
+                        sum[c] += u16::from(p[c]);
+                    }
+                }
+                image::Rgb(sum.map(|s| ((s + 2) / 4) as u8))
+            });
+            levels.push(half);
+        }
+        Pyramid { levels }
+    }
+
+    /// The photo's width and height in pixels.
+    pub fn size(&self) -> [u32; 2] {
+        let (w, h) = self.levels[0].dimensions();
+        [w, h]
+    }
+
+    /// The smallest halving at least `rows` tall (the photo itself if it is
+    /// shorter), and its scale against the photo (1, 1/2, 1/4, ...).
+    pub fn at_least(&self, rows: u32) -> (&RgbImage, f64) {
+        let k = self
+            .levels
+            .iter()
+            .rposition(|l| l.height() >= rows)
+            .unwrap_or(0);
+        (&self.levels[k], 0.5f64.powi(k as i32))
+    }
+
+    /// The full-size photo.
+    pub fn photo(&self) -> &RgbImage {
+        &self.levels[0]
+    }
+
+    /// The colour at `p` (photo pixels, the first pixel spanning 0..1),
+    /// seen through a footprint of `footprint` photo pixels; black outside.
+    fn sample(&self, p: Point2<f64>, footprint: f64) -> [f32; 3] {
+        let level = (footprint.max(1.0).log2().floor() as usize).min(self.levels.len() - 1);
+        let img = &self.levels[level];
+        let scale = 0.5f64.powi(level as i32);
+        let (x, y) = (p.x * scale - 0.5, p.y * scale - 0.5);
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
+        let (w, h) = img.dimensions();
+        let at = |ix: f64, iy: f64| -> [f32; 3] {
+            if ix < 0.0 || iy < 0.0 || ix >= f64::from(w) || iy >= f64::from(h) {
+                return [0.0; 3];
+            }
+            img.get_pixel(ix as u32, iy as u32).0.map(f32::from)
+        };
+        let [a, b, c, d] = [
+            at(x0, y0),
+            at(x0 + 1.0, y0),
+            at(x0, y0 + 1.0),
+            at(x0 + 1.0, y0 + 1.0),
+        ];
+        std::array::from_fn(|k| {
+            (a[k] * (1.0 - fx) + b[k] * fx) * (1.0 - fy) + (c[k] * (1.0 - fx) + d[k] * fx) * fy
+        })
+    }
+}
+
+/// A square of the photo: centre, side (photo pixels) and the direction of
+/// its x axis (a unit vector; its y axis is that turned a quarter clockwise
+/// on the screen).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Square {
+    /// Centre, photo pixels.
+    pub centre: Point2<f64>,
+    /// Side, photo pixels.
+    pub side: f64,
+    /// The square's x axis in the photo (unit).
+    pub x_axis: Vector2<f64>,
+}
+
+impl Square {
+    /// The photo point of `(u, v)` in a crop of `n x n` pixels of this square.
+    pub fn to_photo(&self, u: f64, v: f64, n: f64) -> Point2<f64> {
+        let y_axis = Vector2::new(-self.x_axis.y, self.x_axis.x);
+        self.centre
+            + self.x_axis * ((u / n - 0.5) * self.side)
+            + y_axis * ((v / n - 0.5) * self.side)
+    }
+
+    /// The crop coordinates `(u, v)` of a photo point, in a crop of `n x n`.
+    pub fn from_photo(&self, p: Point2<f64>, n: f64) -> Point2<f64> {
+        let y_axis = Vector2::new(-self.x_axis.y, self.x_axis.x);
+        let d = p - self.centre;
+        Point2::new(
+            (d.dot(&self.x_axis) / self.side + 0.5) * n,
+            (d.dot(&y_axis) / self.side + 0.5) * n,
+        )
+    }
+
+    /// The whole photo, letterboxed into a square (upright).
+    pub fn letterbox(size: [u32; 2]) -> Square {
+        let [w, h] = size.map(f64::from);
+        Square {
+            centre: Point2::new(w / 2.0, h / 2.0),
+            side: w.max(h),
+            x_axis: Vector2::x(),
+        }
+    }
+}
+
+/// The `n x n` RGB crop of `square`, each channel `c` mapped to
+/// `c * scale + offset` (rows of pixels, RGB interleaved).
+pub fn crop(pyramid: &Pyramid, square: &Square, n: usize, scale: f32, offset: f32) -> Vec<f32> {
+    let footprint = square.side / n as f64;
+    let mut out = Vec::with_capacity(n * n * 3);
+    for v in 0..n {
+        for u in 0..n {
+            let p = square.to_photo(u as f64 + 0.5, v as f64 + 0.5, n as f64);
+            out.extend(pyramid.sample(p, footprint).map(|c| c * scale + offset));
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_square_maps_there_and_back() {
+        let s = Square {
+            centre: Point2::new(300.0, 200.0),
+            side: 150.0,
+            x_axis: Vector2::new(0.6, 0.8),
+        };
+        let p = s.to_photo(10.0, 170.0, 192.0);
+        let q = s.from_photo(p, 192.0);
+        assert!((q - Point2::new(10.0, 170.0)).norm() < 1e-9);
+        // The crop's centre is the square's.
+        assert!((s.to_photo(96.0, 96.0, 192.0) - s.centre).norm() < 1e-9);
+    }
+
+    #[test]
+    fn a_crop_keeps_the_mean_colour_of_a_shrunk_checkerboard() {
+        let photo = RgbImage::from_fn(1024, 1024, |x, y| {
+            let on = (x + y) % 2 == 0;
+            image::Rgb(if on { [255; 3] } else { [0; 3] })
+        });
+        let pyramid = Pyramid::new(photo);
+        let input = crop(&pyramid, &Square::letterbox([1024, 1024]), 128, 1.0, 0.0);
+        let spread = input
+            .iter()
+            .fold((f32::MAX, f32::MIN), |(a, b), &c| (a.min(c), b.max(c)));
+        assert!(spread.0 > 120.0 && spread.1 < 135.0, "{spread:?}");
+    }
+}

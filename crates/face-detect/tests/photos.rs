@@ -1,0 +1,221 @@
+//! Detection on photos whose truth is known: rendered synthetic people
+//! (feature pixels exact), the public-domain astronaut portrait (checked by
+//! eye once, kept as a small expectation), and photos that must fail
+//! clearly. Tests that need `../shared` skip without it.
+use std::path::PathBuf;
+
+use face_core::camera::{ProfileSide, View};
+use face_core::io::ict::{IctData, locate};
+use face_core::io::output::shipped_head;
+use face_core::synthetic::photo::{Look, render_with};
+use face_core::synthetic::{PhoneParams, Rng, phone_scene};
+use face_detect::FaceError;
+use image::{Rgb, RgbImage, imageops};
+use nalgebra::Point2;
+
+fn astronaut() -> Option<RgbImage> {
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/photos/astronaut.png");
+    match image::open(&path) {
+        Ok(img) => Some(img.to_rgb8()),
+        Err(_) => {
+            eprintln!("skipped: {} not found", path.display());
+            None
+        }
+    }
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+#[test]
+fn the_astronauts_eyes_nose_and_mouth_are_found_on_them() {
+    let Some(img) = astronaut() else { return };
+    let found = face_detect::front(img).unwrap();
+    // Pixels read off the photo by eye (512 x 512; the eye span is 62 px).
+    let expected = [
+        ("eye_r_outer", [194.0, 101.0]),
+        ("eye_l_outer", [256.0, 104.0]),
+        ("eye_r_inner", [212.0, 104.0]),
+        ("eye_l_inner", [238.0, 104.0]),
+        ("nose_tip", [223.0, 126.0]),
+        ("mouth_r", [201.0, 143.0]),
+        ("mouth_l", [246.0, 146.0]),
+    ];
+    for (name, [x, y]) in expected {
+        let p = found.points[name].at;
+        let miss = (p - Point2::new(x, y)).norm();
+        assert!(
+            miss < 6.0,
+            "{name} at {p}, {miss:.1} px from the eye's {x}, {y}"
+        );
+    }
+    assert!(found.warnings.is_empty(), "{:?}", found.warnings);
+}
+
+#[test]
+fn synthetic_people_get_their_points_within_the_measured_errors() {
+    let Some(dir) = locate() else {
+        eprintln!("skipped: ICT-FaceKit data not found");
+        return;
+    };
+    let data = IctData::load(&dir).unwrap();
+    let head = shipped_head().unwrap();
+    let model = &head.model;
+    let (mut front_err, mut profile_err) = (Vec::new(), Vec::new());
+    // People outside the ones the table was measured on (seeds 9000..9047).
+    for seed in 9100..9103u64 {
+        let mut rng = Rng::new(seed);
+        let side = if seed % 2 == 0 {
+            ProfileSide::Right
+        } else {
+            ProfileSide::Left
+        };
+        let params = PhoneParams {
+            size_px: [1500, 2000],
+            side_deg: (80.0, 100.0),
+            fill: (0.35, 0.5),
+            side,
+            ..PhoneParams::default()
+        };
+        let scene = phone_scene(&data, &mut rng, &params);
+        let rig = scene.views.rig;
+        let span = |cam: &face_core::camera::Camera| {
+            let at = |n: &str| {
+                let f = model.features.iter().find(|f| f.name == n).unwrap();
+                scene.truth_in_rig[f.vertex as usize]
+            };
+            let (a, b) = (at("eye_r_outer"), at("eye_l_outer"));
+            let depth = cam.point_in_camera(&nalgebra::center(&a, &b)).z;
+            cam.fx * (b - a).norm() / depth
+        };
+        let look = Look::default();
+        let tris = &data.neutral.triangles;
+        let photo = render_with(&rig.front, &scene.truth_in_rig, tris, params.size_px, &look);
+        let front = face_detect::front(photo).unwrap();
+        let eyes = span(&rig.front);
+        for (name, p) in &front.points {
+            let f = model.features.iter().find(|f| &f.name == name).unwrap();
+            let t = rig
+                .front
+                .project(&scene.truth_in_rig[f.vertex as usize])
+                .unwrap();
+            front_err.push((p.at - t).norm() / eyes);
+        }
+        let photo = render_with(
+            &rig.profile,
+            &scene.truth_in_rig,
+            tris,
+            params.size_px,
+            &look,
+        );
+        let found = face_detect::profile(photo, model, &model.mesh.positions, rig.profile.fx, None)
+            .unwrap();
+        assert_eq!(found.side, side, "seed {seed}: the side the nose points to");
+        let eyes = span(&rig.profile);
+        for name in ["nose_tip", "subnasale", "lip_upper", "lip_lower", "chin"] {
+            let f = model.features.iter().find(|f| f.name == name).unwrap();
+            let t = rig
+                .profile
+                .project(&scene.truth_in_rig[f.vertex as usize])
+                .unwrap();
+            let p = found
+                .points
+                .get(name)
+                .unwrap_or_else(|| panic!("seed {seed}: no {name}"));
+            profile_err.push((p.at - t).norm() / eyes);
+        }
+        assert!(
+            front.points.len() >= 30
+                && model
+                    .features
+                    .iter()
+                    .filter(|f| f.visible(View::Front, side))
+                    .count()
+                    >= front.points.len()
+        );
+    }
+    // The measured medians (docs/accuracy.md) are 1.3 to 4.8 % frontal and
+    // 0.6 to 4.8 % on the profile's lower midline.
+    let (f, p) = (median(front_err), median(profile_err));
+    assert!(
+        f < 0.04 && p < 0.05,
+        "median errors: frontal {f:.3}, profile {p:.3} eye spans"
+    );
+}
+
+#[test]
+fn a_photo_without_a_face_says_so() {
+    let grey = RgbImage::from_pixel(800, 600, Rgb([128, 128, 128]));
+    assert!(matches!(face_detect::front(grey), Err(FaceError::NoFace)));
+}
+
+#[test]
+fn a_photo_turned_a_quarter_without_its_orientation_is_found_and_said() {
+    let Some(img) = astronaut() else { return };
+    let turned = imageops::rotate90(&img);
+    let found = face_detect::front(turned).unwrap();
+    assert!(
+        found.warnings.iter().any(|w| w.contains("needs turning")),
+        "{:?}",
+        found.warnings
+    );
+    // The eyes are found where the turn put them: x' = h - y.
+    let p = found.points["eye_r_outer"].at;
+    assert!((p - Point2::new(512.0 - 101.0, 194.0)).norm() < 8.0, "{p}");
+}
+
+#[test]
+fn of_two_faces_the_larger_is_taken_and_the_other_said() {
+    let Some(img) = astronaut() else { return };
+    // The head and shoulders, and the same smaller beside them.
+    let face = imageops::crop_imm(&img, 110, 10, 230, 250).to_image();
+    let small = imageops::resize(&face, 184, 200, imageops::FilterType::Triangle);
+    let mut both = RgbImage::from_pixel(430, 250, Rgb([200, 200, 200]));
+    imageops::replace(&mut both, &face, 0, 0);
+    imageops::replace(&mut both, &small, 240, 30);
+    let found = face_detect::front(both).unwrap();
+    assert!(
+        found.points["nose_tip"].at.x < 230.0,
+        "the larger face: {:?}",
+        found.points["nose_tip"]
+    );
+    assert!(
+        found.warnings.iter().any(|w| w.contains("other face")),
+        "{:?}",
+        found.warnings
+    );
+}
+
+#[test]
+fn a_tiny_face_or_a_cut_one_is_refused_or_said_never_a_panic() {
+    let Some(img) = astronaut() else { return };
+    let tiny = imageops::resize(&img, 96, 96, imageops::FilterType::Triangle);
+    let mut big = RgbImage::from_pixel(3000, 2000, Rgb([90, 90, 90]));
+    imageops::replace(&mut big, &tiny, 1400, 900);
+    match face_detect::front(big) {
+        Err(FaceError::NoFace | FaceError::TooSmall { .. }) => {}
+        other => panic!("a 12-pixel face: {other:?}"),
+    }
+    // The face's right half outside the photo.
+    let cut = imageops::crop_imm(&img, 0, 0, 232, 512).to_image();
+    match face_detect::front(cut) {
+        Ok(found) => assert!(
+            found.warnings.iter().any(|w| w.contains("cut by")),
+            "{:?}",
+            found.warnings
+        ),
+        Err(e) => assert!(!e.to_string().is_empty()),
+    }
+}
+
+#[test]
+fn a_profile_photo_without_a_person_says_so() {
+    let head = shipped_head().unwrap();
+    let m = &head.model;
+    let grey = RgbImage::from_pixel(800, 1000, Rgb([128, 128, 128]));
+    let e = face_detect::profile(grey, m, &m.mesh.positions, 1000.0, None).unwrap_err();
+    assert!(e.to_string().contains("no head found"), "{e}");
+}

@@ -1,0 +1,362 @@
+//! `cargo run --release -p xtask -- landmarks`: measures which of
+//! MediaPipe's 468 landmarks, moved by which offset, gives each frontal
+//! feature of the vocabulary, and how well the profile's outline places its
+//! points, on rendered synthetic people whose feature pixels are known.
+//! Half of the people choose the landmarks and offsets; the other half
+//! measure the errors. Writes `crates/face-detect/src/mapping.json` and
+//! prints the table for `docs/accuracy.md`.
+use std::fmt::Write as _;
+use std::path::Path;
+
+use face_core::camera::{Camera, ProfileSide, View};
+use face_core::io::ict::{IctData, locate};
+use face_core::io::output::shipped_head;
+use face_core::io::write::write_atomic;
+use face_core::synthetic::photo::{Look, render_with};
+use face_core::synthetic::{PhoneParams, Rng, phone_scene};
+use face_detect::features::{FeatureMap, Mapping, Measured};
+use face_detect::sampling::Pyramid;
+use nalgebra::{Point2, Point3, Rotation3, Unit, Vector3};
+
+/// People measured; the first half choose, the second half measure.
+const PEOPLE: u64 = 48;
+/// Photo sizes drawn from (width, height).
+const SIZES: [[u32; 2]; 3] = [[1200, 1600], [2000, 3000], [3024, 4032]];
+/// Skin tones drawn from, fully lit (light to very dark).
+const SKINS: [[f64; 3]; 5] = [
+    [232.0, 196.0, 170.0],
+    [222.0, 180.0, 155.0],
+    [198.0, 134.0, 100.0],
+    [141.0, 85.0, 54.0],
+    [90.0, 56.0, 37.0],
+];
+
+/// One person's measurements.
+struct Sample {
+    /// Per frontal feature (the model's order): the residual of every
+    /// landmark in the detected face's frame, eye spans; and the true eye
+    /// span over the detected one.
+    front: Option<(Vec<Vec<[f64; 2]>>, f64)>,
+    /// Per profile feature: its error in true eye spans.
+    profile: Vec<(String, f64)>,
+}
+
+pub fn run() -> Result<(), String> {
+    let dir = locate().ok_or("../shared/data/ict-facekit not found (set FACEADAPT_ICT_DIR)")?;
+    let data = IctData::load(&dir).map_err(|e| e.to_string())?;
+    let head = shipped_head().map_err(|e| e.to_string())?;
+    let model = &head.model;
+    let front_features: Vec<usize> = (0..model.features.len())
+        .filter(|&i| model.features[i].visible(View::Front, ProfileSide::Right))
+        .collect();
+    let mut samples = Vec::new();
+    let people = std::env::var("FACEADAPT_PEOPLE")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(PEOPLE);
+    for seed in 0..people {
+        let mut rng = Rng::new(9000 + seed);
+        let size = SIZES[(rng.uniform() * 3.0) as usize % 3];
+        let side = if seed % 2 == 0 {
+            ProfileSide::Right
+        } else {
+            ProfileSide::Left
+        };
+        let params = PhoneParams {
+            size_px: size,
+            side_deg: (75.0, 105.0),
+            // The whole head in both photos (at 0.7 a portrait photo's side
+            // view cuts the face).
+            fill: (0.3, 0.5),
+            side,
+            ..PhoneParams::default()
+        };
+        let scene = phone_scene(&data, &mut rng, &params);
+        let look = Look {
+            skin: SKINS[(rng.uniform() * 5.0) as usize % 5],
+            light: Vector3::new(rng.range(-0.7, 0.7), rng.range(-0.8, 0.2), -1.0),
+            ambient: rng.range(0.2, 0.45),
+            background: if rng.uniform() < 0.5 {
+                None
+            } else {
+                Some([0, 0, 0].map(|_| rng.range(20.0, 235.0) as u8))
+            },
+        };
+        // The head turned up to 15 degrees about the front camera's vertical.
+        let yaw = rng.range(-15.0, 15.0).to_radians();
+        let front_cam = scene.views.rig.front;
+        let turned = turn(&scene.truth_in_rig, &front_cam, yaw);
+        let triangles = &data.neutral.triangles;
+        let photo = render_with(&front_cam, &turned, triangles, size, &look);
+        let front = face_detect::face::find_face(&Pyramid::new(photo))
+            .ok()
+            .map(|face| {
+                let (x, y) = face.axes();
+                let span = face.eye_span();
+                let truth_px = |v: u32| front_cam.project(&turned[v as usize]).unwrap_or_default();
+                let eyes = |n: &str| {
+                    model
+                        .features
+                        .iter()
+                        .find(|f| f.name == n)
+                        .map(|f| truth_px(f.vertex))
+                };
+                let true_span = match (eyes("eye_r_outer"), eyes("eye_l_outer")) {
+                    (Some(a), Some(b)) => (b - a).norm(),
+                    _ => span,
+                };
+                let residuals = front_features
+                    .iter()
+                    .map(|&i| {
+                        let t = truth_px(model.features[i].vertex);
+                        (0..face.landmarks.len())
+                            .map(|k| {
+                                let d = t - face.at(k);
+                                [d.dot(&x) / span, d.dot(&y) / span]
+                            })
+                            .collect()
+                    })
+                    .collect();
+                (residuals, true_span / span)
+            });
+        let profile_cam = scene.views.rig.profile;
+        let photo = render_with(&profile_cam, &scene.truth_in_rig, triangles, size, &look);
+        let depth = {
+            let c = scene
+                .truth_in_rig
+                .iter()
+                .fold(Vector3::zeros(), |s, p| s + p.coords)
+                / scene.truth_in_rig.len() as f64;
+            profile_cam.point_in_camera(&Point3::from(c)).z
+        };
+        let eye = |n: &str| {
+            model
+                .features
+                .iter()
+                .find(|f| f.name == n)
+                .map(|f| scene.truth_in_model[f.vertex as usize])
+        };
+        let eye_span_px = match (eye("eye_r_outer"), eye("eye_l_outer")) {
+            (Some(a), Some(b)) => profile_cam.fx * (b - a).norm() / depth,
+            _ => 1.0,
+        };
+        let profile: Vec<(String, f64)> = face_detect::profile::profile_points(
+            &Pyramid::new(photo),
+            model,
+            &model.mesh.positions,
+            profile_cam.fx,
+            Some(side),
+        )
+        .map(|found| {
+            if std::env::var_os("FACEADAPT_SAVE_PHOTOS").is_some() {
+                let mut img =
+                    render_with(&profile_cam, &scene.truth_in_rig, triangles, size, &look);
+                for (name, p) in &found.points {
+                    let f = model.features.iter().find(|f| &f.name == name);
+                    let t =
+                        f.and_then(|f| profile_cam.project(&scene.truth_in_rig[f.vertex as usize]));
+                    for (q, c) in [(Some(p.at), [255, 0, 0]), (t, [0, 255, 0])] {
+                        let Some(q) = q else { continue };
+                        for d in -6i64..=6 {
+                            for (x, y) in
+                                [(q.x as i64 + d, q.y as i64), (q.x as i64, q.y as i64 + d)]
+                            {
+                                if x >= 0 && y >= 0 && (x as u32) < size[0] && (y as u32) < size[1]
+                                {
+                                    img.put_pixel(x as u32, y as u32, image::Rgb(c));
+                                }
+                            }
+                        }
+                    }
+                }
+                let dir = std::env::temp_dir().join(format!("landmarks-{seed}"));
+                std::fs::create_dir_all(&dir).ok();
+                img.save(dir.join("profile-found.png")).ok();
+            }
+            found
+                .points
+                .iter()
+                .filter_map(|(name, p)| {
+                    let f = model.features.iter().find(|f| &f.name == name)?;
+                    let t = profile_cam.project(&scene.truth_in_rig[f.vertex as usize])?;
+                    Some((name.clone(), (p.at - t).norm() / eye_span_px))
+                })
+                .collect()
+        })
+        .unwrap_or_else(|e| {
+            eprintln!("person {seed}: profile: {e}");
+            Vec::new()
+        });
+        eprintln!(
+            "person {seed}: front {}, profile {} points",
+            front.is_some(),
+            profile.len()
+        );
+        if std::env::var_os("FACEADAPT_SAVE_PHOTOS").is_some() {
+            let dir = std::env::temp_dir().join(format!("landmarks-{seed}"));
+            std::fs::create_dir_all(&dir).ok();
+            render_with(&profile_cam, &scene.truth_in_rig, triangles, size, &look)
+                .save(dir.join("profile.png"))
+                .ok();
+        }
+        samples.push(Sample { front, profile });
+    }
+    let (choose, measure) = samples.split_at(samples.len() / 2);
+    let mut features = Vec::new();
+    let mut table = String::new();
+    let missed = samples.iter().filter(|s| s.front.is_none()).count();
+    writeln!(
+        table,
+        "| feature | landmark | frontal median | frontal p95 | profile median | profile p95 |\n|---|---|---|---|---|---|"
+    )
+    .ok();
+    let mut profile = Vec::new();
+    for (j, &i) in front_features.iter().enumerate() {
+        let name = &model.features[i].name;
+        let picks: Vec<&Vec<[f64; 2]>> = choose
+            .iter()
+            .filter_map(|s| s.front.as_ref().map(|f| &f.0[j]))
+            .collect();
+        let Some((landmark, offset)) = (0..468)
+            .map(|k| {
+                let offset = [0, 1].map(|c| median(picks.iter().map(|r| r[k][c]).collect()));
+                let err = median(picks.iter().map(|r| dist(r[k], offset)).collect());
+                (k, offset, err)
+            })
+            .min_by(|a, b| a.2.total_cmp(&b.2))
+            .map(|(k, o, _)| (k, o))
+        else {
+            continue;
+        };
+        // Errors on the held-out people, in detected eye spans (for the
+        // confidence) and in true eye spans (the docs' figure).
+        let held: Vec<(f64, f64)> = measure
+            .iter()
+            .filter_map(|s| s.front.as_ref())
+            .map(|(r, true_over_detected)| {
+                let e = dist(r[j][landmark], offset);
+                (e, e / true_over_detected)
+            })
+            .collect();
+        let detected: Vec<f64> = held.iter().map(|h| h.0).collect();
+        let truth: Vec<f64> = held.iter().map(|h| h.1).collect();
+        features.push(FeatureMap {
+            name: name.clone(),
+            landmark,
+            offset: offset.map(|o| (o * 1e4).round() / 1e4),
+            median: round(median(detected.clone())),
+            p95: round(p95(detected)),
+        });
+        let _ = write!(
+            table,
+            "| {name} | {landmark} | {:.1} % | {:.1} % |",
+            100.0 * median(truth.clone()),
+            100.0 * p95(truth)
+        );
+        let prof: Vec<f64> = measure
+            .iter()
+            .flat_map(|s| s.profile.iter().filter(|(n, _)| n == name).map(|(_, e)| *e))
+            .collect();
+        if prof.is_empty() {
+            let _ = writeln!(table, " | |");
+        } else {
+            let _ = writeln!(
+                table,
+                " {:.1} % | {:.1} % |",
+                100.0 * median(prof.clone()),
+                100.0 * p95(prof)
+            );
+        }
+    }
+    // Profile-only features.
+    let mut names: Vec<String> = samples
+        .iter()
+        .flat_map(|s| s.profile.iter().map(|p| p.0.clone()))
+        .collect();
+    names.sort();
+    names.dedup();
+    for name in names {
+        let errs = |set: &[Sample]| -> Vec<f64> {
+            set.iter()
+                .flat_map(|s| {
+                    s.profile
+                        .iter()
+                        .filter(|(n, _)| *n == name)
+                        .map(|(_, e)| *e)
+                })
+                .collect()
+        };
+        let held = errs(measure);
+        if held.is_empty() {
+            continue;
+        }
+        profile.push(Measured {
+            name: name.clone(),
+            median: round(median(held.clone())),
+            p95: round(p95(held.clone())),
+        });
+        if !features.iter().any(|f| f.name == name) {
+            let _ = writeln!(
+                table,
+                "| {name} | | | | {:.1} % | {:.1} % |",
+                100.0 * median(held.clone()),
+                100.0 * p95(held)
+            );
+        }
+    }
+    let mapping = Mapping {
+        format: "faceadapt-landmarks/1".into(),
+        measured_on: format!(
+            "{PEOPLE} synthetic phone-photographed people (seeds 9000..{}), rendered by face_core::synthetic::photo with varied skin, light, background, size and a head turned up to 15 degrees; landmarks and offsets chosen on the first half, errors (eye spans) measured on the second; `cargo run --release -p xtask -- landmarks`",
+            9000 + PEOPLE - 1
+        ),
+        features,
+        profile,
+    };
+    let json = serde_json::to_string_pretty(&mapping).map_err(|e| e.to_string())? + "\n";
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    write_atomic(
+        &root.join("crates/face-detect/src/mapping.json"),
+        json.as_bytes(),
+    )
+    .map_err(|e| e.to_string())?;
+    println!("{table}\nfrontal faces missed: {missed} of {PEOPLE}");
+    Ok(())
+}
+
+/// `points` turned by `yaw` about the camera's vertical through their centre.
+fn turn(points: &[Point3<f64>], camera: &Camera, yaw: f64) -> Vec<Point3<f64>> {
+    let c = points.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / points.len() as f64;
+    let down = camera.camera_from_rig.rotation.inverse() * Vector3::y();
+    let r = Rotation3::from_axis_angle(&Unit::new_normalize(down), yaw);
+    points
+        .iter()
+        .map(|p| Point3::from(c + r * (p.coords - c)))
+        .collect()
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    Point2::from(a)
+        .coords
+        .metric_distance(&Point2::from(b).coords)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    quantile(&mut v, 0.5)
+}
+
+fn p95(mut v: Vec<f64>) -> f64 {
+    quantile(&mut v, 0.95)
+}
+
+fn quantile(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+fn round(x: f64) -> f64 {
+    (x * 1e4).round() / 1e4
+}
