@@ -25,10 +25,6 @@ pub(crate) fn load_model(path: Option<&Path>) -> Result<LoadedModel, Failure> {
 
 pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
     let t0 = Instant::now();
-    let views_path = args
-        .views
-        .as_deref()
-        .ok_or_else(|| Failure::Input(anyhow!("--views is required")))?;
     check_output(&args.out, MESH_EXTENSIONS)?;
     if let Some(r) = &args.report {
         check_output(r, &["json"])?;
@@ -37,7 +33,30 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
         check_output(r, &["json"])?;
     }
     let model = load_model(args.model.as_deref())?;
-    let (views, input_warnings) = load_views(&model, views_path)?;
+    // The views: a file, or the points found in two photos (named, in
+    // messages and the mesh's notes, by the frontal photo).
+    let (views, input_warnings, views_path) = match (&args.views, &args.front, &args.profile) {
+        (Some(path), _, _) => {
+            let (views, warnings) = load_views(&model, path)?;
+            (views, warnings, path.clone())
+        }
+        (None, Some(front), Some(profile)) => {
+            let (views, report) =
+                crate::detect::detect(&model, front, profile, args.side.map(Into::into))?;
+            let found = [&views.points[0], &views.points[1]].map(|p| p.len());
+            eprintln!(
+                "found {} frontal and {} profile points (face-cli detect writes them for checking)",
+                found[0], found[1]
+            );
+            (views, report.warnings, front.clone())
+        }
+        _ => {
+            return Err(Failure::Input(anyhow!(
+                "--views, or --front and --profile, is required"
+            )));
+        }
+    };
+    let views_path = views_path.as_path();
     let mut outputs = mesh_outputs("--out", &args.out);
     outputs.extend(
         args.report

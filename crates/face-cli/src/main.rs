@@ -2,6 +2,7 @@
 //!
 //! Exit codes: 0 success, 2 bad input or usage, 1 internal failure.
 mod batch;
+mod detect;
 mod job;
 
 use std::path::PathBuf;
@@ -28,17 +29,54 @@ enum Command {
   face-cli adapt --views phone.json --out head.glb --resolved-views cameras.json
   face-cli adapt --views views.json --model my_head.toml --out head.obj --frame world
   face-cli adapt --batch people.jsonl --out-dir heads/
+  face-cli adapt --front front.jpg --profile side.jpg --out head.glb
 
 The views file is format face-views/1 (docs/formats.md). Without --model the shipped
 ICT-FaceKit head is used. glTF output is in metres; OBJ output in the views file's units.")]
     Adapt(AdaptArgs),
+    /// Find the feature points in a frontal and a profile photo and write them as a views file.
+    #[command(after_help = "Examples:
+  face-cli detect --front front.jpg --profile side.jpg --out views.json --report found.json
+  face-cli adapt --views views.json --out head.glb
+
+The views file's camera is `estimate`: adapt takes each lens from the photo's EXIF.
+Check the points in the app (face-app views.json) before adapting where the report
+gives a point low confidence.")]
+    Detect(detect::DetectArgs),
+}
+
+/// The side of the face a profile photo shows.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum SideArg {
+    /// The subject's right side (the face looks to the image's right).
+    Right,
+    /// The subject's left side (the face looks to the image's left).
+    Left,
+}
+
+impl From<SideArg> for face_core::camera::ProfileSide {
+    fn from(s: SideArg) -> Self {
+        match s {
+            SideArg::Right => Self::Right,
+            SideArg::Left => Self::Left,
+        }
+    }
 }
 
 #[derive(clap::Args)]
 pub(crate) struct AdaptArgs {
     /// The views file (face-views/1 JSON).
-    #[arg(long, required_unless_present = "batch", conflicts_with = "batch")]
+    #[arg(long, required_unless_present_any = ["batch", "front"], conflicts_with_all = ["batch", "front"])]
     views: Option<PathBuf>,
+    /// A frontal photo whose points are found automatically (instead of --views; with --profile).
+    #[arg(long, requires = "profile", conflicts_with = "batch")]
+    front: Option<PathBuf>,
+    /// The profile photo for --front.
+    #[arg(long, requires = "front")]
+    profile: Option<PathBuf>,
+    /// The side the profile shows, with --front (found from the photo when not given).
+    #[arg(long, value_enum, requires = "front")]
+    side: Option<SideArg>,
     /// A manifest: one views file per line (a JSON string, or {"views": ..., "name": ...}); `-`
     /// reads it from standard input.
     #[arg(long, requires = "out_dir")]
@@ -157,6 +195,7 @@ pub(crate) fn shown(text: &str) -> String {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Detect(args) => detect::run(&args),
         Command::Adapt(args) => match &args.batch {
             Some(manifest) => batch::run(&args, manifest),
             None => job::run_single(&args),
