@@ -46,8 +46,17 @@ for _ in $(seq 60); do
   awk -v s="$(spread "$out/before.png")" 'BEGIN { exit !(s > 0.05) }' && break
   sleep 1
 done
-sleep 1
-import -window root "$out/before.png"
+# Then for the photos to load: while they do, a busy arc turns over each
+# one, so two screenshots a second apart that match mean the window is idle
+# (a drag while a loader thread has the CPU can reach egui as a click).
+for _ in $(seq 90); do
+  sleep 1
+  import -window root "$out/idle.png"
+  same=$(compare -metric AE "$out/before.png" "$out/idle.png" null: 2>&1 || true)
+  mv "$out/idle.png" "$out/before.png"
+  [ "${same%% *}" = 0 ] && break
+done
+echo "app-smoke: the window was idle after ${SECONDS}s"
 # The nose tip of the example, where the app frames the marks in a
 # 1280 x 800 window (the same layout as the kittest snapshot).
 xdotool mousemove 456 424 sleep 0.3 mousedown 1 sleep 0.2

@@ -1,5 +1,6 @@
-//! Support for the end-to-end tests in `tests/tests`: the `face-cli`
-//! binary, built fresh, run with a time limit; scratch directories.
+//! Support for the end-to-end tests in `tests/tests` (face-cli's
+//! integration tests): the `face-cli` binary run with a time limit;
+//! scratch directories.
 // Test support: a failed unwrap is a failed test.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 pub mod fuzz;
@@ -20,27 +21,22 @@ pub fn example_views() -> PathBuf {
     root().join("assets/examples/person-1/views.json")
 }
 
-/// The `face-cli` binary of this build's profile, built first by cargo
-/// (once per test binary; cargo does nothing when it is fresh).
+/// The `face-cli` binary of this build's profile. The end-to-end tests
+/// are face-cli's integration tests (its Cargo.toml names the files in
+/// tests/tests), so cargo has built it, with the tests' features, first.
 pub fn face_cli() -> &'static Path {
     static BIN: OnceLock<PathBuf> = OnceLock::new();
     BIN.get_or_init(|| {
         // target/<profile>/deps/<this test> -> target/<profile>/face-cli
         let exe = std::env::current_exe().unwrap();
-        let dir = exe.parent().and_then(Path::parent).unwrap().to_path_buf();
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let mut build = Command::new(cargo);
-        build
-            .args(["build", "--quiet", "-p", "face-cli"])
-            .current_dir(root());
-        if dir.file_name().is_some_and(|n| n == "release") {
-            build.arg("--release");
-        }
+        let dir = exe.parent().and_then(Path::parent).unwrap();
+        let bin = dir.join(format!("face-cli{}", std::env::consts::EXE_SUFFIX));
         assert!(
-            build.status().expect("cargo runs").success(),
-            "cargo build -p face-cli failed"
+            bin.is_file(),
+            "{} is missing: run the end-to-end tests as face-cli's (cargo test -p face-cli)",
+            bin.display()
         );
-        dir.join(format!("face-cli{}", std::env::consts::EXE_SUFFIX))
+        bin
     })
 }
 

@@ -115,16 +115,18 @@ fn synthetic_people_get_their_points_within_the_measured_errors() {
             .unwrap();
         assert_eq!(found.side, side, "seed {seed}: the side the nose points to");
         let eyes = span(&rig.profile);
-        for name in ["nose_tip", "subnasale", "lip_upper", "lip_lower", "chin"] {
+        // The lips are placed only where they are measured reliable
+        // (mapping.json's p95 under face_detect's limit): not today.
+        for name in ["nose_tip", "subnasale", "chin", "lip_upper", "lip_lower"] {
             let f = model.features.iter().find(|f| f.name == name).unwrap();
             let t = rig
                 .profile
                 .project(&scene.truth_in_rig[f.vertex as usize])
                 .unwrap();
-            let p = found
-                .points
-                .get(name)
-                .unwrap_or_else(|| panic!("seed {seed}: no {name}"));
+            let Some(p) = found.points.get(name) else {
+                assert!(name.starts_with("lip_"), "seed {seed}: no {name}");
+                continue;
+            };
             profile_err.push((p.at - t).norm() / eyes);
         }
         assert!(
@@ -138,7 +140,7 @@ fn synthetic_people_get_their_points_within_the_measured_errors() {
         );
     }
     // The measured medians (docs/accuracy.md) are 1.3 to 4.8 % frontal and
-    // 0.6 to 4.8 % on the profile's lower midline.
+    // 2.0 to 4.8 % for the profile's nose tip, subnasale and chin.
     let (f, p) = (median(front_err), median(profile_err));
     assert!(
         f < 0.04 && p < 0.05,
