@@ -34,6 +34,7 @@ fn drag_in(c: &mut Criterion, dir: &str, what: &str) {
                 Options {
                     open: vec![example],
                     recovery: Some(recovery),
+                    detect: false,
                 },
             )
         });

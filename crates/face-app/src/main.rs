@@ -29,6 +29,7 @@ fn main() -> eframe::Result {
                 Options {
                     open,
                     recovery: None,
+                    detect: true,
                 },
             )))
         }),

@@ -329,6 +329,9 @@ pub fn marks_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
                             ))
                             .weak(),
                         );
+                        if doc.photos[k].is_some() {
+                            out.extend(find_points_button(ui, app, view));
+                        }
                         continue;
                     }
                     let wanted: Vec<usize> = expected(model, view, doc.camera.side).collect();
@@ -345,6 +348,16 @@ pub fn marks_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
                     .id_salt(k)
                     .default_open(true)
                     .show(ui, |ui| {
+                        ui.horizontal(|ui| {
+                            if ui
+                                .button("Place missing")
+                                .on_hover_text("from the head's projection")
+                                .clicked()
+                            {
+                                out.push(Command::LayoutMissing(view));
+                            }
+                            out.extend(find_points_button(ui, app, view));
+                        });
                         for &i in &wanted {
                             let name = &model.features[i].name;
                             let mark = doc.marks[k].get(name);
@@ -384,15 +397,6 @@ pub fn marks_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
                                 }
                             });
                         }
-                        ui.horizontal(|ui| {
-                            if ui
-                                .button("Place missing")
-                                .on_hover_text("from the head's projection")
-                                .clicked()
-                            {
-                                out.push(Command::LayoutMissing(view));
-                            }
-                        });
                     });
                 }
                 if let Some((view, name)) = &app.ui.selected {
@@ -948,6 +952,46 @@ fn parts_ui(ui: &mut egui::Ui, app: &FaceApp) {
                 ui.end_row();
             }
         });
+}
+
+/// "Find points": the view's points found in its photo again.
+fn find_points_button(ui: &mut egui::Ui, app: &FaceApp, view: View) -> Option<Command> {
+    let busy = app.loading(view).is_some();
+    let tip = "find the face and its points in this photo (asks before replacing yours)";
+    ui.add_enabled(!busy, egui::Button::new("Find points"))
+        .on_hover_text(tip)
+        .clicked()
+        .then_some(Command::FindPoints(view))
+}
+
+/// "Replace your points with those found?"
+pub fn replace_dialog(ctx: &egui::Context, app: &FaceApp) -> Vec<Command> {
+    let mut out = Vec::new();
+    let Some((view, found)) = &app.ui.replace else {
+        return out;
+    };
+    let modal = egui::Modal::new(egui::Id::unique("replace found points")).show(ctx, |ui| {
+        ui.heading(format!("Replace your {view} points?"));
+        ui.label(format!(
+            "{} points were found in the {view} photo; {} of the points there are yours \
+             (placed or moved by hand). Undo brings them back.",
+            found.points.len(),
+            app.own_marks(*view)
+        ));
+        ui.horizontal(|ui| {
+            if ui.button("Replace").clicked() {
+                out.push(Command::ReplaceFound(true));
+            }
+            if ui.button("Keep mine").clicked() {
+                out.push(Command::ReplaceFound(false));
+            }
+        });
+    });
+    // Escape or a click beside it keeps the user's points.
+    if modal.should_close() && out.is_empty() {
+        out.push(Command::ReplaceFound(false));
+    }
+    out
 }
 
 /// "Save changes before closing?"

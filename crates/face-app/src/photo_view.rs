@@ -65,7 +65,7 @@ enum Grab {
 pub struct Overlay<'a> {
     /// The photo's texture, if one is loaded.
     pub texture: Option<&'a egui::TextureHandle>,
-    /// The name of the photo being read for this view, if one is.
+    /// What is being done to this view's photo ("Loading front.jpg…"), if anything.
     pub loading: Option<&'a str>,
     /// The image size in pixels.
     pub size: [u32; 2],
@@ -79,6 +79,8 @@ pub struct Overlay<'a> {
     pub selected: Option<&'a str>,
     /// Features the prior's robust loss distrusts (probably misplaced).
     pub suspect: &'a std::collections::BTreeSet<String>,
+    /// The points the last detection placed, with how sure it was of each.
+    pub found: &'a BTreeMap<String, face_detect::Found>,
     /// Write every name.
     pub names: bool,
     /// The next anchor to click, and where to find it, while the view is
@@ -328,6 +330,8 @@ pub fn photo_ui(
         }
         if overlay.suspect.contains(*name) {
             painter.circle_stroke(*p, 7.0, Stroke::new(2.0, SUSPECT));
+        } else if let Some(f) = found_here(overlay.found, marks, name) {
+            painter.circle_stroke(*p, 7.0, Stroke::new(1.5, confidence_colour(f.confidence)));
         }
         painter.circle(*p, 4.5, colour, Stroke::new(1.0, Color32::BLACK));
     }
@@ -340,10 +344,14 @@ pub fn photo_ui(
                 Some(e) => format!("{name}  {e:.1} px"),
                 None => name.to_string(),
             };
-            let text = if suspect {
-                format!("{text}  probably misplaced")
-            } else {
-                text
+            let text = match found_here(overlay.found, marks, name) {
+                _ if suspect => format!("{text}  probably misplaced"),
+                Some(f) => format!(
+                    "{text}  found, {:.0} % sure, ±{:.0} px",
+                    100.0 * f.confidence,
+                    f.expected_error_px
+                ),
+                None => text,
             };
             let galley =
                 painter.layout_no_wrap(text, egui::FontId::proportional(13.0), Color32::WHITE);
@@ -366,7 +374,7 @@ pub fn photo_ui(
     label(&painter, rect.left_top() + Vec2::new(8.0, 6.0), title);
     // What to do, over the marks.
     let say = match (overlay.loading, overlay.texture, overlay.anchor) {
-        (Some(name), _, _) => Some(format!("Loading {name}…")),
+        (Some(doing), _, _) => Some(doing.to_string()),
         (None, None, _) => Some(format!(
             "Drop a {view} photo here\nor use File > Open {view} photo…"
         )),
@@ -384,9 +392,54 @@ pub fn photo_ui(
             ),
             None => rect.center() - galley.size() / 2.0,
         };
+        let size = galley.size();
         label(&painter, at, galley);
+        if overlay.loading.is_some() {
+            let time = ui.input(|i| i.time);
+            busy(&painter, at + Vec2::new(size.x / 2.0, -20.0), time);
+        }
     }
     out
+}
+
+/// A turning arc: something is being done. It turns with the frames the
+/// load's polling asks for (ten a second), not by asking for every frame
+/// as egui's spinner does: on a software renderer that starves the load.
+fn busy(painter: &egui::Painter, centre: Pos2, time: f64) {
+    let start = (time * 5.0 % std::f64::consts::TAU) as f32;
+    let arc = (0..=12)
+        .map(|i| centre + 9.0 * Vec2::angled(start + i as f32 * 0.35))
+        .collect();
+    painter.add(Shape::line(arc, Stroke::new(2.5, Color32::WHITE)));
+}
+
+/// How sure the detection was of `name`, while it is where the detection
+/// put it.
+fn found_here<'a>(
+    found: &'a BTreeMap<String, face_detect::Found>,
+    marks: &BTreeMap<String, Mark>,
+    name: &str,
+) -> Option<&'a face_detect::Found> {
+    let f = found.get(name)?;
+    matches!(marks.get(name), Some(Mark::At(p)) if *p == f.at).then_some(f)
+}
+
+/// The ring of a point found automatically: cyan when the detection is
+/// sure of it, through yellow to orange as it is not.
+pub fn confidence_colour(confidence: f64) -> Color32 {
+    let (orange, yellow, cyan) = (
+        [255.0, 120.0, 30.0],
+        [240.0, 220.0, 40.0],
+        [60.0, 220.0, 255.0],
+    );
+    let t = confidence.clamp(0.0, 1.0) as f32 * 2.0;
+    let (a, b, t) = if t < 1.0 {
+        (orange, yellow, t)
+    } else {
+        (yellow, cyan, t - 1.0)
+    };
+    let c = |i: usize| (a[i] + (b[i] - a[i]) * t) as u8;
+    Color32::from_rgb(c(0), c(1), c(2))
 }
 
 /// Text on a dark box, readable over any photo.

@@ -37,6 +37,7 @@ fn the_3d_view_close_up_draws_the_inside_of_the_mouth_dark_in_both_stages() {
                 Options {
                     open: vec![open],
                     recovery: Some(recovery),
+                    detect: false,
                 },
             )
         });

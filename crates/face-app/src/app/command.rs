@@ -56,6 +56,11 @@ pub enum Command {
     HideSelected,
     /// Place a view's missing points from the head.
     LayoutMissing(View),
+    /// Find a view's points in its photo again (asking before replacing
+    /// the user's own).
+    FindPoints(View),
+    /// The answer to "replace your points with those found?".
+    ReplaceFound(bool),
     /// Place the next anchor of a view (the last one lays out the rest).
     Anchor {
         /// The photo.

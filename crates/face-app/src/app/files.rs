@@ -7,7 +7,7 @@ use face_core::io::output::{Frame, MESH_EXTENSIONS, extension, write_mesh};
 use face_core::io::report::Report;
 use face_core::io::write::write_atomic;
 
-use super::photo_load::Photo;
+use super::photo_load::{Found, Photo, Purpose};
 use super::{AUTOSAVE_EVERY, Autosaved, Command, Derived, FaceApp, PathPrompt, Pick};
 use crate::document::{Document, VIEWS, default_camera, slot};
 use crate::edit::{Edit, History};
@@ -50,7 +50,7 @@ impl FaceApp {
             if let Some(p) = self.history.doc.photos[slot(view)].clone()
                 && !self.textures.contains_key(&p)
             {
-                self.start_load(ctx, view, &p, false);
+                self.start_load(ctx, view, &p, Purpose::Texture);
             }
         }
     }
@@ -63,6 +63,8 @@ impl FaceApp {
         self.history = History::new(doc);
         self.derived = Derived::default();
         self.loads = Default::default();
+        self.ui.found = Default::default();
+        self.ui.replace = None;
         // Work not in a project file is written at the next autosave.
         self.autosaved = Autosaved::new(if dirty { u64::MAX } else { 0 });
     }
@@ -73,15 +75,23 @@ impl FaceApp {
         match self.textures.get(path).cloned() {
             Some(photo) => {
                 self.loads[slot(view)] = None;
-                self.install_photo(view, path, &photo);
+                self.install_photo(view, path, &photo, None);
             }
-            None => self.start_load(ctx, view, path, true),
+            None => self.start_load(ctx, view, path, Purpose::Open),
         }
     }
 
     /// Makes the loaded `photo` `view`'s: one undo step with the cameras
-    /// fitted to it and, where its EXIF data gives one, its focal length.
-    pub(super) fn install_photo(&mut self, view: View, path: &Path, photo: &Photo) {
+    /// fitted to it, where its EXIF data gives one its focal length, and
+    /// the points `found` in it where the view has none yet (the user's
+    /// own are never replaced unasked).
+    pub(super) fn install_photo(
+        &mut self,
+        view: View,
+        path: &Path,
+        photo: &Photo,
+        found: Option<Result<Found, String>>,
+    ) {
         let size = photo.size;
         let k = slot(view);
         let group = self.action();
@@ -105,8 +115,18 @@ impl FaceApp {
             let mut setup = self.history.doc.estimate.clone();
             setup.focal_px[k] = Some(f.focal_px);
             setup.locked[k] = false;
-            self.history.apply(Edit::Estimate(setup), Some(group));
+            self.history
+                .apply(Edit::Estimate(setup), Some(group.clone()));
         }
+        let found = found.filter(|_| self.history.doc.marks[k].is_empty());
+        let told = match found {
+            Some(Ok(found)) if found.points.is_empty() => None,
+            Some(Ok(found)) => Some(self.place_found(view, found, group, false)),
+            Some(Err(e)) => Some(format!(
+                "No {view} points found automatically ({e}): click the anchors instead."
+            )),
+            None => None,
+        };
         self.history.end_group();
         self.ui.photos[k] = PhotoState::default();
         self.remember_dir(path);
@@ -114,6 +134,9 @@ impl FaceApp {
             format!("Opened the {view} photo {}.", path.display()),
             false,
         );
+        if let Some(told) = told {
+            self.say(told, false);
+        }
     }
 
     pub(super) fn write(&mut self, path: &Path, bytes: &[u8], what: &str) -> bool {

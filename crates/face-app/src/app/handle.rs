@@ -1,6 +1,7 @@
 //! The one place where commands change the app.
 
 use super::files::command_for;
+use super::photo_load::Purpose;
 use super::{CloseChoice, Command, FaceApp, Pick};
 use crate::document::{Mark, slot};
 use crate::edit::{Edit, Group};
@@ -81,6 +82,8 @@ impl FaceApp {
                 }
             }
             Command::LayoutMissing(view) => self.place_missing(view),
+            Command::FindPoints(view) => self.find_points(ctx, view),
+            Command::ReplaceFound(yes) => self.answer_replace(yes),
             Command::Anchor { view, to } => self.anchor(view, to),
             Command::Select(s) => self.ui.selected = s,
             Command::Undo => {
@@ -119,7 +122,7 @@ impl FaceApp {
                     .loads
                     .iter_mut()
                     .flatten()
-                    .find(|l| l.open && l.path == path)
+                    .find(|l| l.purpose == Purpose::Open && l.path == path)
                 {
                     load.prompt = Some(prompt);
                     return;

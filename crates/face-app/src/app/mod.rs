@@ -4,6 +4,7 @@
 mod command;
 mod derived;
 mod files;
+mod found;
 mod handle;
 mod marks;
 mod photo_load;
@@ -13,8 +14,9 @@ mod ui;
 pub use command::{CloseChoice, Command, Pick};
 pub use derived::Derived;
 pub use files::command_for;
+pub use photo_load::Found;
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -42,6 +44,9 @@ pub struct Options {
     /// The folder where unsaved work is kept, one file per session
     /// (default: the user's state directory).
     pub recovery: Option<PathBuf>,
+    /// Find the points of a newly opened photo automatically (face_detect)
+    /// where its view has none yet.
+    pub detect: bool,
 }
 
 /// A line in the status bar.
@@ -82,6 +87,12 @@ pub struct UiState {
     pub exported: Option<PathBuf>,
     /// Close once the save asked for by the close dialog is done.
     pub close_after_save: bool,
+    /// The points each view's last detection placed, with how sure it was
+    /// of each (a point the user has moved since no longer matches).
+    pub found: [BTreeMap<String, face_detect::Found>; 2],
+    /// Points found again in a view that has points of the user's: they
+    /// wait for "replace?" to be answered.
+    pub replace: Option<(View, Found)>,
 }
 
 /// Which side panels are open (each can be collapsed to give the photos room).
@@ -145,6 +156,8 @@ pub struct FaceApp {
     autosaved: Autosaved,
     gpu: bool,
     next_group: u64,
+    /// Whether a newly opened photo's points are found automatically.
+    detect: bool,
 }
 
 /// The last write of the recovery file.
@@ -201,6 +214,7 @@ impl FaceApp {
             autosaved: Autosaved::new(0),
             gpu,
             next_group: 1,
+            detect: options.detect,
         };
         app.offer_recovery();
         for path in options.open {

@@ -2,13 +2,17 @@
 //! of its own and the UI polls it each frame, so a slow disk or a large
 //! photo never stops the window painting. A newer load for a view
 //! supersedes an older one still running (whose result is dropped).
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::Duration;
 
 use egui::{ColorImage, TextureHandle};
-use face_core::camera::View;
+use face_core::camera::{ProfileSide, View};
+use face_core::io::definition::LoadedModel;
 use face_core::io::exif::{FocalFromExif, focal_from_exif};
+use image::RgbaImage;
+use nalgebra::Point2;
 
 use super::{FaceApp, PathPrompt};
 use crate::document::{VIEWS, slot};
@@ -22,13 +26,24 @@ const POLL_EVERY: Duration = Duration::from_millis(100);
 pub(super) struct PhotoLoad {
     /// The photo.
     pub path: PathBuf,
-    /// Opened for its view (its arrival is an edit), else the texture of
-    /// the document's own photo (after opening a project).
-    pub open: bool,
+    /// What the photo is read for.
+    pub purpose: Purpose,
     /// The typed-path prompt it was asked for by, shown again with the
     /// error if it fails.
     pub prompt: Option<PathPrompt>,
     result: mpsc::Receiver<Result<Decoded, String>>,
+}
+
+/// What a photo is read for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Purpose {
+    /// The texture of the document's own photo (after opening a project).
+    Texture,
+    /// Opened for its view: its arrival is an edit, with the points found
+    /// in it where the app finds them on new photos.
+    Open,
+    /// The points found in the view's photo, asked for again.
+    FindPoints,
 }
 
 /// A photo as its thread hands it over.
@@ -38,6 +53,24 @@ struct Decoded {
     /// The upright photo's size in pixels (marks are in these).
     size: [u32; 2],
     focal: Option<FocalFromExif>,
+    /// The points found in it (when asked for), or why none were.
+    found: Option<Result<Found, String>>,
+}
+
+/// The points found in a photo.
+#[derive(Clone, Debug)]
+pub struct Found {
+    /// Feature -> where in the upright photo, how sure.
+    pub points: BTreeMap<String, face_detect::Found>,
+    /// The side a profile shows.
+    pub side: Option<ProfileSide>,
+}
+
+impl Found {
+    /// Feature -> pixel.
+    pub fn marks(&self) -> Vec<(String, Point2<f64>)> {
+        self.points.iter().map(|(n, f)| (n.clone(), f.at)).collect()
+    }
 }
 
 /// A loaded photo: its texture, size and EXIF focal length.
@@ -51,10 +84,45 @@ pub(super) struct Photo {
     pub focal: Option<FocalFromExif>,
 }
 
-/// Reads, decodes and scales `path` to at most `max_side` pixels a side.
-fn decode(path: &Path, max_side: u32) -> Result<Decoded, String> {
+/// The points of `view` found in the upright `photo` taken with a lens of
+/// `focal_px`, for the features of `head`.
+fn find(photo: &RgbaImage, view: View, focal_px: f64, head: &LoadedModel) -> Result<Found, String> {
+    let rgb = image::DynamicImage::from(photo.clone()).to_rgb8();
+    let model = &head.model;
+    let (points, side) = match view {
+        View::Front => (
+            face_detect::front(rgb).map_err(|e| e.to_string())?.points,
+            None,
+        ),
+        View::Profile => {
+            let found = face_detect::profile(rgb, model, &model.mesh.positions, focal_px, None)
+                .map_err(|e| e.to_string())?;
+            (found.points, Some(found.side))
+        }
+    };
+    let points = points
+        .into_iter()
+        .filter(|(n, _)| model.features.iter().any(|f| &f.name == n))
+        .collect();
+    Ok(Found { points, side })
+}
+
+/// Reads, decodes and scales `path` to at most `max_side` pixels a side,
+/// finding `view`'s points in it where `detect` asks.
+fn decode(
+    path: &Path,
+    max_side: u32,
+    view: View,
+    detect: Option<&LoadedModel>,
+) -> Result<Decoded, String> {
     let mut img = read_photo(path)?;
     let size = [img.width(), img.height()];
+    let focal = focal_from_exif(path, size);
+    let focal_px = focal.as_ref().map_or_else(
+        || f64::from(size[0]).hypot(f64::from(size[1])),
+        |f| f.focal_px,
+    );
+    let found = detect.map(|d| find(&img, view, focal_px, d));
     if size[0] > max_side || size[1] > max_side {
         let s = max_side as f64 / size[0].max(size[1]) as f64;
         let (w, h) = ((size[0] as f64 * s) as u32, (size[1] as f64 * s) as u32);
@@ -69,22 +137,35 @@ fn decode(path: &Path, max_side: u32) -> Result<Decoded, String> {
     Ok(Decoded {
         image: ColorImage::from_rgba_unmultiplied(pixels, img.as_raw()),
         size,
-        focal: focal_from_exif(path, size),
+        focal,
+        found,
     })
 }
 
 impl FaceApp {
-    /// Starts reading `path` for `view` (see [`PhotoLoad::open`]), replacing
-    /// any load of that view still running.
-    pub(super) fn start_load(&mut self, ctx: &egui::Context, view: View, path: &Path, open: bool) {
+    /// Starts reading `path` for `view` for `purpose`, replacing any load
+    /// of that view still running.
+    pub(super) fn start_load(
+        &mut self,
+        ctx: &egui::Context,
+        view: View,
+        path: &Path,
+        purpose: Purpose,
+    ) {
         let (send, result) = mpsc::channel();
         let max_side = ctx.input(|i| i.max_texture_side).max(64) as u32;
         let (thread_path, wake) = (path.to_path_buf(), ctx.clone());
+        let detect = match purpose {
+            Purpose::Texture => false,
+            Purpose::Open => self.detect,
+            Purpose::FindPoints => true,
+        };
+        let detect = detect.then(|| self.model.clone());
         let spawned = std::thread::Builder::new()
             .name("photo".into())
             .spawn(move || {
                 // A superseded load has no receiver: its result is dropped.
-                let _ = send.send(decode(&thread_path, max_side));
+                let _ = send.send(decode(&thread_path, max_side, view, detect.as_deref()));
                 wake.request_repaint();
             });
         if let Err(e) = spawned {
@@ -95,7 +176,7 @@ impl FaceApp {
         }
         self.loads[slot(view)] = Some(PhotoLoad {
             path: path.to_path_buf(),
-            open,
+            purpose,
             prompt: None,
             result,
         });
@@ -133,11 +214,16 @@ impl FaceApp {
                         focal: d.focal,
                     };
                     self.textures.insert(load.path.clone(), photo.clone());
-                    if load.open {
-                        self.install_photo(view, &load.path, &photo);
+                    match load.purpose {
+                        Purpose::Texture => {}
+                        Purpose::Open => self.install_photo(view, &load.path, &photo, d.found),
+                        Purpose::FindPoints => self.found_again(view, d.found),
                     }
                 }
-                Err(e) if load.open => {
+                Err(e) if load.purpose == Purpose::FindPoints => {
+                    self.say(format!("No {view} points found: {e}"), true);
+                }
+                Err(e) if load.purpose == Purpose::Open => {
                     let e = format!("Not opened: {e}");
                     if let Some(mut prompt) = load.prompt
                         && self.ui.prompt.is_none()
@@ -150,6 +236,17 @@ impl FaceApp {
                 Err(e) => self.say(e, true),
             }
         }
+    }
+
+    /// What the view shows while its photo is read: "Loading front.jpg…".
+    pub fn loading_text(&self, view: View) -> Option<String> {
+        let load = self.loads[slot(view)].as_ref()?;
+        let name = load.path.file_name()?.to_string_lossy();
+        Some(match load.purpose {
+            Purpose::FindPoints => format!("Finding the points in {name}…"),
+            Purpose::Open if self.detect => format!("Loading {name} and finding its points…"),
+            _ => format!("Loading {name}…"),
+        })
     }
 
     /// The photo being read for `view`, if one is.

@@ -59,6 +59,7 @@ impl eframe::App for FaceApp {
         if let Some(prompt) = &self.ui.prompt {
             commands.extend(crate::file_prompt::prompt_ui(ui.ctx(), prompt));
         }
+        commands.extend(crate::panels::replace_dialog(ui.ctx(), self));
         if self.ui.confirm_close {
             commands.extend(crate::panels::close_dialog(ui.ctx()));
         }
@@ -83,10 +84,7 @@ impl FaceApp {
                     .as_ref()
                     .and_then(|p| self.textures.get(p))
                     .map(|p| p.texture.clone());
-                let loading = self
-                    .loading(view)
-                    .and_then(|p| p.file_name())
-                    .map(|n| n.to_string_lossy().into_owned());
+                let loading = self.loading_text(view);
                 let anchoring = self.next_anchor(view);
                 ui.allocate_ui(egui::vec2(width, height), |ui| {
                     let state = &mut self.ui.photos[k];
@@ -140,6 +138,7 @@ impl FaceApp {
                         node_px: &self.derived.node_px[k],
                         selected,
                         suspect: &self.derived.suspect,
+                        found: &self.ui.found[k],
                         names: self.settings.names,
                         anchor: anchoring,
                     };

@@ -29,6 +29,17 @@ pub fn app(open: Option<PathBuf>, dir: &Path) -> Harness<'static, FaceApp> {
 }
 
 pub fn app_sized(open: Vec<PathBuf>, dir: &Path, size: egui::Vec2) -> Harness<'static, FaceApp> {
+    app_with(open, dir, size, false)
+}
+
+/// The app opening `open`, its window `size`; `detect`: whether new
+/// photos get their points found automatically.
+pub fn app_with(
+    open: Vec<PathBuf>,
+    dir: &Path,
+    size: egui::Vec2,
+    detect: bool,
+) -> Harness<'static, FaceApp> {
     let recovery = dir.to_path_buf();
     let mut h = Harness::builder()
         .with_size(size)
@@ -39,6 +50,7 @@ pub fn app_sized(open: Vec<PathBuf>, dir: &Path, size: egui::Vec2) -> Harness<'s
                 Options {
                     open,
                     recovery: Some(recovery),
+                    detect,
                 },
             )
         });

@@ -1,0 +1,105 @@
+//! The points found automatically in a photo: placed where its view has
+//! none, else offered in place of the user's own ("replace?").
+use face_core::camera::{ProfileSide, View};
+use face_core::io::views::PairCamera;
+
+use super::FaceApp;
+use super::photo_load::{Found, Purpose};
+use crate::document::{Mark, slot};
+use crate::edit::{Edit, Group};
+
+impl FaceApp {
+    /// Finds `view`'s points in its photo again, off the UI thread.
+    pub(super) fn find_points(&mut self, ctx: &egui::Context, view: View) {
+        match self.history.doc.photos[slot(view)].clone() {
+            Some(path) => self.start_load(ctx, view, &path, Purpose::FindPoints),
+            None => self.say(
+                format!("The {view} view has no photo to find points in."),
+                true,
+            ),
+        }
+    }
+
+    /// What a new detection of `view` found: placed at once where the view
+    /// has no points or only those the last detection placed, else kept
+    /// until the user says whether to replace theirs.
+    pub(super) fn found_again(&mut self, view: View, found: Option<Result<Found, String>>) {
+        let found = match found {
+            Some(Ok(found)) if !found.points.is_empty() => found,
+            Some(Err(e)) => return self.say(format!("No {view} points found: {e}."), true),
+            _ => return self.say(format!("No {view} points found."), true),
+        };
+        if self.own_marks(view) == 0 {
+            let group = self.action();
+            let told = self.place_found(view, found, group, true);
+            self.history.end_group();
+            self.say(told, false);
+        } else {
+            self.ui.replace = Some((view, found));
+        }
+    }
+
+    /// The answer to "replace your points?".
+    pub(super) fn answer_replace(&mut self, replace: bool) {
+        let Some((view, found)) = self.ui.replace.take() else {
+            return;
+        };
+        if replace {
+            let group = self.action();
+            let told = self.place_found(view, found, group, true);
+            self.history.end_group();
+            self.say(told, false);
+        } else {
+            self.say(format!("Kept your {view} points."), false);
+        }
+    }
+
+    /// How many of `view`'s marks are the user's: placed by hand, moved,
+    /// or hidden (not where the last detection put them).
+    pub fn own_marks(&self, view: View) -> usize {
+        let k = slot(view);
+        let found = &self.ui.found[k];
+        self.history.doc.marks[k]
+            .iter()
+            .filter(|(name, mark)| match (mark, found.get(*name)) {
+                (Mark::At(p), Some(f)) => *p != f.at,
+                _ => true,
+            })
+            .count()
+    }
+
+    /// Places the points `found` in `view`'s photo in the undo step
+    /// `group`, and the side a profile shows; `replace`: over the marks
+    /// there (else only where the view has none). Returns what to say.
+    pub(super) fn place_found(
+        &mut self,
+        view: View,
+        found: Found,
+        group: Group,
+        replace: bool,
+    ) -> String {
+        let mut said = format!(
+            "Found {} {view} points automatically: drag any that miss.",
+            found.points.len()
+        );
+        let camera = &self.history.doc.camera;
+        if let Some(side) = found.side.filter(|s| *s != camera.side) {
+            let camera = PairCamera { side, ..*camera };
+            self.history
+                .apply(Edit::Camera(camera), Some(group.clone()));
+            let name = match side {
+                ProfileSide::Right => "right",
+                ProfileSide::Left => "left",
+            };
+            said += &format!(" It shows the {name} side of the face.");
+        }
+        let marks = found.marks();
+        let edit = match replace {
+            true => Edit::MoveMany { view, marks },
+            false => Edit::Layout { view, marks },
+        };
+        self.history.apply(edit, Some(group));
+        self.ui.found[slot(view)] = found.points;
+        said
+    }
+}

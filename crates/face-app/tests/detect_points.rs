@@ -1,0 +1,158 @@
+//! A new photo gets its points found automatically (face_detect, on the
+//! photo's loading thread), and a view that has the user's points keeps them.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::{app_with, drag, root, scratch, settle};
+use egui::vec2;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use face_app::FaceApp;
+use face_core::camera::{ProfileSide, View};
+
+fn app_detecting(open: Vec<PathBuf>, dir: &Path) -> Harness<'static, FaceApp> {
+    app_with(open, dir, vec2(1280.0, 800.0), true)
+}
+
+#[test]
+fn two_new_photos_get_their_points_found() {
+    let dir = scratch("detect-photos");
+    let photos = root().join("assets/examples/phone-1");
+    let mut h = app_detecting(
+        vec![photos.join("front.jpg"), photos.join("profile.jpg")],
+        &dir,
+    );
+    let doc = &h.state().history.doc;
+    let [front, profile] = [&doc.marks[0], &doc.marks[1]];
+    assert!(front.len() >= 28, "{} front points", front.len());
+    assert!(profile.len() >= 6, "{} profile points", profile.len());
+    assert!(front.contains_key("nose_tip") && profile.contains_key("nose_tip"));
+    let said: Vec<&str> = h.state().messages.iter().map(|m| m.text.as_str()).collect();
+    assert!(
+        said.iter().any(|m| m.contains("points automatically")),
+        "{said:?}"
+    );
+    // The adaptation runs on them: a head, and the next anchor is none.
+    assert!(h.state().next_anchor(View::Front).is_none());
+    assert!(h.state().adaptation().is_some());
+    assert_eq!(h.state().own_marks(View::Front), 0);
+    // A found point dragged is the user's: finding again asks first.
+    let at = h.state().mark_on_screen(View::Front, "chin").unwrap();
+    drag(&mut h, at, vec2(0.0, 12.0));
+    assert_eq!(h.state().own_marks(View::Front), 1);
+    h.get_all_by_label("Find points").next().unwrap().click();
+    h.run_steps(2);
+    settle(&mut h);
+    assert!(h.state().ui.replace.is_some(), "no question asked");
+}
+
+#[test]
+fn a_views_file_s_own_points_are_kept() {
+    let dir = scratch("detect-keeps");
+    let views = root().join("assets/examples/person-1/views.json");
+    let theirs = face_core::io::views::read_views(&views).unwrap();
+    let h = app_detecting(vec![views], &dir);
+    let doc = &h.state().history.doc;
+    assert_eq!(doc.marks[0].len(), theirs.points[0].len());
+    for (name, p) in &theirs.points[0] {
+        let face_app::document::Mark::At(at) = doc.marks[0][name] else {
+            panic!("{name} hidden");
+        };
+        assert!((at - p).norm() < 1e-9, "{name} moved");
+    }
+}
+
+#[test]
+fn a_mirrored_profile_is_found_as_the_left_side_and_undo_takes_it_all_back() {
+    let dir = scratch("detect-left");
+    let photos = root().join("assets/examples/phone-1");
+    let profile = image::open(photos.join("profile.jpg")).unwrap().fliph();
+    let mirrored = dir.join("profile-left.png");
+    profile.save(&mirrored).unwrap();
+    let mut h = app_detecting(vec![photos.join("front.jpg"), mirrored], &dir);
+    let app = h.state();
+    assert_eq!(app.history.doc.camera.side, ProfileSide::Left);
+    assert!(app.history.doc.marks[1].contains_key("nose_tip"));
+    let said: Vec<&str> = app.messages.iter().map(|m| m.text.as_str()).collect();
+    assert!(said.iter().any(|m| m.contains("left side")), "{said:?}");
+    // The photo, its side and its points are one undo step (the photos
+    // arrive in either order).
+    for _ in 0..2 {
+        if h.state().history.doc.photos[1].is_some() {
+            h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+            h.run_steps(2);
+        }
+    }
+    let doc = &h.state().history.doc;
+    assert!(
+        doc.photos[1].is_none() && doc.marks[1].is_empty(),
+        "{:?} {:?}",
+        doc.photos,
+        doc.marks[1].keys()
+    );
+    assert_eq!(doc.camera.side, ProfileSide::Right);
+}
+
+#[test]
+fn a_photo_without_a_face_says_so_and_leaves_the_anchors_to_click() {
+    let dir = scratch("detect-none");
+    let blank = dir.join("wall.png");
+    image::RgbImage::from_pixel(640, 480, image::Rgb([180, 170, 160]))
+        .save(&blank)
+        .unwrap();
+    let h = app_detecting(vec![blank], &dir);
+    let app = h.state();
+    assert!(app.history.doc.photos[0].is_some());
+    assert!(app.history.doc.marks[0].is_empty());
+    let said: Vec<&str> = app.messages.iter().map(|m| m.text.as_str()).collect();
+    assert!(
+        said.iter().any(|m| m.contains("No front points found")),
+        "{said:?}"
+    );
+    assert!(app.next_anchor(View::Front).is_some());
+}
+
+#[test]
+fn finding_points_again_asks_before_replacing_the_users_own() {
+    let dir = scratch("detect-again");
+    let views = root().join("assets/examples/phone-1/views.json");
+    let theirs = face_core::io::views::read_views(&views).unwrap();
+    let mut h = app_detecting(vec![views], &dir);
+    let front = |h: &Harness<'_, FaceApp>| h.state().history.doc.placed(View::Front);
+    assert_eq!(front(&h), theirs.points[0]);
+    let find_again = |h: &mut Harness<'_, FaceApp>| {
+        h.get_all_by_label("Find points").next().unwrap().click();
+        h.run_steps(2);
+        settle(h);
+    };
+    // "Keep mine" keeps them.
+    find_again(&mut h);
+    let said: Vec<&str> = h.state().messages.iter().map(|m| m.text.as_str()).collect();
+    assert!(
+        h.state().ui.replace.is_some(),
+        "no question asked: {said:?}"
+    );
+    h.get_by_label("Keep mine").click();
+    h.run_steps(2);
+    assert!(h.state().ui.replace.is_none());
+    assert_eq!(front(&h), theirs.points[0]);
+    // "Replace" puts the points found, one undo step.
+    find_again(&mut h);
+    h.get_by_label("Replace").click();
+    h.run_steps(2);
+    let found = h.state().ui.found[0].clone();
+    assert!(found.len() >= 28, "{} found", found.len());
+    for (name, f) in &found {
+        assert_eq!(front(&h)[name], f.at, "{name}");
+        assert!(f.confidence > 0.0 && f.confidence <= 1.0);
+    }
+    assert_eq!(
+        h.state().own_marks(View::Front),
+        front(&h).len() - found.len()
+    );
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run_steps(2);
+    assert_eq!(front(&h), theirs.points[0]);
+}
