@@ -30,10 +30,7 @@ impl FaceApp {
             _ => return self.say(format!("No {view} points found."), true),
         };
         if self.own_marks(view) == 0 {
-            let group = self.action();
-            let told = self.place_found(view, found, group, true);
-            self.history.end_group();
-            self.say(told, false);
+            self.replace_with(view, found);
         } else {
             self.ui.replace = Some((view, found));
         }
@@ -45,13 +42,19 @@ impl FaceApp {
             return;
         };
         if replace {
-            let group = self.action();
-            let told = self.place_found(view, found, group, true);
-            self.history.end_group();
-            self.say(told, false);
+            self.replace_with(view, found);
         } else {
             self.say(format!("Kept your {view} points."), false);
         }
+    }
+
+    /// Puts the points `found` over `view`'s marks, one undo step, and
+    /// says so.
+    fn replace_with(&mut self, view: View, found: Found) {
+        let group = self.action();
+        let told = self.place_found(view, found, group, true);
+        self.history.end_group();
+        self.say(told, false);
     }
 
     /// How many of `view`'s marks are the user's: placed by hand, moved,
