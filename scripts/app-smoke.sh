@@ -58,9 +58,32 @@ for _ in $(seq 90); do
 done
 echo "app-smoke: the window was idle after ${SECONDS}s"
 # The nose tip of the example, where the app frames the marks in a
-# 1280 x 800 window (the same layout as the kittest snapshot).
-xdotool mousemove 456 424 sleep 0.3 mousedown 1 sleep 0.2
-for dx in 4 8 12 16 20 24 28 32; do xdotool mousemove $((456 + dx)) $((424 + dx / 2)) sleep 0.05; done
+# 1280 x 800 window (the same layout as the kittest snapshot). Each step of
+# the drag waits for the window to answer: a frame that comes late takes
+# every event queued since as one, and a press and its release in one
+# frame are a click, not a drag.
+changed_from() { # FILE: whether the window differs from FILE by over 500 pixels
+  import -window root "$out/now.png"
+  local n
+  n=$(compare -metric AE "$1" "$out/now.png" null: 2>&1 || true)
+  awk -v c="${n%% *}" 'BEGIN { exit !(c + 0 > 500) }'
+}
+wait_change() { # FILE WHAT
+  for _ in $(seq 60); do
+    sleep 0.5
+    changed_from "$1" && { mv "$out/now.png" "$out/$2.png"; return 0; }
+  done
+  echo "app-smoke: $2: the window did not answer in 30 s"
+  cat "$out/app.log"
+  exit 1
+}
+# Hovering a point shows its name.
+xdotool mousemove 456 424
+wait_change "$out/before.png" hover
+xdotool mousedown 1 sleep 0.3
+for dx in 4 8 12 16 20 24 28 32; do xdotool mousemove $((456 + dx)) $((424 + dx / 2)) sleep 0.1; done
+# The point and the head follow the drag before the button is let go.
+wait_change "$out/hover.png" dragging
 xdotool mouseup 1
 sleep 4 # the autosave waits 2 s between writes
 import -window root "$out/app-window.png"
@@ -70,7 +93,7 @@ changed=$(compare -metric AE "$out/before.png" "$out/app-window.png" null: 2>&1 
 recovery=$(ls "$state"/faceadapt/session-*.faceproj.json 2>/dev/null | head -n1 || true)
 echo "app-smoke: screenshot grey spread $spread, $changed pixels changed by the drag"
 awk -v s="$spread" 'BEGIN { exit !(s > 0.05) }' || { echo "app-smoke: the screenshot is blank"; exit 1; }
-awk -v c="${changed%% *}" 'BEGIN { exit !(c + 0 > 500) }' || { echo "app-smoke: the drag changed nothing on screen"; exit 1; }
+awk -v c="${changed%% *}" 'BEGIN { exit !(c + 0 > 500) }' || { echo "app-smoke: the drag changed nothing on screen"; cat "$out/app.log"; exit 1; }
 [ -n "$recovery" ] && [ -f "$recovery" ] || { echo "app-smoke: no autosave after the drag"; exit 1; }
 python3 - "$recovery" <<'PY'
 import json, sys
