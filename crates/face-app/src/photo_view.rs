@@ -113,6 +113,10 @@ pub fn mapping(state: &PhotoState, rect: Rect, [w, h]: [u32; 2]) -> (Pos2, f32) 
     (rect.center() - centre.to_vec2() * scale, scale)
 }
 
+/// The narrower side of the box that a view frames, at least this share of
+/// the wider (a frontal face's marks: 0.63 to 0.85).
+const MIN_FRAMED_ASPECT: f32 = 0.6;
+
 /// Frames the marks (the face) when the view has no pan yet: a new photo
 /// opens on the face, not on the whole frame.
 pub fn frame_marks(
@@ -134,7 +138,15 @@ pub fn frame_marks(
     if points.len() < 2 {
         return;
     }
+    // A face is about as wide as it is tall: marks along a line (a
+    // profile's midline, the eye corners alone) are framed as the face
+    // around them, not as the line.
     let bbox = Rect::from_points(&points);
+    let least = MIN_FRAMED_ASPECT * bbox.width().max(bbox.height());
+    let bbox = Rect::from_center_size(
+        bbox.center(),
+        Vec2::new(bbox.width().max(least), bbox.height().max(least)),
+    );
     let fit = (rect.width() / size[0].max(1) as f32).min(rect.height() / size[1].max(1) as f32);
     let want = (rect.width() / (2.2 * bbox.width().max(1.0)))
         .min(rect.height() / (1.9 * bbox.height().max(1.0)));
@@ -450,4 +462,48 @@ fn label(painter: &egui::Painter, at: Pos2, galley: std::sync::Arc<egui::Galley>
         Color32::from_black_alpha(180),
     );
     painter.galley(at, galley, Color32::WHITE);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn framed(points: &[[f64; 2]]) -> (PhotoState, Rect) {
+        let marks = points
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (format!("m{i}"), Mark::At(Point2::new(p[0], p[1]))))
+            .collect();
+        let rect = Rect::from_min_size(Pos2::ZERO, Vec2::new(300.0, 700.0));
+        let mut state = PhotoState::default();
+        frame_marks(&mut state, rect, [2000, 3000], &marks);
+        (state, rect)
+    }
+
+    /// Image pixels across the view once framed.
+    fn shown_width(state: &PhotoState, rect: Rect) -> f32 {
+        rect.width() / mapping(state, rect, [2000, 3000]).1
+    }
+
+    #[test]
+    fn marks_along_a_line_are_framed_as_a_face_not_as_the_line() {
+        // A profile's midline: nasion, nose tip, subnasale, chin.
+        let (state, rect) = framed(&[
+            [1000.0, 1000.0],
+            [1040.0, 1150.0],
+            [1010.0, 1200.0],
+            [1005.0, 1400.0],
+        ]);
+        assert!(shown_width(&state, rect) >= 400.0, "{state:?}");
+        assert!(state.zoom < 10.0, "{state:?}");
+    }
+
+    #[test]
+    fn a_face_shaped_box_is_framed_by_its_width() {
+        let (state, rect) = framed(&[[800.0, 1000.0], [1140.0, 1000.0], [970.0, 1540.0]]);
+        assert!(
+            (shown_width(&state, rect) - 2.2 * 340.0).abs() < 1.0,
+            "{state:?}"
+        );
+    }
 }
