@@ -8,29 +8,18 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use face_core::camera::{Camera, ProfileSide, View};
+use face_core::camera::{ProfileSide, View};
 use face_core::io::ict::{IctData, locate};
 use face_core::io::output::shipped_head;
 use face_core::io::write::write_atomic;
-use face_core::synthetic::photo::{Look, render_with};
-use face_core::synthetic::{PhoneParams, Rng, phone_scene};
 use face_detect::features::{FeatureMap, Mapping, Measured};
 use face_detect::sampling::Pyramid;
-use nalgebra::{Point2, Point3, Rotation3, Unit, Vector3};
+use nalgebra::{Point2, Point3, Vector3};
+
+use crate::people::{FIRST_SEED, person};
 
 /// People measured; the first half choose, the second half measure.
-const PEOPLE: u64 = 48;
-/// Photo sizes drawn from (width, height).
-const SIZES: [[u32; 2]; 3] = [[1200, 1600], [2000, 3000], [3024, 4032]];
-/// Skin tones drawn from, fully lit (light to very dark).
-const SKINS: [[f64; 3]; 5] = [
-    [232.0, 196.0, 170.0],
-    [222.0, 180.0, 155.0],
-    [198.0, 134.0, 100.0],
-    [141.0, 85.0, 54.0],
-    [90.0, 56.0, 37.0],
-];
-
+pub const PEOPLE: u64 = 48;
 /// One person's measurements.
 struct Sample {
     /// Per frontal feature (the model's order): the residual of every
@@ -55,40 +44,11 @@ pub fn run() -> Result<(), String> {
         .and_then(|v| v.parse().ok())
         .unwrap_or(PEOPLE);
     for seed in 0..people {
-        let mut rng = Rng::new(9000 + seed);
-        let size = SIZES[(rng.uniform() * 3.0) as usize % 3];
-        let side = if seed % 2 == 0 {
-            ProfileSide::Right
-        } else {
-            ProfileSide::Left
-        };
-        let params = PhoneParams {
-            size_px: size,
-            side_deg: (75.0, 105.0),
-            // The whole head in both photos (at 0.7 a portrait photo's side
-            // view cuts the face).
-            fill: (0.3, 0.5),
-            side,
-            ..PhoneParams::default()
-        };
-        let scene = phone_scene(&data, &mut rng, &params);
-        let look = Look {
-            skin: SKINS[(rng.uniform() * 5.0) as usize % 5],
-            light: Vector3::new(rng.range(-0.7, 0.7), rng.range(-0.8, 0.2), -1.0),
-            ambient: rng.range(0.2, 0.45),
-            background: if rng.uniform() < 0.5 {
-                None
-            } else {
-                Some([0, 0, 0].map(|_| rng.range(20.0, 235.0) as u8))
-            },
-        };
-        // The head turned up to 15 degrees about the front camera's vertical.
-        let yaw = rng.range(-15.0, 15.0).to_radians();
-        let front_cam = scene.views.rig.front;
-        let turned = turn(&scene.truth_in_rig, &front_cam, yaw);
-        let triangles = &data.neutral.triangles;
-        let photo = render_with(&front_cam, &turned, triangles, size, &look);
-        let front = face_detect::face::find_face(&Pyramid::new(photo))
+        let person = person(&data, seed);
+        let (scene, side, turned) = (&person.scene, person.side, &person.turned);
+        let [front_cam, profile_cam] = person.cameras();
+        let size = scene.size_px;
+        let front = face_detect::face::find_face(&Pyramid::new(person.front_photo.clone()))
             .ok()
             .map(|face| {
                 let (x, y) = face.axes();
@@ -119,8 +79,6 @@ pub fn run() -> Result<(), String> {
                     .collect();
                 (residuals, true_span / span)
             });
-        let profile_cam = scene.views.rig.profile;
-        let photo = render_with(&profile_cam, &scene.truth_in_rig, triangles, size, &look);
         let depth = {
             let c = scene
                 .truth_in_rig
@@ -141,7 +99,7 @@ pub fn run() -> Result<(), String> {
             _ => 1.0,
         };
         let profile: Vec<(String, f64)> = face_detect::profile::profile_points(
-            &Pyramid::new(photo),
+            &Pyramid::new(person.profile_photo.clone()),
             model,
             &model.mesh.positions,
             profile_cam.fx,
@@ -149,8 +107,7 @@ pub fn run() -> Result<(), String> {
         )
         .map(|found| {
             if std::env::var_os("FACEADAPT_SAVE_PHOTOS").is_some() {
-                let mut img =
-                    render_with(&profile_cam, &scene.truth_in_rig, triangles, size, &look);
+                let mut img = person.profile_photo.clone();
                 for (name, p) in &found.points {
                     let f = model.features.iter().find(|f| &f.name == name);
                     let t =
@@ -195,9 +152,7 @@ pub fn run() -> Result<(), String> {
         if std::env::var_os("FACEADAPT_SAVE_PHOTOS").is_some() {
             let dir = std::env::temp_dir().join(format!("landmarks-{seed}"));
             std::fs::create_dir_all(&dir).ok();
-            render_with(&profile_cam, &scene.truth_in_rig, triangles, size, &look)
-                .save(dir.join("profile.png"))
-                .ok();
+            person.profile_photo.save(dir.join("profile.png")).ok();
         }
         samples.push(Sample { front, profile });
     }
@@ -307,8 +262,8 @@ pub fn run() -> Result<(), String> {
     let mapping = Mapping {
         format: "faceadapt-landmarks/1".into(),
         measured_on: format!(
-            "{PEOPLE} synthetic phone-photographed people (seeds 9000..{}), rendered by face_core::synthetic::photo with varied skin, light, background, size and a head turned up to 15 degrees; landmarks and offsets chosen on the first half, errors (eye spans) measured on the second; `cargo run --release -p xtask -- landmarks`",
-            9000 + PEOPLE - 1
+            "{PEOPLE} synthetic phone-photographed people (seeds {FIRST_SEED}..{}), rendered by face_core::synthetic::photo with varied skin, light, background, size and a head turned up to 15 degrees; landmarks and offsets chosen on the first half, errors (eye spans) measured on the second; `cargo run --release -p xtask -- landmarks`",
+            FIRST_SEED + PEOPLE - 1
         ),
         features,
         profile,
@@ -324,28 +279,17 @@ pub fn run() -> Result<(), String> {
     Ok(())
 }
 
-/// `points` turned by `yaw` about the camera's vertical through their centre.
-fn turn(points: &[Point3<f64>], camera: &Camera, yaw: f64) -> Vec<Point3<f64>> {
-    let c = points.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / points.len() as f64;
-    let down = camera.camera_from_rig.rotation.inverse() * Vector3::y();
-    let r = Rotation3::from_axis_angle(&Unit::new_normalize(down), yaw);
-    points
-        .iter()
-        .map(|p| Point3::from(c + r * (p.coords - c)))
-        .collect()
-}
-
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     Point2::from(a)
         .coords
         .metric_distance(&Point2::from(b).coords)
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
+pub fn median(mut v: Vec<f64>) -> f64 {
     quantile(&mut v, 0.5)
 }
 
-fn p95(mut v: Vec<f64>) -> f64 {
+pub fn p95(mut v: Vec<f64>) -> f64 {
     quantile(&mut v, 0.95)
 }
 

@@ -27,7 +27,9 @@
 //!   phone user has.
 //!
 //! `cargo run -p xtask -- assets` (from the repository root).
+mod heads;
 mod landmarks;
+mod people;
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -176,7 +178,12 @@ fn run() -> Result<(), String> {
         "assets" => {}
         "mediapipe" => return mediapipe(),
         "landmarks" => return landmarks::run(),
-        _ => return Err("usage: cargo run -p xtask -- assets | mediapipe | landmarks".into()),
+        "heads" => return heads::run(),
+        _ => {
+            return Err(
+                "usage: cargo run -p xtask -- assets | mediapipe | landmarks | heads".into(),
+            );
+        }
     }
     mediapipe()?;
     let dir = locate().ok_or("../shared/data/ict-facekit not found (set FACEADAPT_ICT_DIR)")?;

@@ -1,0 +1,219 @@
+//! `cargo run --release -p xtask -- heads`: the heads made from rendered
+//! photos with no marks given, as `face-cli adapt --front --profile` makes
+//! them (points found by `face_detect`, both cameras estimated, the
+//! adaptation), against the true heads, in mm; beside them the heads made
+//! from exact marks of the same points and of every point a careful user
+//! would place. On the people that `landmarks` holds out (its mapping never
+//! saw them).
+use std::collections::BTreeMap;
+
+use face_core::adapt::{AdaptOptions, Views, adapt_with};
+use face_core::calibrate::{CameraGuess, EstimateInput, EstimateOptions, estimate_rig};
+use face_core::camera::{Camera, ProfileSide, View};
+use face_core::io::exif::focal_px_of_lens;
+use face_core::io::ict::{IctData, locate};
+use face_core::io::output::shipped_head;
+use face_core::model::Model;
+use face_core::surface::SurfaceIndex;
+use face_core::synthetic::{Rng, similarity_error};
+use nalgebra::{Point2, Point3};
+
+use crate::landmarks::{PEOPLE, median, p95};
+use crate::people::{FIRST_SEED, Person, person};
+
+/// The adapted face area (the ICT face's vertices).
+const FACE: std::ops::Range<usize> = 0..9409;
+
+type Marks = BTreeMap<String, Point2<f64>>;
+
+pub fn run() -> Result<(), String> {
+    let dir = locate().ok_or("../shared/data/ict-facekit not found (set FACEADAPT_ICT_DIR)")?;
+    let data = IctData::load(&dir).map_err(|e| e.to_string())?;
+    let head = shipped_head().map_err(|e| e.to_string())?;
+    let model = &head.model;
+    let people = std::env::var("FACEADAPT_PEOPLE")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(PEOPLE);
+    // Rows: found points, exact marks of the same points, exact marks of
+    // every point; columns: EXIF focal guesses (the truth within 3 %), none.
+    let mut shape: [[Vec<f64>; 2]; 3] = Default::default();
+    let mut size: [[Vec<f64>; 2]; 3] = Default::default();
+    let mut failed = Vec::new();
+    let mut counts = Vec::new();
+    let mut guess_rng = Rng::new(77);
+    for k in people / 2..people {
+        let p = person(&data, k);
+        let index = SurfaceIndex::new(&p.scene.truth_in_model, &data.neutral.triangles);
+        let truth = p.cameras().map(|c| c.fx);
+        let exif = truth.map(|f| f * (0.03 * guess_rng.normal()).exp());
+        for (g, focal) in [Some(exif), None].into_iter().enumerate() {
+            let profile_focal =
+                focal.map_or_else(|| focal_px_of_lens(43.267, p.scene.size_px), |f| f[1]);
+            let found = match found_marks(&p, model, profile_focal) {
+                Ok(found) => found,
+                Err(e) => {
+                    failed.push(format!("person {}: {e}", FIRST_SEED + k));
+                    continue;
+                }
+            };
+            if g == 0 {
+                counts.push([found.0[0].len(), found.0[1].len()]);
+            }
+            let same = [0, 1].map(|v| exact(&p, model, found.0[v].keys(), v));
+            let all = [0, 1].map(|v| {
+                let names = model.features.iter().map(|f| &f.name);
+                exact(&p, model, names.filter(|n| sees(&p, model, n, v)), v)
+            });
+            for (row, (marks, side)) in [(found.0, found.1), (same, p.side), (all, p.side)]
+                .into_iter()
+                .enumerate()
+            {
+                match head_error(model, &p, &index, &marks, side, focal) {
+                    Ok((e, s)) => {
+                        shape[row][g].push(10.0 * e);
+                        size[row][g].push(100.0 * (s - 1.0).abs());
+                    }
+                    Err(e) => failed.push(format!("person {} row {row}: {e}", FIRST_SEED + k)),
+                }
+            }
+        }
+        eprintln!("person {}: done", FIRST_SEED + k);
+    }
+    let rows = [
+        "points found (`face-cli adapt --front --profile`)",
+        "the same points, marked exactly",
+        "every point a careful user places, marked exactly",
+    ];
+    println!(
+        "| marks | EXIF focal: shape median | p95 | size error median | no EXIF: shape median | p95 | size error median |\n|---|---|---|---|---|---|---|"
+    );
+    for (r, name) in rows.iter().enumerate() {
+        let cell = |g: usize| {
+            format!(
+                "{:.2} mm | {:.2} mm | {:.1} %",
+                median(shape[r][g].clone()),
+                p95(shape[r][g].clone()),
+                median(size[r][g].clone())
+            )
+        };
+        println!("| {name} | {} | {} |", cell(0), cell(1));
+    }
+    let mean =
+        |v: usize| counts.iter().map(|c| c[v] as f64).sum::<f64>() / counts.len().max(1) as f64;
+    println!(
+        "\npeople: {} (seeds {}..{}); points found per person: {:.1} frontal, {:.1} profile; failures: {}",
+        people - people / 2,
+        FIRST_SEED + people / 2,
+        FIRST_SEED + people - 1,
+        mean(0),
+        mean(1),
+        failed.len()
+    );
+    for f in failed {
+        println!("- {f}");
+    }
+    Ok(())
+}
+
+/// The points `face_detect` finds in both photos, and the side it finds.
+fn found_marks(
+    p: &Person,
+    model: &Model,
+    profile_focal: f64,
+) -> Result<([Marks; 2], ProfileSide), String> {
+    let pixels = |m: BTreeMap<String, face_detect::Found>| -> Marks {
+        m.into_iter()
+            .filter(|(n, _)| model.feature_index(n).is_some())
+            .map(|(n, f)| (n, f.at))
+            .collect()
+    };
+    let front = face_detect::front(p.front_photo.clone()).map_err(|e| format!("front: {e}"))?;
+    let profile = face_detect::profile(
+        p.profile_photo.clone(),
+        model,
+        &model.mesh.positions,
+        profile_focal,
+        None,
+    )
+    .map_err(|e| format!("profile: {e}"))?;
+    Ok(([pixels(front.points), pixels(profile.points)], profile.side))
+}
+
+/// The true vertices photo `v` shows and its camera.
+fn shown(p: &Person, v: usize) -> (&[Point3<f64>], Camera) {
+    let cams = p.cameras();
+    if v == 0 {
+        (&p.turned, cams[0])
+    } else {
+        (&p.scene.truth_in_rig, cams[1])
+    }
+}
+
+/// Whether photo `v` shows feature `name`: every frontal feature in the
+/// frontal photo, the scene's marks in the profile.
+fn sees(p: &Person, model: &Model, name: &str, v: usize) -> bool {
+    match v {
+        0 => model
+            .feature_index(name)
+            .is_some_and(|i| model.features[i].visible(View::Front, p.side)),
+        _ => p.scene.views.profile.contains_key(name),
+    }
+}
+
+/// Exact marks of `names` in photo `v`.
+fn exact<'a>(
+    p: &Person,
+    model: &Model,
+    names: impl Iterator<Item = &'a String>,
+    v: usize,
+) -> Marks {
+    let (points, cam) = shown(p, v);
+    names
+        .filter_map(|n| {
+            let f = &model.features[model.feature_index(n)?];
+            Some((n.clone(), cam.project(&points[f.vertex as usize])?))
+        })
+        .collect()
+}
+
+/// The shape error (cm) and size ratio of the head adapted to `marks`,
+/// both cameras estimated from them.
+fn head_error(
+    model: &Model,
+    p: &Person,
+    index: &SurfaceIndex,
+    marks: &[Marks; 2],
+    side: ProfileSide,
+    focal: Option<[f64; 2]>,
+) -> Result<(f64, f64), String> {
+    let input = EstimateInput {
+        marks: [&marks[0], &marks[1]],
+        cameras: std::array::from_fn(|v| CameraGuess {
+            size_px: p.scene.size_px,
+            focal_px: focal.map(|f| f[v]),
+            locked: false,
+        }),
+        side,
+        known_length: None,
+        rig_per_model: 1.0,
+    };
+    let est =
+        estimate_rig(model, &input, &EstimateOptions::default()).map_err(|e| e.to_string())?;
+    let views = Views {
+        rig: est.rig,
+        front: marks[0].clone(),
+        profile: marks[1].clone(),
+    };
+    let options = AdaptOptions {
+        one_photo_head: est.one_photo_head(),
+        ..Default::default()
+    };
+    let a = adapt_with(model, &views, &options).map_err(|e| e.to_string())?;
+    Ok(similarity_error(
+        &p.scene.truth_in_model,
+        index,
+        &a.vertices,
+        FACE,
+    ))
+}

@@ -1,0 +1,98 @@
+//! The rendered synthetic people that `landmarks` and `heads` measure on:
+//! a person from the identity model, two phone photos of them (the frontal
+//! head turned up to 15 degrees more), varied skin, light, background and
+//! photo size.
+use face_core::camera::{Camera, ProfileSide};
+use face_core::io::ict::IctData;
+use face_core::synthetic::photo::{Look, render_with};
+use face_core::synthetic::{PhoneParams, PhoneScene, Rng, phone_scene};
+use image::RgbImage;
+use nalgebra::{Point3, Rotation3, Unit, Vector3};
+
+/// Photo sizes drawn from (width, height).
+const SIZES: [[u32; 2]; 3] = [[1200, 1600], [2000, 3000], [3024, 4032]];
+/// Skin tones drawn from, fully lit (light to very dark).
+const SKINS: [[f64; 3]; 5] = [
+    [232.0, 196.0, 170.0],
+    [222.0, 180.0, 155.0],
+    [198.0, 134.0, 100.0],
+    [141.0, 85.0, 54.0],
+    [90.0, 56.0, 37.0],
+];
+
+/// The first seed; person `k` is seed `FIRST_SEED + k`.
+pub const FIRST_SEED: u64 = 9000;
+
+/// One person and their two photos.
+pub struct Person {
+    pub scene: PhoneScene,
+    pub side: ProfileSide,
+    /// The person's vertices as the frontal photo shows them (turned).
+    pub turned: Vec<Point3<f64>>,
+    pub front_photo: RgbImage,
+    pub profile_photo: RgbImage,
+}
+
+impl Person {
+    /// The frontal and the profile camera.
+    pub fn cameras(&self) -> [Camera; 2] {
+        [self.scene.views.rig.front, self.scene.views.rig.profile]
+    }
+}
+
+/// Person `k` (seed `FIRST_SEED + k`): right profiles for even `k`, left
+/// for odd.
+pub fn person(data: &IctData, k: u64) -> Person {
+    let mut rng = Rng::new(FIRST_SEED + k);
+    let size = SIZES[(rng.uniform() * 3.0) as usize % 3];
+    let side = if k.is_multiple_of(2) {
+        ProfileSide::Right
+    } else {
+        ProfileSide::Left
+    };
+    let params = PhoneParams {
+        size_px: size,
+        side_deg: (75.0, 105.0),
+        // The whole head in both photos (at 0.7 a portrait photo's side
+        // view cuts the face).
+        fill: (0.3, 0.5),
+        side,
+        ..PhoneParams::default()
+    };
+    let scene = phone_scene(data, &mut rng, &params);
+    let look = Look {
+        skin: SKINS[(rng.uniform() * 5.0) as usize % 5],
+        light: Vector3::new(rng.range(-0.7, 0.7), rng.range(-0.8, 0.2), -1.0),
+        ambient: rng.range(0.2, 0.45),
+        background: if rng.uniform() < 0.5 {
+            None
+        } else {
+            Some([0, 0, 0].map(|_| rng.range(20.0, 235.0) as u8))
+        },
+    };
+    // The head turned up to 15 degrees about the front camera's vertical.
+    let yaw = rng.range(-15.0, 15.0).to_radians();
+    let [front_cam, profile_cam] = [scene.views.rig.front, scene.views.rig.profile];
+    let turned = turn(&scene.truth_in_rig, &front_cam, yaw);
+    let triangles = &data.neutral.triangles;
+    let front_photo = render_with(&front_cam, &turned, triangles, size, &look);
+    let profile_photo = render_with(&profile_cam, &scene.truth_in_rig, triangles, size, &look);
+    Person {
+        scene,
+        side,
+        turned,
+        front_photo,
+        profile_photo,
+    }
+}
+
+/// `points` turned by `yaw` about the camera's vertical through their centre.
+fn turn(points: &[Point3<f64>], camera: &Camera, yaw: f64) -> Vec<Point3<f64>> {
+    let c = points.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / points.len() as f64;
+    let down = camera.camera_from_rig.rotation.inverse() * Vector3::y();
+    let r = Rotation3::from_axis_angle(&Unit::new_normalize(down), yaw);
+    points
+        .iter()
+        .map(|p| Point3::from(c + r * (p.coords - c)))
+        .collect()
+}
