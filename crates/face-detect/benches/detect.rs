@@ -1,6 +1,7 @@
-//! Detection per photo (decoded already; the networks read once before):
+//! Detection per photo (decoded already, its copy for the call not timed;
+//! the networks read once before):
 //! `cargo bench -p face-detect`.
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use face_core::io::output::shipped_head;
 
 fn photo(name: &str) -> image::RgbImage {
@@ -18,17 +19,26 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("detect");
     g.sample_size(10);
     g.bench_function("front 3024x4032", |b| {
-        b.iter(|| face_detect::front(front.clone()).expect("a face"))
+        b.iter_batched(
+            || front.clone(),
+            |p| face_detect::front(p).expect("a face"),
+            BatchSize::LargeInput,
+        )
     });
     let small = image::imageops::resize(&front, 756, 1008, image::imageops::FilterType::Triangle);
     g.bench_function("front 756x1008", |b| {
-        b.iter(|| face_detect::front(small.clone()).expect("a face"))
+        b.iter_batched(
+            || small.clone(),
+            |p| face_detect::front(p).expect("a face"),
+            BatchSize::LargeInput,
+        )
     });
     g.bench_function("profile 3024x4032", |b| {
-        b.iter(|| {
-            face_detect::profile(profile.clone(), m, &m.mesh.positions, 3000.0, None)
-                .expect("a head")
-        })
+        b.iter_batched(
+            || profile.clone(),
+            |p| face_detect::profile(p, m, &m.mesh.positions, 3000.0, None).expect("a head"),
+            BatchSize::LargeInput,
+        )
     });
     g.finish();
 }

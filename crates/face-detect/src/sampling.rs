@@ -18,16 +18,7 @@ impl Pyramid {
             if w.max(h) < 64 || w < 2 || h < 2 {
                 break;
             }
-            let half = RgbImage::from_fn(w / 2, h / 2, |x, y| {
-                let mut sum = [0u16; 3];
-                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-                    let p = last.get_pixel(2 * x + dx, 2 * y + dy).0;
-                    for c in 0..3 {
-                        sum[c] += u16::from(p[c]);
-                    }
-                }
-                image::Rgb(sum.map(|s| ((s + 2) / 4) as u8))
-            });
+            let half = halve(last);
             levels.push(half);
         }
         Pyramid { levels }
@@ -81,6 +72,32 @@ impl Pyramid {
             (a[k] * (1.0 - fx) + b[k] * fx) * (1.0 - fy) + (c[k] * (1.0 - fx) + d[k] * fx) * fy
         })
     }
+}
+
+/// Each pixel of the result the mean of four of `img` (an odd last row or
+/// column dropped). Row slices, not `get_pixel`: the first halving of a
+/// 12-megapixel photo is most of a frontal detection's time otherwise.
+fn halve(img: &RgbImage) -> RgbImage {
+    let (w, h) = (img.width() / 2, img.height() / 2);
+    let row = 3 * img.width() as usize;
+    let mut out = vec![0u8; 3 * w as usize * h as usize];
+    // Two rows summed, then neighbouring pixels: loops the compiler turns
+    // into vector code.
+    let mut sums = vec![0u16; row];
+    let pairs = img.as_raw().chunks_exact(2 * row);
+    for (pair, line) in pairs.zip(out.chunks_exact_mut(3 * w as usize)) {
+        let (top, bottom) = pair.split_at(row);
+        for ((s, t), b) in sums.iter_mut().zip(top).zip(bottom) {
+            *s = u16::from(*t) + u16::from(*b);
+        }
+        for (o, p) in line.chunks_exact_mut(3).zip(sums.chunks_exact(6)) {
+            for c in 0..3 {
+                o[c] = ((p[c] + p[c + 3] + 2) / 4) as u8;
+            }
+        }
+    }
+    // `out` holds exactly `w * h` pixels.
+    RgbImage::from_raw(w, h, out).unwrap_or_else(|| RgbImage::new(w, h))
 }
 
 /// A square of the photo: centre, side (photo pixels) and the direction of
@@ -143,6 +160,28 @@ pub fn crop(pyramid: &Pyramid, square: &Square, n: usize, scale: f32, offset: f3
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_halving_is_the_mean_of_four_with_odd_edges_dropped() {
+        let img = RgbImage::from_fn(7, 5, |x, y| {
+            image::Rgb([x * 30, y * 50, (x * y) * 7].map(|v| v as u8))
+        });
+        let half = halve(&img);
+        assert_eq!(half.dimensions(), (3, 2));
+        for (x, y, p) in half.enumerate_pixels() {
+            for c in 0..3 {
+                let sum: u32 = [(0, 0), (1, 0), (0, 1), (1, 1)]
+                    .iter()
+                    .map(|(dx, dy)| u32::from(img.get_pixel(2 * x + dx, 2 * y + dy)[c]))
+                    .sum();
+                assert_eq!(
+                    u32::from(p[c]),
+                    (sum + 2) / 4,
+                    "pixel {x}, {y}, channel {c}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn a_square_maps_there_and_back() {
