@@ -143,10 +143,12 @@ pub fn frame_marks(
     // around them, not as the line.
     let bbox = Rect::from_points(&points);
     let least = MIN_FRAMED_ASPECT * bbox.width().max(bbox.height());
-    let bbox = Rect::from_center_size(
-        bbox.center(),
-        Vec2::new(bbox.width().max(least), bbox.height().max(least)),
-    );
+    let bbox = if bbox.width().min(bbox.height()) < least {
+        let size = Vec2::new(bbox.width().max(least), bbox.height().max(least));
+        Rect::from_center_size(bbox.center(), size)
+    } else {
+        bbox
+    };
     let fit = (rect.width() / size[0].max(1) as f32).min(rect.height() / size[1].max(1) as f32);
     let want = (rect.width() / (2.2 * bbox.width().max(1.0)))
         .min(rect.height() / (1.9 * bbox.height().max(1.0)));
