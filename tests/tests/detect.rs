@@ -1,6 +1,13 @@
 //! `face-cli detect` and `face-cli adapt --front --profile`: a head from
-//! two photos with no marks, and photos the detector cannot use.
+//! two photos with no marks, against the true head where the photos are
+//! rendered from one, and photos the detector cannot use.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
+use face_core::camera::ProfileSide;
+use face_core::io::ict::{IctData, locate};
+use face_core::io::obj::read_obj;
+use face_core::surface::SurfaceIndex;
+use face_core::synthetic::photo::{Look, render_with};
+use face_core::synthetic::{PhoneParams, Rng, phone_scene, similarity_error};
 use faceadapt_tests::{Scratch, assert_refused, root, stderr};
 
 fn phone_photos(s: &Scratch) {
@@ -32,6 +39,67 @@ fn two_photos_without_marks_make_a_head() {
         "{}",
         stderr(&o)
     );
+}
+
+/// People rendered by two phone cameras, made into heads by `face-cli adapt
+/// --front --profile` with nothing else given: shape (mm, after the best
+/// similarity) and size against their true heads. Measured on 24 people
+/// (docs/accuracy.md, `xtask heads`): shape median 2.1-2.2 mm, 95th
+/// percentile 4.2 mm; size 2.8 %, from the identity prior alone. These two:
+/// 1.84 and 1.86 mm, 4.5 and 7.9 %.
+#[test]
+fn heads_from_rendered_photos_are_within_the_measured_error_of_the_true_heads() {
+    let Some(dir) = locate() else {
+        eprintln!("skipped: ../shared/data/ict-facekit not found (set FACEADAPT_ICT_DIR)");
+        return;
+    };
+    let data = IctData::load(&dir).unwrap();
+    let s = Scratch::new("detect-truth");
+    // People outside the ones the landmark table was measured on.
+    for (seed, side) in [(9200, ProfileSide::Right), (9201, ProfileSide::Left)] {
+        let params = PhoneParams {
+            size_px: [1500, 2000],
+            side_deg: (80.0, 100.0),
+            fill: (0.35, 0.5),
+            side,
+            ..PhoneParams::default()
+        };
+        let scene = phone_scene(&data, &mut Rng::new(seed), &params);
+        let (rig, tris) = (scene.views.rig, &data.neutral.triangles);
+        for (cam, name) in [(rig.front, "front.png"), (rig.profile, "profile.png")] {
+            let photo = render_with(
+                &cam,
+                &scene.truth_in_rig,
+                tris,
+                params.size_px,
+                &Look::default(),
+            );
+            photo.save(s.join(name)).unwrap();
+        }
+        let o = s.run(&[
+            "adapt",
+            "--front",
+            "front.png",
+            "--profile",
+            "profile.png",
+            "--out",
+            "head.obj",
+        ]);
+        assert!(o.status.success(), "seed {seed}: {}", stderr(&o));
+        // The views' units are cm, as the truth's.
+        let head = read_obj(&s.join("head.obj")).unwrap();
+        let index = SurfaceIndex::new(&scene.truth_in_model, tris);
+        let (e, size) = similarity_error(&scene.truth_in_model, &index, &head.positions, 0..9409);
+        eprintln!(
+            "seed {seed}: shape {:.2} mm, size error {:.1} %",
+            10.0 * e,
+            100.0 * (size - 1.0).abs()
+        );
+        assert!(10.0 * e < 4.2, "seed {seed}: shape {:.2} mm", 10.0 * e);
+        // With no length given the size is the identity prior's, known to
+        // about 4 % (the estimate's standard deviation): within three.
+        assert!((size - 1.0).abs() < 0.12, "seed {seed}: size {size:.3}");
+    }
 }
 
 #[test]
