@@ -57,13 +57,7 @@ fn heads_from_rendered_photos_are_within_the_measured_error_of_the_true_heads() 
     let s = Scratch::new("detect-truth");
     // People outside the ones the landmark table was measured on.
     for (seed, side) in [(9200, ProfileSide::Right), (9201, ProfileSide::Left)] {
-        let params = PhoneParams {
-            size_px: [1500, 2000],
-            side_deg: (80.0, 100.0),
-            fill: (0.35, 0.5),
-            side,
-            ..PhoneParams::default()
-        };
+        let params = PhoneParams::whole_head([1500, 2000], side);
         let scene = phone_scene(&data, &mut Rng::new(seed), &params);
         let (rig, tris) = (scene.views.rig, &data.neutral.triangles);
         for (cam, name) in [(rig.front, "front.png"), (rig.profile, "profile.png")] {

@@ -217,6 +217,22 @@ impl Default for PhoneParams {
     }
 }
 
+impl PhoneParams {
+    /// Photos of `size_px` whose frame holds the whole head, the side one
+    /// 80 to 100 degrees round on `side`: what automatic points are tested
+    /// on (nearer than 35 % of the frame a portrait's side view cuts the
+    /// face, and a face seen from far round the side shows no midline).
+    pub fn whole_head(size_px: [u32; 2], side: ProfileSide) -> PhoneParams {
+        PhoneParams {
+            size_px,
+            side_deg: (80.0, 100.0),
+            fill: (0.35, 0.5),
+            side,
+            ..PhoneParams::default()
+        }
+    }
+}
+
 /// A synthetic person photographed by two phone cameras.
 #[derive(Clone, Debug)]
 pub struct PhoneScene {

@@ -73,13 +73,7 @@ fn synthetic_people_get_their_points_within_the_measured_errors() {
         } else {
             ProfileSide::Left
         };
-        let params = PhoneParams {
-            size_px: [1500, 2000],
-            side_deg: (80.0, 100.0),
-            fill: (0.35, 0.5),
-            side,
-            ..PhoneParams::default()
-        };
+        let params = PhoneParams::whole_head([1500, 2000], side);
         let scene = phone_scene(&data, &mut rng, &params);
         let rig = scene.views.rig;
         let span = |cam: &face_core::camera::Camera| {
