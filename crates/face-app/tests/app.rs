@@ -638,6 +638,7 @@ fn a_calibrated_pair_opens_and_adapts() {
         file.units,
         file.side,
         [&file.points[0], &file.points[1]],
+        &file.landmarks,
         file.sizes,
         [None, None],
     );

@@ -79,6 +79,7 @@ fn anchors_lay_out_phone_photos_near_the_truth() {
         }
         let input = EstimateInput {
             marks: [&layouts[0], &layouts[1]],
+            front_landmarks: &[],
             cameras: [scene.views.rig.front.fx, scene.views.rig.profile.fx].map(|f| CameraGuess {
                 size_px: scene.size_px,
                 focal_px: Some(f),

@@ -151,6 +151,7 @@ fn stages(c: &mut Criterion) {
     };
     let input = EstimateInput {
         marks: [&phone.views.front, &phone.views.profile],
+        front_landmarks: &[],
         cameras: [guess(None), guess(None)],
         side: ProfileSide::Right,
         known_length: None,
@@ -181,6 +182,61 @@ fn stages(c: &mut Criterion) {
             black_box(reestimate(&with_prior, &moved, &estimate_options, &first.state).expect("ok"))
         })
     });
+    // With the frontal landmarks a detector gives (every 20th face vertex,
+    // as many as MediaPipe's 468): the drag's two steps.
+    let landmarks: Vec<face_core::adapt::VertexMark> = (0..9409)
+        .step_by(20)
+        .filter_map(|v| {
+            let px = phone.views.rig.front.project(&phone.truth_in_rig[v])?;
+            Some(face_core::adapt::VertexMark {
+                vertex: v as u32,
+                px,
+                sd_px: 2.0,
+            })
+        })
+        .collect();
+    let with_landmarks = EstimateInput {
+        front_landmarks: &landmarks,
+        ..moved.clone()
+    };
+    let first_with = estimate_rig(&with_prior, &with_landmarks, &estimate_options).expect("ok");
+    c.bench_function(
+        &format!(
+            "re-estimate both cameras after a drag (warm start), {} landmarks",
+            landmarks.len()
+        ),
+        |b| {
+            b.iter(|| {
+                black_box(
+                    reestimate(
+                        &with_prior,
+                        &with_landmarks,
+                        &estimate_options,
+                        &first_with.state,
+                    )
+                    .expect("ok"),
+                )
+            })
+        },
+    );
+    let landmark_views = face_core::adapt::Views {
+        rig: first_with.rig,
+        front_landmarks: landmarks.clone(),
+        ..phone.views.clone()
+    };
+    c.bench_function(
+        &format!(
+            "adapt, full with prior, phone photos, {} landmarks",
+            landmarks.len()
+        ),
+        |b| {
+            b.iter(|| {
+                black_box(
+                    adapt_with(&with_prior, &landmark_views, &AdaptOptions::default()).expect("ok"),
+                )
+            })
+        },
+    );
     // One photo: its camera and the head from the front marks alone, then
     // the adaptation at the fitted head's depth.
     let empty = std::collections::BTreeMap::new();
@@ -200,6 +256,7 @@ fn stages(c: &mut Criterion) {
                     rig: e.rig,
                     front: phone.views.front.clone(),
                     profile: empty.clone(),
+                    front_landmarks: Vec::new(),
                 };
                 let options = AdaptOptions {
                     one_photo_head: e.one_photo_head(),

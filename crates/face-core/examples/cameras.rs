@@ -101,6 +101,7 @@ fn main() {
             });
             let input = EstimateInput {
                 marks: [&scene.views.front, &scene.views.profile],
+                front_landmarks: &[],
                 cameras,
                 side: params.side,
                 known_length: length.then(|| KnownLength {
@@ -144,6 +145,7 @@ fn main() {
                 rig: est.rig,
                 front: scene.views.front.clone(),
                 profile: scene.views.profile.clone(),
+                front_landmarks: Vec::new(),
             };
             measure(k + 1, &views);
         }

@@ -525,6 +525,20 @@ impl Model {
             .collect()
     }
 
+    /// The modes at `vertices`, the first `m` of each, as
+    /// [`Model::node_blocks`] gives them for features.
+    pub(crate) fn vertex_blocks(&self, vertices: &[u32], m: usize) -> Vec<f64> {
+        let Some(modes) = &self.modes else {
+            return Vec::new();
+        };
+        let m = m.min(modes.count());
+        let offsets = |v: u32| (0..m).map(move |k| modes.offset(k, v as usize));
+        vertices
+            .iter()
+            .flat_map(|&v| (0..3).flat_map(move |a| offsets(v).map(move |o| o[a])))
+            .collect()
+    }
+
     /// The model without its shape modes (the pipeline as without a prior).
     pub fn without_modes(mut self) -> Model {
         self.modes = None;

@@ -169,6 +169,7 @@ pub fn random_scene(data: &IctData, rng: &mut Rng, params: &SceneParams) -> Scen
             rig,
             front,
             profile,
+            front_landmarks: Vec::new(),
         },
         noise_px,
     }
@@ -374,6 +375,7 @@ pub fn phone_scene(data: &IctData, rng: &mut Rng, params: &PhoneParams) -> Phone
             rig,
             front,
             profile,
+            front_landmarks: Vec::new(),
         },
         size_px: params.size_px,
         lenses_mm,

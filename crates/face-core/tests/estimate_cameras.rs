@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 use std::sync::OnceLock;
 
-use face_core::adapt::{AdaptOptions, Views, adapt_with};
+use face_core::adapt::{AdaptOptions, VertexMark, Views, adapt_with};
 use face_core::calibrate::{
     CameraGuess, EstimateError, EstimateInput, EstimateOptions, EstimateWarning, KnownLength,
     RigEstimate, SizeSource, estimate_rig, reestimate,
@@ -66,6 +66,7 @@ fn input<'a>(
     };
     EstimateInput {
         marks,
+        front_landmarks: &[],
         cameras: std::array::from_fn(|k| CameraGuess {
             size_px: scene.size_px,
             focal_px: guesses[k],
@@ -502,6 +503,7 @@ fn one_photo_against_two(fx: &Fixture, off_span_cm: f64) {
                 rig,
                 front: scene.views.front.clone(),
                 profile: profile.clone(),
+                front_landmarks: Vec::new(),
             };
             let options = AdaptOptions {
                 one_photo_head: head,
@@ -516,6 +518,7 @@ fn one_photo_against_two(fx: &Fixture, off_span_cm: f64) {
             rig: one.rig,
             front: scene.views.front.clone(),
             profile: empty.clone(),
+            front_landmarks: Vec::new(),
         };
         assert!(adapt_with(&fx.model, &views, &AdaptOptions::default()).is_err());
         alone += shape(one.rig, &empty, Some(one.head.clone())) / people as f64;
@@ -529,4 +532,80 @@ fn one_photo_against_two(fx: &Fixture, off_span_cm: f64) {
     // the modes, 1.43 / 1.36 mm with off-span bumps, 2026-12-14): the face
     // region is what the front photo sees; the depth is the prior's guess.
     assert!(alone < 2.0, "{alone}");
+}
+
+/// Every 20th vertex of the face, projected into the frontal photo with
+/// `noise_px` of Gaussian noise: landmarks as a detector gives them.
+fn landmarks(scene: &PhoneScene, rng: &mut Rng, noise_px: f64) -> Vec<VertexMark> {
+    let front = &scene.views.rig.front;
+    FACE.step_by(20)
+        .filter_map(|v| {
+            let px = front.project(&scene.truth_in_rig[v])?;
+            let noise = nalgebra::Vector2::new(rng.normal(), rng.normal()) * noise_px;
+            Some(VertexMark {
+                vertex: v as u32,
+                px: px + noise,
+                sd_px: noise_px,
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn frontal_landmarks_sharpen_the_head() {
+    let Some(fx) = fixture() else { return };
+    let mut rng = Rng::new(61);
+    let people = 12;
+    let mut shape = [0.0; 2];
+    for _ in 0..people {
+        let scene = phone_scene(&fx.data, &mut rng, &PhoneParams::default());
+        let index = SurfaceIndex::new(&scene.truth_in_model, &fx.data.neutral.triangles);
+        let dense = landmarks(&scene, &mut rng, 1.5);
+        assert!(dense.len() > 400, "{} landmarks", dense.len());
+        for (k, front_landmarks) in [&[][..], &dense[..]].into_iter().enumerate() {
+            let i = EstimateInput {
+                front_landmarks,
+                ..input(&scene, marks(&scene), None, false)
+            };
+            let est = estimate_rig(&fx.model, &i, &EstimateOptions::default()).unwrap();
+            // The report's reprojection error is the features' alone.
+            assert_eq!(est.cameras[0].marks, scene.views.front.len());
+            let views = Views {
+                rig: est.rig,
+                front_landmarks: front_landmarks.to_vec(),
+                ..scene.views.clone()
+            };
+            let a = adapt_with(&fx.model, &views, &AdaptOptions::default()).unwrap();
+            let (e, _) = similarity_error(&scene.truth_in_model, &index, &a.vertices, FACE);
+            shape[k] += e * 10.0 / people as f64;
+        }
+    }
+    eprintln!(
+        "shape mm: features {:.3}, with landmarks {:.3}",
+        shape[0], shape[1]
+    );
+    assert!(shape[1] < 0.85 * shape[0], "{shape:?}");
+}
+
+#[test]
+fn a_landmark_on_no_vertex_is_refused() {
+    let Some(fx) = fixture() else { return };
+    let scene = phone_scene(&fx.data, &mut Rng::new(71), &PhoneParams::default());
+    let bad = [VertexMark {
+        vertex: u32::MAX,
+        px: Point2::new(10.0, 10.0),
+        sd_px: 1.0,
+    }];
+    let i = EstimateInput {
+        front_landmarks: &bad,
+        ..input(&scene, marks(&scene), None, false)
+    };
+    let e = estimate_rig(&fx.model, &i, &EstimateOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("landmark 0"), "{e}");
+    let views = Views {
+        front_landmarks: bad.to_vec(),
+        ..scene.views.clone()
+    };
+    let e = adapt_with(&fx.model, &views, &AdaptOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("landmark 0"), "{e}");
 }

@@ -53,6 +53,7 @@ fn all_seen(model: &Model, rig: Rig, in_rig: impl Fn(usize) -> Point3<f64>) -> V
         rig,
         front: BTreeMap::new(),
         profile: BTreeMap::new(),
+        front_landmarks: Vec::new(),
     };
     for f in &model.features {
         let p = in_rig(f.vertex as usize);

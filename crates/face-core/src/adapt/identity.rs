@@ -13,8 +13,9 @@ use crate::prior::{PriorData, PriorFit, fit_prior, typical_max};
 use crate::rigid::RigidFit;
 use crate::triangulate::Ray;
 
-/// The prior fit onto `points` (where the model has modes and the options
-/// ask for it), starting from the rigid fit. With `replace_one_view`, the
+/// The prior fit onto `points` and the frontal landmarks (where the model
+/// has modes and the options ask for it), starting from the rigid fit; the
+/// fit's per-point results list the points, then the landmarks. With `replace_one_view`, the
 /// one-view points are placed again at the fitted face's depth and the fit
 /// runs once more (`points` and `placed` are updated).
 #[allow(clippy::too_many_arguments)]
@@ -36,12 +37,32 @@ pub(super) fn fit(
     }
     let ids: Vec<usize> = points.iter().map(|p| p.feature).collect();
     let m = modes.count().min(options.prior.max_modes);
-    let blocks = model.node_blocks(&ids, m);
-    let nodes: Vec<_> = ids.iter().map(|&i| model.node(i)).collect();
+    let landmarks = &views.front_landmarks;
+    let vertices: Vec<u32> = landmarks.iter().map(|l| l.vertex).collect();
+    let mut blocks = model.node_blocks(&ids, m);
+    blocks.extend(model.vertex_blocks(&vertices, m));
+    let nodes: Vec<_> = (ids.iter().map(|&i| model.node(i)))
+        .chain(vertices.iter().map(|&v| model.mesh.positions[v as usize]))
+        .collect();
     let sd = options.prior.point_sd * model.size() * rigid.pose.scale;
-    let targets: Vec<_> = points.iter().map(|p| p.point_in_rig).collect();
-    // How far a triangulated point is from its two rays.
-    let own_sd: Vec<f64> = points
+    // A landmark is a ray: its target is the point of the ray nearest its
+    // node, first on the rigid head, then on the fitted face.
+    let front = &views.rig.front;
+    let rays: Vec<Ray> = landmarks
+        .iter()
+        .map(|l| Ray::through(front, l.px))
+        .collect();
+    let on_rays = |at: &dyn Fn(usize) -> Point3<f64>| -> Vec<Point3<f64>> {
+        rays.iter()
+            .enumerate()
+            .map(|(j, ray)| ray.closest_point(&at(ids.len() + j)))
+            .collect()
+    };
+    let mut targets: Vec<_> = points.iter().map(|p| p.point_in_rig).collect();
+    targets.extend(on_rays(&|k| rigid.pose.apply(&nodes[k])));
+    // How far a triangulated point is from its two rays; a landmark's
+    // deviation at its depth.
+    let mut own_sd: Vec<f64> = points
         .iter()
         .map(|p| match (&p.placement, seen[p.feature]) {
             (Placement::BothViews { .. }, [Some(f), Some(q)]) => {
@@ -54,32 +75,47 @@ pub(super) fn fit(
             _ => 0.0,
         })
         .collect();
+    own_sd.extend(
+        landmarks
+            .iter()
+            .zip(&targets[ids.len()..])
+            .map(|(l, t)| l.sd_px * front.point_in_camera(t).z.abs() / front.fx),
+    );
+    let first = targets.clone();
     let data = PriorData {
         nodes: &nodes,
         blocks: &blocks,
         modes: m,
-        targets: &targets,
+        targets: &first,
         own_sd: &own_sd,
     };
     let mut fit = fit_prior(&data, &rigid.pose, sd, &options.prior).map_err(AdaptError::Prior)?;
-    if options.prior.replace_one_view && !one_view.is_empty() {
-        let mut targets = targets.clone();
+    let replace = options.prior.replace_one_view && !one_view.is_empty();
+    if !replace && landmarks.is_empty() {
+        return Ok(Some(fit));
+    }
+    // Once more with the one-view points and the landmarks' targets at the
+    // fitted face's depth: what is left of a target's offset is across its
+    // ray. (A second round measured no better.)
+    let fitted = |k: usize| fit.pose.apply(&data.shaped(k, &fit.weights));
+    if replace {
         for (k, p) in points.iter_mut().enumerate() {
             if !one_view.contains(&p.feature) {
                 continue;
             }
-            let node = fit.pose.apply(&data.shaped(k, &fit.weights));
-            p.point_in_rig = ray_of(views, seen, p.feature).closest_point(&node);
+            p.point_in_rig = ray_of(views, seen, p.feature).closest_point(&fitted(k));
             p.placement = Placement::PriorDepth;
             targets[k] = p.point_in_rig;
             placed[p.feature] = Some(p.clone());
         }
-        let data = PriorData {
-            targets: &targets,
-            ..data
-        };
-        fit = fit_prior(&data, &fit.pose, sd, &options.prior).map_err(AdaptError::Prior)?;
     }
+    let moved = on_rays(&fitted);
+    targets.splice(ids.len().., moved);
+    let data = PriorData {
+        targets: &targets,
+        ..data
+    };
+    fit = fit_prior(&data, &fit.pose, sd, &options.prior).map_err(AdaptError::Prior)?;
     Ok(Some(fit))
 }
 

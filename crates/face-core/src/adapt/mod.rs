@@ -31,6 +31,35 @@ pub struct Views {
     pub front: BTreeMap<String, Point2<f64>>,
     /// Feature name -> pixel in the profile photo.
     pub profile: BTreeMap<String, Point2<f64>>,
+    /// Points of the frontal photo tied to vertices rather than features
+    /// (the landmarks a detector finds beside them).
+    pub front_landmarks: Vec<VertexMark>,
+}
+
+/// A point of the frontal photo tied to a vertex of the model rather than
+/// to a feature: a landmark that a detector finds (`face_detect`). The
+/// identity prior and the camera estimate fit these beside the features,
+/// each by its own uncertainty; the parts act on the features alone.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VertexMark {
+    /// The model's vertex.
+    pub vertex: u32,
+    /// Where the photo shows it, pixels.
+    pub px: Point2<f64>,
+    /// Its standard deviation, pixels.
+    pub sd_px: f64,
+}
+
+impl VertexMark {
+    /// Whether it is usable with a model of `vertices` vertices: the vertex
+    /// exists, the pixel is finite, the deviation positive.
+    pub fn is_valid(&self, vertices: usize) -> bool {
+        (self.vertex as usize) < vertices
+            && self.px.x.is_finite()
+            && self.px.y.is_finite()
+            && self.sd_px.is_finite()
+            && self.sd_px > 0.0
+    }
 }
 
 impl Views {
@@ -399,6 +428,18 @@ pub enum AdaptError {
         /// Why.
         source: TriangulateError,
     },
+    /// A landmark names a vertex the model lacks, or is not finite.
+    #[error(
+        "front view: landmark {index} (vertex {vertex}) is not usable: the model has {vertices} vertices, and its pixel and deviation must be finite (the deviation positive)"
+    )]
+    BadLandmark {
+        /// Its place in the list.
+        index: usize,
+        /// The vertex it names.
+        vertex: u32,
+        /// The model's vertex count.
+        vertices: usize,
+    },
     /// A pixel coordinate is NaN or infinite.
     #[error(
         "{view} view: feature {} has a non-finite coordinate",
@@ -475,6 +516,16 @@ pub fn adapt_with(
     let t0 = Instant::now();
     let mut warnings: Vec<Warning> = model.warnings.iter().cloned().map(Warning::Model).collect();
     let seen = points::marks(model, views)?;
+    let vertices = model.mesh.positions.len();
+    if let Some((index, m)) =
+        (views.front_landmarks.iter().enumerate()).find(|(_, m)| !m.is_valid(vertices))
+    {
+        return Err(AdaptError::BadLandmark {
+            index,
+            vertex: m.vertex,
+            vertices,
+        });
+    }
 
     // 1-2. 3D points: triangulated, or placed by the face's symmetry.
     let points::Placed {

@@ -33,6 +33,7 @@ mod summary;
 
 use nalgebra::{Matrix3, Point2, Point3, Vector3};
 
+use crate::adapt::{AdaptError, VertexMark};
 use crate::camera::{ProfileSide, Rig, View};
 use crate::model::Model;
 use problem::{Mark, PER_VIEW, Params, Problem, minimise, rebase, robust_weights};
@@ -73,6 +74,9 @@ pub struct KnownLength {
 pub struct EstimateInput<'a> {
     /// Feature name -> pixel, frontal and profile photo.
     pub marks: [&'a BTreeMap<String, Point2<f64>>; 2],
+    /// Points of the frontal photo tied to vertices
+    /// ([`crate::adapt::Views::front_landmarks`]).
+    pub front_landmarks: &'a [VertexMark],
     /// The two cameras as far as they are known.
     pub cameras: [CameraGuess; 2],
     /// Which side the profile photo shows.
@@ -88,6 +92,16 @@ pub struct EstimateInput<'a> {
 pub struct EstimateOptions {
     /// Standard deviation of a mark, pixels.
     pub mark_sd_px: f64,
+    /// A landmark's standard deviation here, in units of its own
+    /// ([`VertexMark::sd_px`]). A detector's errors are shared by
+    /// neighbouring landmarks (a bias of the whole face, not independent
+    /// noise), and the cameras depend on the face as a whole: 3 counts the
+    /// 468 landmarks as about 50 independent marks. Measured on 24
+    /// held-out rendered people (`xtask heads`, EXIF / no EXIF): 1 gave
+    /// 1.98 / 1.98 mm with the front focal length a median 3.7 / 39 % off,
+    /// 3 gave 1.95 / 2.01 mm and 2.8 / 33 % (without the landmarks
+    /// 2.8 / 29 %), 10 gave 2.04 / 2.01 mm.
+    pub landmark_sd_scale: f64,
     /// The model's error at a point, as a fraction of the head's size (as
     /// [`crate::prior::PriorOptions::point_sd`]).
     pub point_sd: f64,
@@ -114,6 +128,7 @@ impl Default for EstimateOptions {
     fn default() -> Self {
         EstimateOptions {
             mark_sd_px: 2.0,
+            landmark_sd_scale: 3.0,
             point_sd: 0.008,
             guess_sd: 0.05,
             free_focal_sd: 0.5,
@@ -412,7 +427,27 @@ fn check_input(model: &Model, input: &EstimateInput<'_>) -> Result<Vec<Mark>, Es
                 view: v,
                 node: i,
                 px: *px,
+                sd_px: None,
             });
+        }
+        if v == 0 {
+            let vertices = model.mesh.positions.len();
+            for (j, l) in input.front_landmarks.iter().enumerate() {
+                if !l.is_valid(vertices) {
+                    let bad = AdaptError::BadLandmark {
+                        index: j,
+                        vertex: l.vertex,
+                        vertices,
+                    };
+                    return Err(EstimateError::Invalid(bad.to_string()));
+                }
+                marks.push(Mark {
+                    view: 0,
+                    node: model.features.len() + j,
+                    px: l.px,
+                    sd_px: Some(l.sd_px),
+                });
+            }
         }
         let own: Vec<Point2<f64>> = marks.iter().filter(|m| m.view == v).map(|m| m.px).collect();
         const NEED: usize = 6;
@@ -530,8 +565,12 @@ fn solve_once(
     let all_modes = model.modes().map_or(0, |m| m.count());
     let modes = all_modes.min(options.max_modes);
     let ids: Vec<usize> = (0..model.features.len()).collect();
-    let nodes: Vec<Point3<f64>> = ids.iter().map(|&i| model.node(i)).collect();
-    let blocks = model.node_blocks(&ids, modes);
+    let vertices: Vec<u32> = input.front_landmarks.iter().map(|l| l.vertex).collect();
+    let nodes: Vec<Point3<f64>> = (ids.iter().map(|&i| model.node(i)))
+        .chain(vertices.iter().map(|&v| model.mesh.positions[v as usize]))
+        .collect();
+    let mut blocks = model.node_blocks(&ids, modes);
+    blocks.extend(model.vertex_blocks(&vertices, modes));
     let focal_prior: [(f64, f64); 2] = std::array::from_fn(|v| {
         let g = &input.cameras[v];
         match g.focal_px {
@@ -541,6 +580,7 @@ fn solve_once(
     });
     let problem = Problem {
         nodes,
+        features: ids.len(),
         blocks,
         modes,
         marks,

@@ -11,11 +11,18 @@ pub(super) struct Mark {
     /// Index into the nodes.
     pub(super) node: usize,
     pub(super) px: Point2<f64>,
+    /// Its own standard deviation, pixels (a landmark's, scaled by
+    /// [`EstimateOptions::landmark_sd_scale`]); `None` for a mark's
+    /// ([`EstimateOptions::mark_sd_px`]).
+    pub(super) sd_px: Option<f64>,
 }
 
 /// The fixed data of a problem.
 pub(super) struct Problem<'a> {
+    /// The model's feature nodes, then the landmarks' vertices.
     pub(super) nodes: Vec<Point3<f64>>,
+    /// How many of `nodes` are features.
+    pub(super) features: usize,
     /// `[node][xyz][mode]`, `modes` each.
     pub(super) blocks: Vec<f64>,
     pub(super) modes: usize,
@@ -107,7 +114,10 @@ impl Problem<'_> {
                     + p.translation(mk.view))
                 .z;
                 let model = p.focal(mk.view) * self.point_sd / z.abs().max(1e-9);
-                self.options.mark_sd_px.hypot(model)
+                let own = mk.sd_px.map_or(self.options.mark_sd_px, |sd| {
+                    sd * self.options.landmark_sd_scale
+                });
+                own.hypot(model)
             })
             .collect()
     }

@@ -17,7 +17,7 @@ pub(super) fn summarise(
     iterations: usize,
 ) -> RigEstimate {
     let w: Vec<f64> = p.weights().iter().copied().collect();
-    let shaped: Vec<Point3<f64>> = (0..problem.nodes.len())
+    let shaped: Vec<Point3<f64>> = (0..problem.features)
         .map(|i| problem.shaped(i, &w))
         .collect();
     // Size: known length, or the prior's.
@@ -102,8 +102,12 @@ pub(super) fn summarise(
         sd_of_gradient(&grad)
     };
     // The centroid of the nodes is linear in the weights: c0 + C w.
-    let count = problem.nodes.len();
-    let c0 = problem.nodes.iter().map(|p| p.coords).sum::<Vector3<f64>>() / count as f64;
+    let count = problem.features;
+    let c0 = problem.nodes[..count]
+        .iter()
+        .map(|p| p.coords)
+        .sum::<Vector3<f64>>()
+        / count as f64;
     let m = problem.modes;
     let centroid_blocks: Vec<Vector3<f64>> = (0..m)
         .map(|k| {
@@ -163,7 +167,7 @@ pub(super) fn summarise(
         .collect();
     let cameras: [CameraEstimate; 2] = std::array::from_fn(|v| {
         let marks: Vec<usize> = (0..problem.marks.len())
-            .filter(|&k| problem.marks[k].view == v)
+            .filter(|&k| problem.marks[k].view == v && problem.marks[k].node < count)
             .collect();
         let cam = rig.camera(if v == 0 { View::Front } else { View::Profile });
         let sq: f64 = marks

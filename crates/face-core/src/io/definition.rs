@@ -26,6 +26,14 @@ pub struct LoadedModel {
     pub modes_path: Option<PathBuf>,
 }
 
+impl LoadedModel {
+    /// Whether this is the shipped head ([`super::output::shipped_head`]),
+    /// whose vertices automatic landmarks are tied to.
+    pub fn is_shipped_head(&self) -> bool {
+        self.mesh_path.starts_with(super::output::SHIPPED)
+    }
+}
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Raw {

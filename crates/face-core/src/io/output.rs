@@ -16,6 +16,9 @@ use crate::model::Mesh;
 
 use faceadapt_assets::{HEAD_MODES, HEAD_OBJ, HEAD_PREPARED, HEAD_TOML};
 
+/// Where the shipped head's files are said to be (they are embedded).
+pub(crate) const SHIPPED: &str = "<shipped head>";
+
 /// The generic head shipped with faceadapt (ICT-FaceKit, `assets/ict-head`),
 /// with its identity modes: its mesh and border weights as prepared in
 /// `head.prepared` (what [`shipped_head_unprepared`] makes from its OBJ).
@@ -26,7 +29,7 @@ pub fn shipped_head() -> Result<LoadedModel, IoError> {
     let mesh = std::cell::Cell::new(Some(mesh));
     parse_prepared_model(
         HEAD_TOML,
-        Path::new("<shipped head>/head.toml"),
+        Path::new(SHIPPED).join("head.toml").as_path(),
         &|p| match mesh.take() {
             Some(m) => Ok(m),
             None => super::obj::parse_obj(HEAD_OBJ, p),
@@ -41,7 +44,7 @@ pub fn shipped_head() -> Result<LoadedModel, IoError> {
 pub fn shipped_head_unprepared() -> Result<LoadedModel, IoError> {
     parse_model(
         HEAD_TOML,
-        Path::new("<shipped head>/head.toml"),
+        Path::new(SHIPPED).join("head.toml").as_path(),
         &|p| super::obj::parse_obj(HEAD_OBJ, p),
         &|_| Ok(HEAD_MODES.to_vec()),
     )

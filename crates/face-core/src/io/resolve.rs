@@ -93,6 +93,7 @@ pub fn resolve(
     });
     let input = EstimateInput {
         marks: [&file.points[0], &file.points[1]],
+        front_landmarks: &file.landmarks,
         cameras,
         side: file.side,
         known_length: spec.known_length.clone(),

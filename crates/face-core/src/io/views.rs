@@ -10,7 +10,7 @@ use serde::de::{self, MapAccess, Visitor};
 
 use super::read::{TEXT_LIMIT, read_text};
 use super::{IoError, key, quoted};
-use crate::adapt::Views;
+use crate::adapt::{VertexMark, Views};
 use crate::calibrate::KnownLength;
 use crate::camera::{Camera, ProfileSide, Rig};
 use crate::model::Model;
@@ -72,6 +72,9 @@ pub struct ViewsFile {
     pub sizes: [Option<[u32; 2]>; 2],
     /// The `.pts` files the marks were read from, resolved like the photos.
     pub pts: [Option<PathBuf>; 2],
+    /// The frontal photo's landmarks, tied to the shipped head's vertices
+    /// (`front.landmarks`: what `face-cli detect` finds beside the points).
+    pub landmarks: Vec<VertexMark>,
 }
 
 /// How a views file describes its cameras.
@@ -115,6 +118,7 @@ impl ViewsFile {
             rig,
             front,
             profile,
+            front_landmarks: self.landmarks.clone(),
         }
     }
 
@@ -153,7 +157,24 @@ impl ViewsFile {
                 known
             });
         }
+        let vertices = model.mesh.positions.len();
+        if self.landmarks.iter().any(|l| l.vertex as usize >= vertices) {
+            warnings.push(
+                self.drop_landmarks(path, &format!("the model has only {vertices} vertices")),
+            );
+        }
         Ok(warnings)
+    }
+
+    /// Drops the landmarks (tied to the shipped head's vertices, they mean
+    /// nothing on another model), returning the warning that says so and
+    /// `why`.
+    pub fn drop_landmarks(&mut self, path: &Path, why: &str) -> String {
+        let n = std::mem::take(&mut self.landmarks).len();
+        format!(
+            "{}: front.landmarks: {n} landmarks are tied to the shipped head's vertices and {why}; they are ignored",
+            path.display()
+        )
     }
 
     /// The marks with the file's own cameras (`None` for `estimate`).
@@ -257,6 +278,9 @@ struct RawView {
     side: Option<String>,
     /// An iBUG-68 `.pts` file (frontal view), relative to the views file.
     pts: Option<String>,
+    /// `[vertex, x, y, sd_px]` per landmark (frontal view), checked in
+    /// [`landmarks_of`] so that errors name the entry.
+    landmarks: Option<serde_json::Value>,
     #[serde(default)]
     points: Points,
 }
@@ -557,9 +581,22 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
             }
         }
     }
+    if raw.profile.landmarks.is_some() {
+        return Err(bad(
+            "profile.landmarks",
+            "only the frontal photo has landmarks".into(),
+        ));
+    }
+    let landmarks = match &raw.front.landmarks {
+        Some(value) => {
+            landmarks_of(value, raw.front.size_px).map_err(|(field, m)| bad(&field, m))?
+        }
+        None => Vec::new(),
+    };
     Ok(ViewsFile {
         camera,
         points,
+        landmarks,
         units,
         side,
         images: [
@@ -569,6 +606,53 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
         sizes: [raw.front.size_px, raw.profile.size_px],
         pts: pts_paths,
     })
+}
+
+/// The `front.landmarks` of a views file: `[vertex, x, y, sd_px]` rows,
+/// the pixels within the photo of `size_px` give or take half of it. An
+/// error is the field and what is wrong.
+fn landmarks_of(
+    value: &serde_json::Value,
+    size_px: Option<[u32; 2]>,
+) -> Result<Vec<VertexMark>, (String, String)> {
+    let rows = value.as_array().ok_or_else(|| {
+        let m = "expected an array of [vertex, x, y, sd_px] rows".to_string();
+        ("front.landmarks".to_string(), m)
+    })?;
+    let [w, h] = size_px.map_or([2e6 / 3.0; 2], |[w, h]| [f64::from(w), f64::from(h)]);
+    rows.iter()
+        .enumerate()
+        .map(|(j, row)| {
+            let field = format!("front.landmarks[{j}]");
+            let numbers: Option<Vec<f64>> = row
+                .as_array()
+                .map(|r| r.iter().map(serde_json::Value::as_f64).collect())
+                .unwrap_or(None);
+            let Some(&[v, x, y, sd]) = numbers.as_deref() else {
+                return Err((field, format!("expected [vertex, x, y, sd_px], got {row}")));
+            };
+            if !(v.fract() == 0.0 && (0.0..f64::from(u32::MAX)).contains(&v)) {
+                return Err((
+                    field,
+                    format!("the vertex must be a whole number from 0, got {v}"),
+                ));
+            }
+            if !(sd.is_finite() && sd > 0.0) {
+                return Err((field, format!("sd_px must be a positive number, got {sd}")));
+            }
+            if !((-0.5 * w..=1.5 * w).contains(&x) && (-0.5 * h..=1.5 * h).contains(&y)) {
+                return Err((
+                    field,
+                    format!("[{x}, {y}] is not a pixel of the {w} x {h} image"),
+                ));
+            }
+            Ok(VertexMark {
+                vertex: v as u32,
+                px: Point2::new(x, y),
+                sd_px: sd,
+            })
+        })
+        .collect()
 }
 
 /// The focal lengths, in pixels, a views file may give.
@@ -627,6 +711,7 @@ pub fn views_json(
     units: Units,
     side: ProfileSide,
     points: [&BTreeMap<String, Point2<f64>>; 2],
+    landmarks: &[VertexMark],
     sizes: [Option<[u32; 2]>; 2],
     images: [Option<&str>; 2],
 ) -> String {
@@ -650,6 +735,13 @@ pub fn views_json(
             .map(|(name, p)| (name.clone(), serde_json::json!([p.x, p.y])))
             .collect();
         v.insert("points".into(), serde_json::Value::Object(marks));
+        if k == 0 && !landmarks.is_empty() {
+            let rows = landmarks
+                .iter()
+                .map(|l| serde_json::json!([l.vertex, l.px.x, l.px.y, l.sd_px]))
+                .collect();
+            v.insert("landmarks".into(), serde_json::Value::Array(rows));
+        }
         serde_json::Value::Object(v)
     };
     let camera = match camera {
@@ -859,6 +951,7 @@ mod tests {
                 v.units,
                 v.side,
                 [&v.points[0], &v.points[1]],
+                &v.landmarks,
                 v.sizes,
                 [Some("front.jpg"), Some("profile.jpg")],
             );
@@ -886,6 +979,69 @@ mod tests {
             }),
         });
         assert_eq!(write(&estimate).camera, estimate);
+    }
+
+    #[test]
+    fn landmarks_read_back_and_bad_ones_name_their_field() {
+        let mut v = parse_views(EXAMPLE, Path::new("v.json")).unwrap();
+        assert!(v.landmarks.is_empty());
+        v.landmarks = vec![VertexMark {
+            vertex: 4021,
+            px: Point2::new(1000.25, 1490.5),
+            sd_px: 2.75,
+        }];
+        let text = views_json(
+            &v.camera,
+            v.units,
+            v.side,
+            [&v.points[0], &v.points[1]],
+            &v.landmarks,
+            v.sizes,
+            [None, None],
+        );
+        let back = parse_views(&text, Path::new("v.json")).unwrap();
+        assert_eq!(back.landmarks, v.landmarks);
+        assert_eq!(back.views().unwrap().front_landmarks, v.landmarks);
+        // The row inserted before the view's points.
+        let landmarks = |view: &str, row: &str| {
+            let at = match view {
+                "front" => EXAMPLE.find("\"points\""),
+                _ => EXAMPLE.rfind("\"points\""),
+            };
+            let mut text = EXAMPLE.to_string();
+            text.insert_str(at.unwrap(), &format!("\"landmarks\": [{row}], "));
+            text
+        };
+        for (view, row, field, says) in [
+            (
+                "front",
+                "[1.5, 10, 10, 1]",
+                "front.landmarks[0]",
+                "whole number",
+            ),
+            (
+                "front",
+                "[-1, 10, 10, 1]",
+                "front.landmarks[0]",
+                "whole number",
+            ),
+            ("front", "[7, 10, 10, 0]", "front.landmarks[0]", "sd_px"),
+            (
+                "front",
+                "[7, 1e9, 10, 1]",
+                "front.landmarks[0]",
+                "not a pixel",
+            ),
+            ("front", "[7, 10, 10]", "front.landmarks", ""),
+            ("profile", "[7, 10, 10, 1]", "profile.landmarks", "frontal"),
+        ] {
+            let e = parse_views(&landmarks(view, row), Path::new("v.json"))
+                .map(|_| ())
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(field), "{row}: {e}");
+            assert!(e.contains(says), "{row}: {e}");
+        }
     }
 
     const ESTIMATE: &str = r#"{
