@@ -9,6 +9,8 @@ use std::sync::OnceLock;
 use nalgebra::Point2;
 use serde::{Deserialize, Serialize};
 
+use face_core::adapt::VertexMark;
+
 use crate::face::Face;
 
 /// The measured table.
@@ -24,6 +26,25 @@ pub struct Mapping {
     /// The profile's features, as `profile` places them: their measured
     /// errors, in eye spans.
     pub profile: Vec<Measured>,
+    /// The other landmarks, each tied to a vertex of the shipped head.
+    #[serde(default)]
+    pub ties: Vec<Tie>,
+}
+
+/// A landmark tied to the shipped head's vertex it lands nearest to, with
+/// its measured error (eye spans): a point that the identity prior fits
+/// beside the features.
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tie {
+    /// The landmark (index into MediaPipe's 468).
+    pub landmark: usize,
+    /// The vertex of the shipped head.
+    pub vertex: u32,
+    /// Median distance from the vertex on the held-out photos.
+    pub median: f64,
+    /// 95th-percentile distance on the held-out photos.
+    pub p95: f64,
 }
 
 /// A feature's measured error, eye spans.
@@ -109,6 +130,26 @@ pub fn front_points(face: &Face, mapping: &Mapping) -> BTreeMap<String, Found> {
                 confidence: confidence(face.presence, f.p95),
             };
             (f.name.clone(), found)
+        })
+        .collect()
+}
+
+/// The median distance of a 2D Gaussian's points from its centre over its
+/// per-axis standard deviation (`sqrt(2 ln 2)`).
+const MEDIAN_OVER_SD: f64 = 1.1774;
+
+/// The landmarks of `face` tied to the shipped head's vertices by
+/// `mapping`, each with its measured per-axis deviation in pixels.
+pub fn front_landmarks(face: &Face, mapping: &Mapping) -> Vec<VertexMark> {
+    let span = face.eye_span();
+    mapping
+        .ties
+        .iter()
+        .filter(|t| t.landmark < face.landmarks.len() && t.p95 <= MAX_P95)
+        .map(|t| VertexMark {
+            vertex: t.vertex,
+            px: face.at(t.landmark),
+            sd_px: t.median / MEDIAN_OVER_SD * span,
         })
         .collect()
 }

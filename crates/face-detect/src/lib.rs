@@ -10,6 +10,7 @@
 //! ```
 use std::collections::BTreeMap;
 
+use face_core::adapt::VertexMark;
 use face_core::camera::ProfileSide;
 use face_core::model::Model;
 use image::RgbImage;
@@ -35,6 +36,9 @@ pub struct FrontPoints {
     pub face: Face,
     /// The vocabulary's features, by name.
     pub points: BTreeMap<String, Found>,
+    /// The other landmarks, tied to the shipped head's vertices (those
+    /// inside the photo): what the identity prior fits beside the points.
+    pub landmarks: Vec<VertexMark>,
     /// What a user should know: other faces, a turned photo, points outside it.
     pub warnings: Vec<String>,
 }
@@ -73,9 +77,12 @@ pub fn front(photo: RgbImage) -> Result<FrontPoints, FaceError> {
         ));
         points.retain(|n, _| !outside.contains(n));
     }
+    let mut landmarks = features::front_landmarks(&face, features::mapping());
+    landmarks.retain(|l| l.px.x >= 0.0 && l.px.y >= 0.0 && l.px.x < w && l.px.y < h);
     Ok(FrontPoints {
         face,
         points,
+        landmarks,
         warnings,
     })
 }

@@ -64,7 +64,7 @@ fn synthetic_people_get_their_points_within_the_measured_errors() {
     let data = IctData::load(&dir).unwrap();
     let head = shipped_head().unwrap();
     let model = &head.model;
-    let (mut front_err, mut profile_err) = (Vec::new(), Vec::new());
+    let (mut front_err, mut profile_err, mut landmark_err) = (Vec::new(), Vec::new(), Vec::new());
     // People outside the ones the table was measured on (seeds 9000..9047).
     for seed in 9100..9103u64 {
         let mut rng = Rng::new(seed);
@@ -97,6 +97,19 @@ fn synthetic_people_get_their_points_within_the_measured_errors() {
                 .project(&scene.truth_in_rig[f.vertex as usize])
                 .unwrap();
             front_err.push((p.at - t).norm() / eyes);
+        }
+        // The landmarks, each against its tied vertex.
+        assert!(
+            front.landmarks.len() > 400,
+            "{} landmarks",
+            front.landmarks.len()
+        );
+        for l in &front.landmarks {
+            let t = rig
+                .front
+                .project(&scene.truth_in_rig[l.vertex as usize])
+                .unwrap();
+            landmark_err.push((l.px - t).norm() / eyes);
         }
         let photo = render_with(
             &rig.profile,
@@ -135,10 +148,11 @@ fn synthetic_people_get_their_points_within_the_measured_errors() {
     }
     // The measured medians (docs/accuracy.md) are 1.3 to 4.8 % frontal and
     // 2.0 to 4.8 % for the profile's nose tip, subnasale and chin.
-    let (f, p) = (median(front_err), median(profile_err));
+    // The landmarks' measured median is 2.4 %.
+    let (f, p, l) = (median(front_err), median(profile_err), median(landmark_err));
     assert!(
-        f < 0.04 && p < 0.05,
-        "median errors: frontal {f:.3}, profile {p:.3} eye spans"
+        f < 0.04 && p < 0.05 && l < 0.04,
+        "median errors: frontal {f:.3}, profile {p:.3}, landmarks {l:.3} eye spans"
     );
 }
 

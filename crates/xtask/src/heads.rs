@@ -1,13 +1,14 @@
 //! `cargo run --release -p xtask -- heads`: the heads made from rendered
 //! photos with no marks given, as `face-cli adapt --front --profile` makes
 //! them (points found by `face_detect`, both cameras estimated, the
-//! adaptation), against the true heads, in mm; beside them the heads made
+//! adaptation), against the true heads, in mm (and the front camera's focal
+//! length against the true one); beside them the heads made
 //! from exact marks of the same points and of every point a careful user
 //! would place. On the people that `landmarks` holds out (its mapping never
 //! saw them).
 use std::collections::BTreeMap;
 
-use face_core::adapt::{AdaptOptions, Views, adapt_with};
+use face_core::adapt::{AdaptOptions, VertexMark, Views, adapt_with};
 use face_core::calibrate::{CameraGuess, EstimateInput, EstimateOptions, estimate_rig};
 use face_core::camera::{Camera, ProfileSide, View};
 use face_core::io::exif::focal_px_of_lens;
@@ -16,15 +17,16 @@ use face_core::io::output::shipped_head;
 use face_core::model::Model;
 use face_core::surface::SurfaceIndex;
 use face_core::synthetic::{Rng, similarity_error};
+use face_detect::FrontPoints;
 use nalgebra::{Point2, Point3};
 
-use crate::landmarks::{PEOPLE, median, p95};
+use crate::landmarks::{FACE, PEOPLE, median, p95};
 use crate::people::{FIRST_SEED, Person, person};
 
-/// The adapted face area (the ICT face's vertices).
-const FACE: std::ops::Range<usize> = 0..9409;
-
 type Marks = BTreeMap<String, Point2<f64>>;
+
+/// The table's rows.
+const ROWS: usize = 4;
 
 pub fn run() -> Result<(), String> {
     let dir = locate().ok_or("../shared/data/ict-facekit not found (set FACEADAPT_ICT_DIR)")?;
@@ -35,10 +37,12 @@ pub fn run() -> Result<(), String> {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(PEOPLE);
-    // Rows: found points, exact marks of the same points, exact marks of
-    // every point; columns: EXIF focal guesses (the truth within 3 %), none.
-    let mut shape: [[Vec<f64>; 2]; 3] = Default::default();
-    let mut size: [[Vec<f64>; 2]; 3] = Default::default();
+    // Rows: found points, the same with the landmarks, exact marks of the
+    // same points, exact marks of every point; columns: EXIF focal guesses
+    // (the truth within 3 %), none.
+    let mut shape: [[Vec<f64>; 2]; ROWS] = Default::default();
+    let mut size: [[Vec<f64>; 2]; ROWS] = Default::default();
+    let mut focals: [[Vec<f64>; 2]; ROWS] = Default::default();
     let mut failed = Vec::new();
     let mut counts = Vec::new();
     let mut guess_rng = Rng::new(77);
@@ -47,10 +51,17 @@ pub fn run() -> Result<(), String> {
         let index = SurfaceIndex::new(&p.scene.truth_in_model, &data.neutral.triangles);
         let truth = p.cameras().map(|c| c.fx);
         let exif = truth.map(|f| f * (0.03 * guess_rng.normal()).exp());
+        let front = match face_detect::front(p.front_photo.clone()) {
+            Ok(front) => front,
+            Err(e) => {
+                failed.push(format!("person {}: front: {e}", FIRST_SEED + k));
+                continue;
+            }
+        };
         for (g, focal) in [Some(exif), None].into_iter().enumerate() {
             let profile_focal =
                 focal.map_or_else(|| focal_px_of_lens(43.267, p.scene.size_px), |f| f[1]);
-            let found = match found_marks(&p, model, profile_focal) {
+            let (found, side) = match found_marks(&p, &front, model, profile_focal) {
                 Ok(found) => found,
                 Err(e) => {
                     failed.push(format!("person {}: {e}", FIRST_SEED + k));
@@ -58,19 +69,23 @@ pub fn run() -> Result<(), String> {
                 }
             };
             if g == 0 {
-                counts.push([found.0[0].len(), found.0[1].len()]);
+                counts.push([found[0].len(), found[1].len(), front.landmarks.len()]);
             }
-            let same = [0, 1].map(|v| exact(&p, model, found.0[v].keys(), v));
+            let same = [0, 1].map(|v| exact(&p, model, found[v].keys(), v));
             let all = [0, 1].map(|v| {
                 let names = model.features.iter().map(|f| &f.name);
                 exact(&p, model, names.filter(|n| sees(&p, model, n, v)), v)
             });
-            for (row, (marks, side)) in [(found.0, found.1), (same, p.side), (all, p.side)]
-                .into_iter()
-                .enumerate()
-            {
-                match head_error(model, &p, &index, &marks, side, focal) {
-                    Ok((e, s)) => {
+            let rows = [
+                (&found, side, &[][..]),
+                (&found, side, &front.landmarks[..]),
+                (&same, p.side, &[][..]),
+                (&all, p.side, &[][..]),
+            ];
+            for (row, (marks, side, landmarks)) in rows.into_iter().enumerate() {
+                match head_error(model, &p, &index, marks, landmarks, side, focal) {
+                    Ok((e, s, f)) => {
+                        focals[row][g].push(100.0 * f);
                         shape[row][g].push(10.0 * e);
                         size[row][g].push(100.0 * (s - 1.0).abs());
                     }
@@ -81,33 +96,36 @@ pub fn run() -> Result<(), String> {
         eprintln!("person {}: done", FIRST_SEED + k);
     }
     let rows = [
-        "points found (`face-cli adapt --front --profile`)",
+        "points found, without the landmarks",
+        "points found and the landmarks (`face-cli adapt --front --profile`)",
         "the same points, marked exactly",
         "every point a careful user places, marked exactly",
     ];
     println!(
-        "| marks | EXIF focal: shape median | p95 | size error median | no EXIF: shape median | p95 | size error median |\n|---|---|---|---|---|---|---|"
+        "| marks | EXIF focal: shape median | p95 | size error median | front focal error median | no EXIF: shape median | p95 | size error median | front focal error median |\n|---|---|---|---|---|---|---|---|---|"
     );
     for (r, name) in rows.iter().enumerate() {
         let cell = |g: usize| {
             format!(
-                "{:.2} mm | {:.2} mm | {:.1} %",
+                "{:.2} mm | {:.2} mm | {:.1} % | {:.1} % |",
                 median(shape[r][g].clone()),
                 p95(shape[r][g].clone()),
-                median(size[r][g].clone())
+                median(size[r][g].clone()),
+                median(focals[r][g].clone())
             )
         };
-        println!("| {name} | {} | {} |", cell(0), cell(1));
+        println!("| {name} | {} {}", cell(0), cell(1));
     }
     let mean =
         |v: usize| counts.iter().map(|c| c[v] as f64).sum::<f64>() / counts.len().max(1) as f64;
     println!(
-        "\npeople: {} (seeds {}..{}); points found per person: {:.1} frontal, {:.1} profile; failures: {}",
+        "\npeople: {} (seeds {}..{}); points found per person: {:.1} frontal, {:.1} profile, {:.1} landmarks; failures: {}",
         people - people / 2,
         FIRST_SEED + people / 2,
         FIRST_SEED + people - 1,
         mean(0),
         mean(1),
+        mean(2),
         failed.len()
     );
     for f in failed {
@@ -116,19 +134,20 @@ pub fn run() -> Result<(), String> {
     Ok(())
 }
 
-/// The points `face_detect` finds in both photos, and the side it finds.
+/// The points `face_detect` finds in both photos (`front` in the frontal
+/// one), and the side it finds.
 fn found_marks(
     p: &Person,
+    front: &FrontPoints,
     model: &Model,
     profile_focal: f64,
 ) -> Result<([Marks; 2], ProfileSide), String> {
-    let pixels = |m: BTreeMap<String, face_detect::Found>| -> Marks {
-        m.into_iter()
+    let pixels = |m: &BTreeMap<String, face_detect::Found>| -> Marks {
+        m.iter()
             .filter(|(n, _)| model.feature_index(n).is_some())
-            .map(|(n, f)| (n, f.at))
+            .map(|(n, f)| (n.clone(), f.at))
             .collect()
     };
-    let front = face_detect::front(p.front_photo.clone()).map_err(|e| format!("front: {e}"))?;
     let profile = face_detect::profile(
         p.profile_photo.clone(),
         model,
@@ -137,7 +156,10 @@ fn found_marks(
         None,
     )
     .map_err(|e| format!("profile: {e}"))?;
-    Ok(([pixels(front.points), pixels(profile.points)], profile.side))
+    Ok((
+        [pixels(&front.points), pixels(&profile.points)],
+        profile.side,
+    ))
 }
 
 /// The true vertices photo `v` shows and its camera.
@@ -177,18 +199,20 @@ fn exact<'a>(
         .collect()
 }
 
-/// The shape error (cm) and size ratio of the head adapted to `marks`,
-/// both cameras estimated from them.
+/// The shape error (cm) and size ratio of the head adapted to `marks` and
+/// `landmarks`, both cameras estimated from them.
 fn head_error(
     model: &Model,
     p: &Person,
     index: &SurfaceIndex,
     marks: &[Marks; 2],
+    landmarks: &[VertexMark],
     side: ProfileSide,
     focal: Option<[f64; 2]>,
-) -> Result<(f64, f64), String> {
+) -> Result<(f64, f64, f64), String> {
     let input = EstimateInput {
         marks: [&marks[0], &marks[1]],
+        front_landmarks: landmarks,
         cameras: std::array::from_fn(|v| CameraGuess {
             size_px: p.scene.size_px,
             focal_px: focal.map(|f| f[v]),
@@ -204,16 +228,14 @@ fn head_error(
         rig: est.rig,
         front: marks[0].clone(),
         profile: marks[1].clone(),
+        front_landmarks: landmarks.to_vec(),
     };
     let options = AdaptOptions {
         one_photo_head: est.one_photo_head(),
         ..Default::default()
     };
     let a = adapt_with(model, &views, &options).map_err(|e| e.to_string())?;
-    Ok(similarity_error(
-        &p.scene.truth_in_model,
-        index,
-        &a.vertices,
-        FACE,
-    ))
+    let (e, s) = similarity_error(&p.scene.truth_in_model, index, &a.vertices, FACE);
+    let focal = (est.rig.front.fx / p.cameras()[0].fx).ln().abs();
+    Ok((e, s, focal))
 }

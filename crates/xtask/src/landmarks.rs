@@ -12,7 +12,7 @@ use face_core::camera::{ProfileSide, View};
 use face_core::io::ict::{IctData, locate};
 use face_core::io::output::shipped_head;
 use face_core::io::write::write_atomic;
-use face_detect::features::{FeatureMap, Mapping, Measured};
+use face_detect::features::{FeatureMap, MAX_P95, Mapping, Measured, Tie};
 use face_detect::sampling::Pyramid;
 use nalgebra::{Point2, Point3, Vector3};
 
@@ -28,7 +28,13 @@ struct Sample {
     front: Option<(Vec<Vec<[f64; 2]>>, f64)>,
     /// Per profile feature: its error in true eye spans.
     profile: Vec<(String, f64)>,
+    /// The 468 landmarks and the face's vertices ([`FACE`]) as the frontal
+    /// photo shows them, in the detected face's frame (eye spans).
+    dense: Option<[Vec<[f64; 2]>; 2]>,
 }
+
+/// The face's vertices (the ICT face area), which landmarks are tied to.
+pub const FACE: std::ops::Range<usize> = 0..9409;
 
 pub fn run() -> Result<(), String> {
     let dir = locate().ok_or("../shared/data/ict-facekit not found (set FACEADAPT_ICT_DIR)")?;
@@ -48,37 +54,52 @@ pub fn run() -> Result<(), String> {
         let (scene, side, turned) = (&person.scene, person.side, &person.turned);
         let [front_cam, profile_cam] = person.cameras();
         let size = scene.size_px;
-        let front = face_detect::face::find_face(&Pyramid::new(person.front_photo.clone()))
-            .ok()
-            .map(|face| {
-                let (x, y) = face.axes();
-                let span = face.eye_span();
-                let truth_px = |v: u32| front_cam.project(&turned[v as usize]).unwrap_or_default();
-                let eyes = |n: &str| {
-                    model
-                        .features
-                        .iter()
-                        .find(|f| f.name == n)
-                        .map(|f| truth_px(f.vertex))
-                };
-                let true_span = match (eyes("eye_r_outer"), eyes("eye_l_outer")) {
-                    (Some(a), Some(b)) => (b - a).norm(),
-                    _ => span,
-                };
-                let residuals = front_features
+        let face = face_detect::face::find_face(&Pyramid::new(person.front_photo.clone())).ok();
+        let dense = face.as_ref().map(|face| {
+            let (x, y) = face.axes();
+            let span = face.eye_span();
+            let frame = |p: Point2<f64>| {
+                let d = p - face.at(0);
+                [d.dot(&x) / span, d.dot(&y) / span]
+            };
+            let landmarks = (0..face.landmarks.len())
+                .map(|k| frame(face.at(k)))
+                .collect();
+            let vertices = turned[FACE]
+                .iter()
+                .map(|v| frame(front_cam.project(v).unwrap_or_default()))
+                .collect();
+            [landmarks, vertices]
+        });
+        let front = face.map(|face| {
+            let (x, y) = face.axes();
+            let span = face.eye_span();
+            let truth_px = |v: u32| front_cam.project(&turned[v as usize]).unwrap_or_default();
+            let eyes = |n: &str| {
+                model
+                    .features
                     .iter()
-                    .map(|&i| {
-                        let t = truth_px(model.features[i].vertex);
-                        (0..face.landmarks.len())
-                            .map(|k| {
-                                let d = t - face.at(k);
-                                [d.dot(&x) / span, d.dot(&y) / span]
-                            })
-                            .collect()
-                    })
-                    .collect();
-                (residuals, true_span / span)
-            });
+                    .find(|f| f.name == n)
+                    .map(|f| truth_px(f.vertex))
+            };
+            let true_span = match (eyes("eye_r_outer"), eyes("eye_l_outer")) {
+                (Some(a), Some(b)) => (b - a).norm(),
+                _ => span,
+            };
+            let residuals = front_features
+                .iter()
+                .map(|&i| {
+                    let t = truth_px(model.features[i].vertex);
+                    (0..face.landmarks.len())
+                        .map(|k| {
+                            let d = t - face.at(k);
+                            [d.dot(&x) / span, d.dot(&y) / span]
+                        })
+                        .collect()
+                })
+                .collect();
+            (residuals, true_span / span)
+        });
         let depth = {
             let c = scene
                 .truth_in_rig
@@ -154,7 +175,11 @@ pub fn run() -> Result<(), String> {
             std::fs::create_dir_all(&dir).ok();
             person.profile_photo.save(dir.join("profile.png")).ok();
         }
-        samples.push(Sample { front, profile });
+        samples.push(Sample {
+            front,
+            profile,
+            dense,
+        });
     }
     let (choose, measure) = samples.split_at(samples.len() / 2);
     let mut features = Vec::new();
@@ -259,6 +284,15 @@ pub fn run() -> Result<(), String> {
             );
         }
     }
+    let feature_vertices: Vec<u32> = model.features.iter().map(|f| f.vertex).collect();
+    let ties = ties(choose, measure, &feature_vertices);
+    let _ = writeln!(
+        table,
+        "\nlandmarks tied to a vertex: {}; their median error: median {:.1} %, 95th percentile {:.1} % of the eye span",
+        ties.len(),
+        100.0 * median(ties.iter().map(|t| t.median).collect()),
+        100.0 * p95(ties.iter().map(|t| t.median).collect()),
+    );
     let mapping = Mapping {
         format: "faceadapt-landmarks/1".into(),
         measured_on: format!(
@@ -267,6 +301,7 @@ pub fn run() -> Result<(), String> {
         ),
         features,
         profile,
+        ties,
     };
     let json = serde_json::to_string_pretty(&mapping).map_err(|e| e.to_string())? + "\n";
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
@@ -277,6 +312,40 @@ pub fn run() -> Result<(), String> {
     .map_err(|e| e.to_string())?;
     println!("{table}\nfrontal faces missed: {missed} of {PEOPLE}");
     Ok(())
+}
+
+/// Each landmark tied to the face's vertex it lands nearest to on the
+/// people of `choose` (the smallest median distance), with its errors on
+/// `measure`; none to a feature's vertex (the feature is there already),
+/// nor where the 95th percentile exceeds [`MAX_P95`].
+fn ties(choose: &[Sample], measure: &[Sample], feature_vertices: &[u32]) -> Vec<Tie> {
+    let chosen: Vec<&[Vec<[f64; 2]>; 2]> = choose.iter().filter_map(|s| s.dense.as_ref()).collect();
+    let held: Vec<&[Vec<[f64; 2]>; 2]> = measure.iter().filter_map(|s| s.dense.as_ref()).collect();
+    let Some(first) = chosen.first() else {
+        return Vec::new();
+    };
+    let errors = |set: &[&[Vec<[f64; 2]>; 2]], k: usize, v: usize| -> Vec<f64> {
+        set.iter().map(|d| dist(d[0][k], d[1][v])).collect()
+    };
+    (0..first[0].len())
+        .filter_map(|k| {
+            // Candidates: the vertices near the landmark on the first person.
+            let vertex = (0..first[1].len())
+                .filter(|&v| dist(first[0][k], first[1][v]) < 0.2)
+                .filter(|&v| !feature_vertices.contains(&(v as u32)))
+                .map(|v| (v, median(errors(&chosen, k, v))))
+                .min_by(|a, b| a.1.total_cmp(&b.1))?
+                .0;
+            let e = errors(&held, k, vertex);
+            let tie = Tie {
+                landmark: k,
+                vertex: vertex as u32,
+                median: round(median(e.clone())),
+                p95: round(p95(e)),
+            };
+            (tie.p95 <= MAX_P95).then_some(tie)
+        })
+        .collect()
 }
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {

@@ -347,6 +347,7 @@ fn run() -> Result<(), String> {
         camera.units,
         camera.side,
         [&rounded(&scene.views.front), &rounded(&scene.views.profile)],
+        &[],
         [Some(size); 2],
         [Some("front.jpg"), Some("profile.jpg")],
     );
@@ -409,6 +410,7 @@ fn phone_example(data: &IctData, dir: &Path) -> Result<(), String> {
         Units::Cm,
         params.side,
         [&rounded(&scene.views.front), &rounded(&scene.views.profile)],
+        &[],
         [Some(scene.size_px); 2],
         [Some("front.jpg"), Some("profile.jpg")],
     );
