@@ -126,8 +126,51 @@ fn detect_writes_a_views_file_that_adapt_reads_and_a_report_of_confidences() {
         nose["confidence"].as_f64().unwrap() > 0.0
             && nose["expected_error_px"].as_f64().unwrap() > 0.0
     );
-    let o = s.run(&["adapt", "--views", "views.json", "--out", "head.glb"]);
+    let landmarks = views["front"]["landmarks"].as_array().unwrap();
+    assert!(landmarks.len() > 400, "{} landmarks", landmarks.len());
+    let o = s.run(&["adapt", "--views", "views.json", "--out", "head.obj"]);
     assert!(o.status.success(), "{}", stderr(&o));
+    // Nothing lost on the way through the file: the head that `adapt
+    // --front --profile` makes in one step.
+    let o = s.run(&[
+        "adapt",
+        "--front",
+        "front.jpg",
+        "--profile",
+        "profile.jpg",
+        "--out",
+        "direct.obj",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let vertices = |f: &str| -> Vec<String> {
+        let text = std::fs::read_to_string(s.join(f)).unwrap();
+        text.lines()
+            .filter(|l| l.starts_with("v "))
+            .map(String::from)
+            .collect()
+    };
+    assert_eq!(vertices("head.obj"), vertices("direct.obj"));
+    // Another model: the landmarks, tied to the shipped head, are dropped
+    // with a warning.
+    let head = root().join("assets/ict-head");
+    for f in ["head.obj", "identity.modes", "head.toml"] {
+        std::fs::copy(head.join(f), s.join(f)).unwrap();
+    }
+    let o = s.run(&[
+        "adapt",
+        "--views",
+        "views.json",
+        "--model",
+        "head.toml",
+        "--out",
+        "other.glb",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("landmarks are tied to the shipped head's vertices"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]

@@ -113,6 +113,12 @@ pub(crate) fn detect(
         images: [Some(absolute(front)), Some(absolute(profile))],
         sizes: sizes.map(Some),
         pts: [None, None],
+        // Tied to the shipped head's vertices: of no use to another model.
+        landmarks: if model.is_shipped_head() {
+            found.landmarks.clone()
+        } else {
+            Vec::new()
+        },
     };
     let report = DetectReport {
         format: "faceadapt-detect/1",
@@ -174,6 +180,7 @@ pub(crate) fn run(args: &DetectArgs) -> Result<(), Failure> {
         views.units,
         views.side,
         [&views.points[0], &views.points[1]],
+        &views.landmarks,
         views.sizes,
         [
             named(&views.images[0]).as_deref(),
@@ -189,10 +196,11 @@ pub(crate) fn run(args: &DetectArgs) -> Result<(), Failure> {
     }
     write_files(&files)?;
     eprintln!(
-        "wrote {}: {} frontal and {} profile points (the profile shows the {} side)",
+        "wrote {}: {} frontal and {} profile points, {} frontal landmarks (the profile shows the {} side)",
         args.out.display(),
         views.points[0].len(),
         views.points[1].len(),
+        views.landmarks.len(),
         match views.side {
             ProfileSide::Right => "right",
             ProfileSide::Left => "left",

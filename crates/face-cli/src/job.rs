@@ -45,8 +45,10 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
                 crate::detect::detect(&model, front, profile, args.side.map(Into::into))?;
             let found = [&views.points[0], &views.points[1]].map(|p| p.len());
             eprintln!(
-                "found {} frontal and {} profile points (face-cli detect writes them for checking)",
-                found[0], found[1]
+                "found {} frontal and {} profile points and {} frontal landmarks (face-cli detect writes them for checking)",
+                found[0],
+                found[1],
+                views.landmarks.len()
             );
             (views, report.warnings, front.clone())
         }
@@ -128,6 +130,7 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
             views.units,
             views.side,
             [&views.points[0], &views.points[1]],
+            &views.landmarks,
             views.sizes,
             [images[0].as_deref(), images[1].as_deref()],
         );
@@ -175,9 +178,12 @@ pub(crate) fn load_views(
     path: &Path,
 ) -> Result<(ViewsFile, Vec<String>), Failure> {
     let mut views = read_views(path).map_err(|e| Failure::Input(anyhow!(e)))?;
-    let warnings = views
+    let mut warnings = views
         .keep_features_of(&model.model, path)
         .map_err(|e| Failure::Input(anyhow!(e)))?;
+    if !model.is_shipped_head() && !views.landmarks.is_empty() {
+        warnings.push(views.drop_landmarks(path, "the model is another"));
+    }
     Ok((views, warnings))
 }
 
