@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use face_core::adapt::Views;
+use face_core::adapt::{VertexMark, Views};
 use face_core::calibrate::KnownLength;
 use face_core::camera::{ProfileSide, Rig, View};
 use face_core::io::views::{CameraSpec, EstimateSpec, PairCamera, Units};
@@ -36,6 +36,9 @@ pub struct Document {
     pub camera: PairCamera,
     /// Per view, feature name -> mark.
     pub marks: [BTreeMap<String, Mark>; 2],
+    /// The frontal photo's landmarks, tied to the head's vertices, from its
+    /// last detection: the prior fits them beside the marks.
+    pub landmarks: Vec<VertexMark>,
 }
 
 /// The index of a view in the per-view arrays.
@@ -58,6 +61,7 @@ impl Default for Document {
             estimate: EstimateSetup::default(),
             camera: default_camera([None, None]),
             marks: [BTreeMap::new(), BTreeMap::new()],
+            landmarks: Vec::new(),
         }
     }
 }
@@ -146,6 +150,7 @@ impl Document {
             rig,
             front: self.placed(View::Front),
             profile: self.placed(View::Profile),
+            front_landmarks: self.landmarks.clone(),
         }
     }
 

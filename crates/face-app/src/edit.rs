@@ -1,6 +1,7 @@
 //! Changes to the [`Document`] and their history (undo / redo).
 use std::path::PathBuf;
 
+use face_core::adapt::VertexMark;
 use face_core::camera::View;
 use face_core::io::views::PairCamera;
 use nalgebra::Point2;
@@ -55,6 +56,8 @@ pub enum Edit {
         /// Its size in pixels.
         size: [u32; 2],
     },
+    /// The frontal photo's landmarks, from its detection.
+    Landmarks(Vec<VertexMark>),
     /// Place the given unplaced features.
     Layout {
         /// The photo.
@@ -90,7 +93,12 @@ impl Edit {
                 let k = slot(view);
                 doc.photos[k] = Some(path);
                 doc.sizes[k] = Some(size);
+                // Another frontal photo: the old one's landmarks are not on it.
+                if view == View::Front {
+                    doc.landmarks.clear();
+                }
             }
+            Edit::Landmarks(landmarks) => doc.landmarks = landmarks,
             Edit::Layout { view, marks } => place(doc, view, marks),
         }
     }
@@ -159,6 +167,11 @@ impl History {
     /// Closes the current group: the next edit starts a new undo step.
     pub fn end_group(&mut self) {
         self.group = None;
+    }
+
+    /// Whether a drag's edits are coming in (its group is open).
+    pub fn dragging(&self) -> bool {
+        matches!(self.group, Some(Group::Drag(_)))
     }
 
     /// Steps back; false when there is nothing to undo.

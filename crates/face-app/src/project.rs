@@ -118,6 +118,7 @@ pub fn parse_project(text: &str, path: &Path) -> Result<Project, String> {
     let mut doc = Document {
         photos: file.images.clone(),
         sizes: file.sizes,
+        landmarks: file.landmarks.clone(),
         ..Document::default()
     };
     doc.camera = file.pair().unwrap_or_else(|| default_camera(file.sizes));
@@ -174,6 +175,7 @@ pub fn views_file_json(doc: &Document, path: &Path) -> String {
         doc.camera.units,
         doc.camera.side,
         [&doc.placed(VIEWS[0]), &doc.placed(VIEWS[1])],
+        &doc.landmarks,
         doc.sizes,
         [names[0].as_deref(), names[1].as_deref()],
     )

@@ -29,6 +29,15 @@ fn two_new_photos_get_their_points_found() {
     assert!(front.len() >= 28, "{} front points", front.len());
     assert!(profile.len() >= 6, "{} profile points", profile.len());
     assert!(front.contains_key("nose_tip") && profile.contains_key("nose_tip"));
+    assert!(
+        doc.landmarks.len() > 400,
+        "{} landmarks",
+        doc.landmarks.len()
+    );
+    // They are saved with the project and read back.
+    let saved = face_app::project::views_file_json(doc, &dir.join("p.json"));
+    let back = face_core::io::views::parse_views(&saved, &dir.join("p.json")).unwrap();
+    assert_eq!(back.landmarks, doc.landmarks);
     let said: Vec<&str> = h.state().messages.iter().map(|m| m.text.as_str()).collect();
     assert!(
         said.iter().any(|m| m.contains("points automatically")),

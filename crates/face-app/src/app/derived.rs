@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
 
-use face_core::adapt::{AdaptOptions, Adaptation, SUSPECT_WEIGHT, adapt_with};
+use face_core::adapt::{AdaptOptions, Adaptation, SUSPECT_WEIGHT, VertexMark, adapt_with};
 use face_core::calibrate::{
     CameraGuess, EstimateInput, EstimateOptions, RigEstimate, estimate_rig, reestimate,
 };
@@ -50,6 +50,8 @@ pub struct Derived {
 struct MadeFrom {
     version: u64,
     stage: Shown,
+    /// Made during a drag: without the landmarks.
+    dragging: bool,
 }
 
 /// What a camera estimate depends on besides the marks.
@@ -77,14 +79,15 @@ impl FaceApp {
         let key = MadeFrom {
             version: self.history.version,
             stage: self.settings.stage,
+            dragging: self.history.dragging(),
         };
         if self.derived.made_from == Some(key) {
             return;
         }
         let before = self.derived.made_from;
         // Showing another stage of the same adaptation needs no new one.
-        if before.map(|b| (b.version, b.stage.adapted()))
-            != Some((key.version, key.stage.adapted()))
+        if before.map(|b| (b.version, b.stage.adapted(), b.dragging))
+            != Some((key.version, key.stage.adapted(), key.dragging))
         {
             let t = Instant::now();
             let [front, profile] = VIEWS.map(|v| self.settled(v));
@@ -106,11 +109,13 @@ impl FaceApp {
                 one_photo_head,
                 ..Default::default()
             };
+            let front_landmarks = self.landmarks(&front).to_vec();
             let result = rig.and_then(|rig| {
                 let views = face_core::adapt::Views {
                     rig,
                     front,
                     profile,
+                    front_landmarks,
                 };
                 adapt_with(&self.model.model, &views, &options).map_err(|e| e.to_string())
             });
@@ -139,6 +144,18 @@ impl FaceApp {
         }
     }
 
+    /// The frontal landmarks; none while the frontal photo has no settled
+    /// marks (`front`), nor during a drag: a fit with hundreds of them
+    /// takes a hundred milliseconds where the marks alone take a few, so
+    /// the head follows the pointer on the marks and takes the landmarks
+    /// in when the point is let go.
+    fn landmarks(&self, front: &BTreeMap<String, Point2<f64>>) -> &[VertexMark] {
+        match front.is_empty() || self.history.dragging() {
+            true => &[],
+            false => &self.history.doc.landmarks,
+        }
+    }
+
     /// Both cameras estimated from the marks ([`CameraMode::Estimate`]),
     /// warm-started from the last estimate where only the marks changed.
     pub(super) fn estimate_cameras(
@@ -158,6 +175,7 @@ impl FaceApp {
         }
         let t = Instant::now();
         let sizes = VIEWS.map(|v| doc.size(v));
+        let landmarks = self.landmarks(marks[0]);
         let key = EstimateKey {
             setup: doc.estimate.clone(),
             sizes,
@@ -166,6 +184,7 @@ impl FaceApp {
         };
         let input = EstimateInput {
             marks,
+            front_landmarks: landmarks,
             cameras: std::array::from_fn(|k| CameraGuess {
                 size_px: sizes[k],
                 focal_px: setup.focal_px[k],

@@ -85,6 +85,9 @@ impl FaceApp {
             "Found {} {view} points automatically: drag any that miss.",
             found.points.len()
         );
+        if !found.landmarks.is_empty() {
+            said += &format!(" {} more landmarks shape the head.", found.landmarks.len());
+        }
         let camera = &self.history.doc.camera;
         if let Some(side) = found.side.filter(|s| *s != camera.side) {
             let camera = PairCamera { side, ..*camera };
@@ -101,6 +104,10 @@ impl FaceApp {
             true => Edit::MoveMany { view, marks },
             false => Edit::Layout { view, marks },
         };
+        if view == View::Front {
+            self.history
+                .apply(Edit::Landmarks(found.landmarks), Some(group.clone()));
+        }
         self.history.apply(edit, Some(group));
         self.ui.found[slot(view)] = found.points;
         said

@@ -8,6 +8,7 @@ use std::sync::mpsc;
 use std::time::Duration;
 
 use egui::{ColorImage, TextureHandle};
+use face_core::adapt::VertexMark;
 use face_core::camera::{ProfileSide, View};
 use face_core::io::definition::LoadedModel;
 use face_core::io::exif::{FocalFromExif, focal_from_exif};
@@ -64,6 +65,8 @@ pub struct Found {
     pub points: BTreeMap<String, face_detect::Found>,
     /// The side a profile shows.
     pub side: Option<ProfileSide>,
+    /// A frontal photo's landmarks, tied to the head's vertices.
+    pub landmarks: Vec<VertexMark>,
 }
 
 impl Found {
@@ -89,22 +92,26 @@ pub(super) struct Photo {
 fn find(photo: &RgbaImage, view: View, focal_px: f64, head: &LoadedModel) -> Result<Found, String> {
     let rgb = image::DynamicImage::from(photo.clone()).to_rgb8();
     let model = &head.model;
-    let (points, side) = match view {
-        View::Front => (
-            face_detect::front(rgb).map_err(|e| e.to_string())?.points,
-            None,
-        ),
+    let (points, side, landmarks) = match view {
+        View::Front => {
+            let found = face_detect::front(rgb).map_err(|e| e.to_string())?;
+            (found.points, None, found.landmarks)
+        }
         View::Profile => {
             let found = face_detect::profile(rgb, model, &model.mesh.positions, focal_px, None)
                 .map_err(|e| e.to_string())?;
-            (found.points, Some(found.side))
+            (found.points, Some(found.side), Vec::new())
         }
     };
     let points = points
         .into_iter()
         .filter(|(n, _)| model.features.iter().any(|f| &f.name == n))
         .collect();
-    Ok(Found { points, side })
+    Ok(Found {
+        points,
+        side,
+        landmarks,
+    })
 }
 
 /// Reads, decodes and scales `path` to at most `max_side` pixels a side,
