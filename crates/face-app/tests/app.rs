@@ -637,8 +637,7 @@ fn a_calibrated_pair_opens_and_adapts() {
         &face_core::io::views::CameraSpec::Calibrated(resolved.views.rig),
         file.units,
         file.side,
-        [&file.points[0], &file.points[1]],
-        &file.landmarks,
+        file.marks(),
         file.sizes,
         [None, None],
     );

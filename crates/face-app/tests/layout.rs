@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 use face_app::initial_marks::{Photo, anchors, laid_out};
 use face_core::calibrate::{
-    CameraGuess, EstimateInput, EstimateOptions, EstimateWarning, estimate_rig,
+    CameraGuess, EstimateInput, EstimateOptions, EstimateWarning, NO_OWN_SD, estimate_rig,
 };
 use face_core::camera::View;
 use face_core::io::ict::{IctData, locate};
@@ -78,6 +78,7 @@ fn anchors_lay_out_phone_photos_near_the_truth() {
             medians[k].push(errors[errors.len() / 2]);
         }
         let input = EstimateInput {
+            mark_sd_px: [NO_OWN_SD; 2],
             marks: [&layouts[0], &layouts[1]],
             front_landmarks: &[],
             cameras: [scene.views.rig.front.fx, scene.views.rig.profile.fx].map(|f| CameraGuess {

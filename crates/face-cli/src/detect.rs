@@ -108,6 +108,9 @@ pub(crate) fn detect(
             known_length: None,
         }),
         points: [pixels(&front_points), pixels(&profile_points)],
+        // The estimate weighs each found point by its measured error.
+        point_sd: [&front_points, &profile_points]
+            .map(|m| m.iter().map(|(n, p)| (n.clone(), p.sd_px())).collect()),
         units: Units::Cm,
         side: side_found.side,
         images: [Some(absolute(front)), Some(absolute(profile))],
@@ -179,8 +182,7 @@ pub(crate) fn run(args: &DetectArgs) -> Result<(), Failure> {
         &views.camera,
         views.units,
         views.side,
-        [&views.points[0], &views.points[1]],
-        &views.landmarks,
+        views.marks(),
         views.sizes,
         [
             named(&views.images[0]).as_deref(),

@@ -129,8 +129,7 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
             &CameraSpec::Calibrated(resolved.views.rig),
             views.units,
             views.side,
-            [&views.points[0], &views.points[1]],
-            &views.landmarks,
+            views.marks(),
             views.sizes,
             [images[0].as_deref(), images[1].as_deref()],
         );

@@ -6,7 +6,9 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use face_core::adapt::{AdaptOptions, Stage, adapt_with};
-use face_core::calibrate::{CameraGuess, EstimateInput, EstimateOptions, estimate_rig, reestimate};
+use face_core::calibrate::{
+    CameraGuess, EstimateInput, EstimateOptions, NO_OWN_SD, estimate_rig, reestimate,
+};
 use face_core::camera::ProfileSide;
 use face_core::io::ict::{IctData, locate};
 use face_core::model::Model;
@@ -150,6 +152,7 @@ fn stages(c: &mut Criterion) {
         locked: false,
     };
     let input = EstimateInput {
+        mark_sd_px: [NO_OWN_SD; 2],
         marks: [&phone.views.front, &phone.views.profile],
         front_landmarks: &[],
         cameras: [guess(None), guess(None)],

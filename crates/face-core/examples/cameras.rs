@@ -14,7 +14,7 @@
 //! size: that similarity's scale.
 use face_core::adapt::{AdaptOptions, Views, adapt_with};
 use face_core::calibrate::{
-    CameraGuess, EstimateInput, EstimateOptions, KnownLength, estimate_rig,
+    CameraGuess, EstimateInput, EstimateOptions, KnownLength, NO_OWN_SD, estimate_rig,
 };
 use face_core::io::ict::{IctData, locate};
 use face_core::surface::SurfaceIndex;
@@ -100,6 +100,7 @@ fn main() {
                 locked: false,
             });
             let input = EstimateInput {
+                mark_sd_px: [NO_OWN_SD; 2],
                 marks: [&scene.views.front, &scene.views.profile],
                 front_landmarks: &[],
                 cameras,

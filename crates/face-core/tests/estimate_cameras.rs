@@ -10,7 +10,7 @@ use std::sync::OnceLock;
 use face_core::adapt::{AdaptOptions, VertexMark, Views, adapt_with};
 use face_core::calibrate::{
     CameraGuess, EstimateError, EstimateInput, EstimateOptions, EstimateWarning, KnownLength,
-    RigEstimate, SizeSource, estimate_rig, reestimate,
+    NO_OWN_SD, RigEstimate, SizeSource, estimate_rig, reestimate,
 };
 use face_core::camera::View;
 use face_core::io::ict::{IctData, locate};
@@ -65,6 +65,7 @@ fn input<'a>(
         fx.model.features[fx.model.feature_index(name).unwrap()].vertex as usize
     };
     EstimateInput {
+        mark_sd_px: [NO_OWN_SD; 2],
         marks,
         front_landmarks: &[],
         cameras: std::array::from_fn(|k| CameraGuess {

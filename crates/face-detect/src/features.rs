@@ -97,6 +97,14 @@ pub struct Found {
     pub confidence: f64,
 }
 
+impl Found {
+    /// Its per-axis standard deviation, pixels: its expected error as the
+    /// median of a 2D Gaussian, at least half a pixel.
+    pub fn sd_px(&self) -> f64 {
+        (self.expected_error_px / MEDIAN_OVER_SD).max(0.5)
+    }
+}
+
 fn pixel<S: serde::Serializer>(p: &Point2<f64>, s: S) -> Result<S::Ok, S::Error> {
     let round = |c: f64| (c * 10.0).round() / 10.0;
     [round(p.x), round(p.y)].serialize(s)

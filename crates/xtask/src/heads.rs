@@ -8,12 +8,13 @@
 //! saw them).
 use std::collections::BTreeMap;
 
-use face_core::adapt::{AdaptOptions, VertexMark, Views, adapt_with};
+use face_core::adapt::{AdaptOptions, Views, adapt_with};
 use face_core::calibrate::{CameraGuess, EstimateInput, EstimateOptions, estimate_rig};
 use face_core::camera::{Camera, ProfileSide, View};
 use face_core::io::exif::focal_px_of_lens;
 use face_core::io::ict::{IctData, locate};
 use face_core::io::output::shipped_head;
+use face_core::io::views::Marks as FileMarks;
 use face_core::model::Model;
 use face_core::surface::SurfaceIndex;
 use face_core::synthetic::{Rng, similarity_error};
@@ -24,6 +25,7 @@ use crate::landmarks::{FACE, PEOPLE, median, p95};
 use crate::people::{FIRST_SEED, Person, person};
 
 type Marks = BTreeMap<String, Point2<f64>>;
+type Sds = BTreeMap<String, f64>;
 
 /// The table's rows.
 const ROWS: usize = 4;
@@ -61,7 +63,7 @@ pub fn run() -> Result<(), String> {
         for (g, focal) in [Some(exif), None].into_iter().enumerate() {
             let profile_focal =
                 focal.map_or_else(|| focal_px_of_lens(43.267, p.scene.size_px), |f| f[1]);
-            let (found, side) = match found_marks(&p, &front, model, profile_focal) {
+            let (found, found_sd, side) = match found_marks(&p, &front, model, profile_focal) {
                 Ok(found) => found,
                 Err(e) => {
                     failed.push(format!("person {}: {e}", FIRST_SEED + k));
@@ -76,14 +78,28 @@ pub fn run() -> Result<(), String> {
                 let names = model.features.iter().map(|f| &f.name);
                 exact(&p, model, names.filter(|n| sees(&p, model, n, v)), v)
             });
+            let found_sd = [&found_sd[0], &found_sd[1]];
             let rows = [
-                (&found, side, &[][..]),
-                (&found, side, &front.landmarks[..]),
-                (&same, p.side, &[][..]),
-                (&all, p.side, &[][..]),
+                (
+                    FileMarks {
+                        point_sd: found_sd,
+                        ..points(&found)
+                    },
+                    side,
+                ),
+                (
+                    FileMarks {
+                        point_sd: found_sd,
+                        landmarks: &front.landmarks,
+                        ..points(&found)
+                    },
+                    side,
+                ),
+                (points(&same), p.side),
+                (points(&all), p.side),
             ];
-            for (row, (marks, side, landmarks)) in rows.into_iter().enumerate() {
-                match head_error(model, &p, &index, marks, landmarks, side, focal) {
+            for (row, (marks, side)) in rows.into_iter().enumerate() {
+                match head_error(model, &p, &index, marks, side, focal) {
                     Ok((e, s, f)) => {
                         focals[row][g].push(100.0 * f);
                         shape[row][g].push(10.0 * e);
@@ -135,19 +151,20 @@ pub fn run() -> Result<(), String> {
 }
 
 /// The points `face_detect` finds in both photos (`front` in the frontal
-/// one), and the side it finds.
+/// one), their deviations, and the side it finds.
 fn found_marks(
     p: &Person,
     front: &FrontPoints,
     model: &Model,
     profile_focal: f64,
-) -> Result<([Marks; 2], ProfileSide), String> {
-    let pixels = |m: &BTreeMap<String, face_detect::Found>| -> Marks {
-        m.iter()
-            .filter(|(n, _)| model.feature_index(n).is_some())
-            .map(|(n, f)| (n.clone(), f.at))
+) -> Result<([Marks; 2], [Sds; 2], ProfileSide), String> {
+    let known = |m: &BTreeMap<String, face_detect::Found>| -> Vec<(String, face_detect::Found)> {
+        (m.iter().filter(|(n, _)| model.feature_index(n).is_some()))
+            .map(|(n, f)| (n.clone(), *f))
             .collect()
     };
+    let pixels = |m| -> Marks { known(m).into_iter().map(|(n, f)| (n, f.at)).collect() };
+    let sds = |m| -> Sds { known(m).into_iter().map(|(n, f)| (n, f.sd_px())).collect() };
     let profile = face_detect::profile(
         p.profile_photo.clone(),
         model,
@@ -158,8 +175,14 @@ fn found_marks(
     .map_err(|e| format!("profile: {e}"))?;
     Ok((
         [pixels(&front.points), pixels(&profile.points)],
+        [sds(&front.points), sds(&profile.points)],
         profile.side,
     ))
+}
+
+/// The marks of both photos, with no deviations of their own.
+fn points(m: &[Marks; 2]) -> FileMarks<'_> {
+    FileMarks::points([&m[0], &m[1]])
 }
 
 /// The true vertices photo `v` shows and its camera.
@@ -199,20 +222,20 @@ fn exact<'a>(
         .collect()
 }
 
-/// The shape error (cm) and size ratio of the head adapted to `marks` and
-/// `landmarks`, both cameras estimated from them.
+/// The shape error (cm), size ratio and front focal length's log error of
+/// the head adapted to `marks`, both cameras estimated from them.
 fn head_error(
     model: &Model,
     p: &Person,
     index: &SurfaceIndex,
-    marks: &[Marks; 2],
-    landmarks: &[VertexMark],
+    marks: FileMarks<'_>,
     side: ProfileSide,
     focal: Option<[f64; 2]>,
 ) -> Result<(f64, f64, f64), String> {
     let input = EstimateInput {
-        marks: [&marks[0], &marks[1]],
-        front_landmarks: landmarks,
+        marks: marks.points,
+        mark_sd_px: marks.point_sd,
+        front_landmarks: marks.landmarks,
         cameras: std::array::from_fn(|v| CameraGuess {
             size_px: p.scene.size_px,
             focal_px: focal.map(|f| f[v]),
@@ -226,9 +249,9 @@ fn head_error(
         estimate_rig(model, &input, &EstimateOptions::default()).map_err(|e| e.to_string())?;
     let views = Views {
         rig: est.rig,
-        front: marks[0].clone(),
-        profile: marks[1].clone(),
-        front_landmarks: landmarks.to_vec(),
+        front: marks.points[0].clone(),
+        profile: marks.points[1].clone(),
+        front_landmarks: marks.landmarks.to_vec(),
     };
     let options = AdaptOptions {
         one_photo_head: est.one_photo_head(),

@@ -37,7 +37,7 @@ use std::path::Path;
 use face_core::calibrate::KnownLength;
 use face_core::io::export::obj_text;
 use face_core::io::ict::{IctData, locate};
-use face_core::io::views::{CameraSpec, EstimateSpec, PairCamera, Units, views_json};
+use face_core::io::views::{CameraSpec, EstimateSpec, Marks, PairCamera, Units, views_json};
 use face_core::io::write::write_atomic;
 use face_core::layout::layout_parts;
 use face_core::model::Side;
@@ -346,8 +346,7 @@ fn run() -> Result<(), String> {
         &CameraSpec::Pair(camera),
         camera.units,
         camera.side,
-        [&rounded(&scene.views.front), &rounded(&scene.views.profile)],
-        &[],
+        Marks::points([&rounded(&scene.views.front), &rounded(&scene.views.profile)]),
         [Some(size); 2],
         [Some("front.jpg"), Some("profile.jpg")],
     );
@@ -409,8 +408,7 @@ fn phone_example(data: &IctData, dir: &Path) -> Result<(), String> {
         &camera,
         Units::Cm,
         params.side,
-        [&rounded(&scene.views.front), &rounded(&scene.views.profile)],
-        &[],
+        Marks::points([&rounded(&scene.views.front), &rounded(&scene.views.profile)]),
         [Some(scene.size_px); 2],
         [Some("front.jpg"), Some("profile.jpg")],
     );

@@ -69,11 +69,18 @@ pub struct KnownLength {
     pub length: f64,
 }
 
+/// No mark with a deviation of its own ([`EstimateInput::mark_sd_px`]).
+pub const NO_OWN_SD: &BTreeMap<String, f64> = &BTreeMap::new();
+
 /// What the estimate starts from.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EstimateInput<'a> {
     /// Feature name -> pixel, frontal and profile photo.
     pub marks: [&'a BTreeMap<String, Point2<f64>>; 2],
+    /// Feature name -> that mark's own standard deviation, pixels, where it
+    /// is known (a found point's, from its measured error); the other marks
+    /// have [`EstimateOptions::mark_sd_px`].
+    pub mark_sd_px: [&'a BTreeMap<String, f64>; 2],
     /// Points of the frontal photo tied to vertices
     /// ([`crate::adapt::Views::front_landmarks`]).
     pub front_landmarks: &'a [VertexMark],
@@ -90,7 +97,7 @@ pub struct EstimateInput<'a> {
 /// Settings of the estimate.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EstimateOptions {
-    /// Standard deviation of a mark, pixels.
+    /// Standard deviation of a mark whose input gives none, pixels.
     pub mark_sd_px: f64,
     /// A landmark's standard deviation here, in units of its own
     /// ([`VertexMark::sd_px`]). A detector's errors are shared by
@@ -400,8 +407,19 @@ pub fn reestimate(
     solve(model, input, options, Some(previous))
 }
 
-fn check_input(model: &Model, input: &EstimateInput<'_>) -> Result<Vec<Mark>, EstimateError> {
+fn check_input(
+    model: &Model,
+    input: &EstimateInput<'_>,
+    options: &EstimateOptions,
+) -> Result<Vec<Mark>, EstimateError> {
     let mut marks = Vec::new();
+    let own_sd = |v: usize, name: &str| match input.mark_sd_px[v].get(name) {
+        Some(&sd) if !(sd.is_finite() && sd > 0.0) => Err(EstimateError::Invalid(format!(
+            "{} view: feature '{name}': its standard deviation must be a positive number of pixels, got {sd}",
+            if v == 0 { View::Front } else { View::Profile }
+        ))),
+        sd => Ok(sd.copied()),
+    };
     for (v, view) in [View::Front, View::Profile].into_iter().enumerate() {
         let guess = &input.cameras[v];
         if let Some(f) = guess.focal_px
@@ -427,7 +445,7 @@ fn check_input(model: &Model, input: &EstimateInput<'_>) -> Result<Vec<Mark>, Es
                 view: v,
                 node: i,
                 px: *px,
-                sd_px: None,
+                sd_px: own_sd(v, name)?,
             });
         }
         if v == 0 {
@@ -445,7 +463,7 @@ fn check_input(model: &Model, input: &EstimateInput<'_>) -> Result<Vec<Mark>, Es
                     view: 0,
                     node: model.features.len() + j,
                     px: l.px,
-                    sd_px: Some(l.sd_px),
+                    sd_px: Some(l.sd_px * options.landmark_sd_scale),
                 });
             }
         }
@@ -561,7 +579,7 @@ fn solve_once(
     options: &EstimateOptions,
     warm: Option<&EstimateState>,
 ) -> Result<RigEstimate, EstimateError> {
-    let marks = check_input(model, input)?;
+    let marks = check_input(model, input, options)?;
     let all_modes = model.modes().map_or(0, |m| m.count());
     let modes = all_modes.min(options.max_modes);
     let ids: Vec<usize> = (0..model.features.len()).collect();

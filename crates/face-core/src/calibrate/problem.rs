@@ -11,9 +11,9 @@ pub(super) struct Mark {
     /// Index into the nodes.
     pub(super) node: usize,
     pub(super) px: Point2<f64>,
-    /// Its own standard deviation, pixels (a landmark's, scaled by
-    /// [`EstimateOptions::landmark_sd_scale`]); `None` for a mark's
-    /// ([`EstimateOptions::mark_sd_px`]).
+    /// Its own standard deviation, pixels (a landmark's scaled by
+    /// [`EstimateOptions::landmark_sd_scale`]); `None`:
+    /// [`EstimateOptions::mark_sd_px`].
     pub(super) sd_px: Option<f64>,
 }
 
@@ -114,10 +114,7 @@ impl Problem<'_> {
                     + p.translation(mk.view))
                 .z;
                 let model = p.focal(mk.view) * self.point_sd / z.abs().max(1e-9);
-                let own = mk.sd_px.map_or(self.options.mark_sd_px, |sd| {
-                    sd * self.options.landmark_sd_scale
-                });
-                own.hypot(model)
+                mk.sd_px.unwrap_or(self.options.mark_sd_px).hypot(model)
             })
             .collect()
     }

@@ -93,6 +93,7 @@ pub fn resolve(
     });
     let input = EstimateInput {
         marks: [&file.points[0], &file.points[1]],
+        mark_sd_px: [&file.point_sd[0], &file.point_sd[1]],
         front_landmarks: &file.landmarks,
         cameras,
         side: file.side,

@@ -11,7 +11,7 @@ use serde::de::{self, MapAccess, Visitor};
 use super::read::{TEXT_LIMIT, read_text};
 use super::{IoError, key, quoted};
 use crate::adapt::{VertexMark, Views};
-use crate::calibrate::KnownLength;
+use crate::calibrate::{KnownLength, NO_OWN_SD};
 use crate::camera::{Camera, ProfileSide, Rig};
 use crate::model::Model;
 
@@ -62,6 +62,10 @@ pub struct ViewsFile {
     pub camera: CameraSpec,
     /// Feature name -> pixel, frontal and profile photo.
     pub points: [BTreeMap<String, Point2<f64>>; 2],
+    /// Feature name -> the point's own standard deviation, pixels, where the
+    /// file gives one (`[x, y, sd_px]`: what `face-cli detect` writes for a
+    /// found point, from its measured error).
+    pub point_sd: [BTreeMap<String, f64>; 2],
     /// Unit of the baseline, the 3D points and OBJ output.
     pub units: Units,
     /// Which side the profile shows.
@@ -285,10 +289,10 @@ struct RawView {
     points: Points,
 }
 
-/// Feature name -> pixel, refusing a name given twice (JSON parsers
-/// usually let the last one win silently).
+/// Feature name -> pixel and its optional standard deviation, refusing a
+/// name given twice (JSON parsers usually let the last one win silently).
 #[derive(Default)]
-struct Points(BTreeMap<String, [f64; 2]>);
+struct Points(BTreeMap<String, ([f64; 2], Option<f64>)>);
 
 impl<'de> Deserialize<'de> for Points {
     fn deserialize<D: de::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
@@ -296,7 +300,7 @@ impl<'de> Deserialize<'de> for Points {
         impl<'de> Visitor<'de> for V {
             type Value = Points;
             fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                f.write_str("an object of feature name -> [x, y] in pixels")
+                f.write_str("an object of feature name -> [x, y] or [x, y, sd_px] in pixels")
             }
             fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Points, A::Error> {
                 let mut out = BTreeMap::new();
@@ -304,14 +308,23 @@ impl<'de> Deserialize<'de> for Points {
                     let value: Vec<f64> = map
                         .next_value()
                         .map_err(|e| de::Error::custom(format!("point {}: {e}", quoted(&name))))?;
-                    let [x, y] = value[..] else {
-                        return Err(de::Error::custom(format!(
-                            "point {}: expected [x, y] in pixels, got {} numbers",
-                            quoted(&name),
-                            value.len()
-                        )));
+                    let value = match value[..] {
+                        [x, y] => ([x, y], None),
+                        [x, y, sd] if sd.is_finite() && sd > 0.0 => ([x, y], Some(sd)),
+                        [_, _, sd] => {
+                            return Err(de::Error::custom(format!(
+                                "point {}: sd_px must be a positive number of pixels, got {sd}",
+                                quoted(&name)
+                            )));
+                        }
+                        _ => {
+                            return Err(de::Error::custom(format!(
+                                "point {}: expected [x, y] or [x, y, sd_px] in pixels, got {} numbers",
+                                quoted(&name),
+                                value.len()
+                            )));
+                        }
                     };
-                    let value = [x, y];
                     if out.insert(name.clone(), value).is_some() {
                         return Err(de::Error::custom(format!(
                             "feature {} is given twice",
@@ -522,6 +535,7 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
     };
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut points = [BTreeMap::new(), BTreeMap::new()];
+    let mut point_sd = [BTreeMap::new(), BTreeMap::new()];
     let mut pts_paths = [None, None];
     for (k, (name, view)) in [("front", &raw.front), ("profile", &raw.profile)]
         .into_iter()
@@ -548,9 +562,12 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
             }
             Ok(Point2::new(px[0], px[1]))
         };
-        for (feature, px) in &view.points.0 {
+        for (feature, (px, sd)) in &view.points.0 {
             let field = format!("{name}.points.{}", key(feature));
             points[k].insert(feature.clone(), inside(&field, *px)?);
+            if let Some(sd) = sd {
+                point_sd[k].insert(feature.clone(), *sd);
+            }
         }
         if let Some(pts) = &view.pts {
             let pts_path = dir.join(pts);
@@ -596,6 +613,7 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
     Ok(ViewsFile {
         camera,
         points,
+        point_sd,
         landmarks,
         units,
         side,
@@ -702,6 +720,41 @@ fn pinhole(p: &RawPinhole) -> Result<Camera, String> {
     })
 }
 
+/// What a views file says is where in its photos: the points of the front
+/// and profile photos, those points' own deviations where known, the
+/// frontal landmarks.
+#[derive(Clone, Copy)]
+pub struct Marks<'a> {
+    /// Feature name -> pixel.
+    pub points: [&'a BTreeMap<String, Point2<f64>>; 2],
+    /// Feature name -> standard deviation, pixels ([`ViewsFile::point_sd`]).
+    pub point_sd: [&'a BTreeMap<String, f64>; 2],
+    /// [`ViewsFile::landmarks`].
+    pub landmarks: &'a [VertexMark],
+}
+
+impl<'a> Marks<'a> {
+    /// Points alone, with no deviations of their own and no landmarks.
+    pub fn points(points: [&'a BTreeMap<String, Point2<f64>>; 2]) -> Marks<'a> {
+        Marks {
+            points,
+            point_sd: [NO_OWN_SD; 2],
+            landmarks: &[],
+        }
+    }
+}
+
+impl ViewsFile {
+    /// Its marks, for [`views_json`].
+    pub fn marks(&self) -> Marks<'_> {
+        Marks {
+            points: [&self.points[0], &self.points[1]],
+            point_sd: [&self.point_sd[0], &self.point_sd[1]],
+            landmarks: &self.landmarks,
+        }
+    }
+}
+
 /// A views file (the inverse of [`parse_views`]): the cameras as
 /// `camera` describes them, the marks of the front and profile photos,
 /// image sizes and names (relative to the file) where known. Numbers are
@@ -710,8 +763,7 @@ pub fn views_json(
     camera: &CameraSpec,
     units: Units,
     side: ProfileSide,
-    points: [&BTreeMap<String, Point2<f64>>; 2],
-    landmarks: &[VertexMark],
+    marks: Marks<'_>,
     sizes: [Option<[u32; 2]>; 2],
     images: [Option<&str>; 2],
 ) -> String {
@@ -730,13 +782,20 @@ pub fn views_json(
             };
             v.insert("side".into(), side.into());
         }
-        let marks = points[k]
+        let points = marks.points[k]
             .iter()
-            .map(|(name, p)| (name.clone(), serde_json::json!([p.x, p.y])))
+            .map(|(name, p)| {
+                let xy = match marks.point_sd[k].get(name) {
+                    Some(sd) => serde_json::json!([p.x, p.y, sd]),
+                    None => serde_json::json!([p.x, p.y]),
+                };
+                (name.clone(), xy)
+            })
             .collect();
-        v.insert("points".into(), serde_json::Value::Object(marks));
-        if k == 0 && !landmarks.is_empty() {
-            let rows = landmarks
+        v.insert("points".into(), serde_json::Value::Object(points));
+        if k == 0 && !marks.landmarks.is_empty() {
+            let rows = marks
+                .landmarks
                 .iter()
                 .map(|l| serde_json::json!([l.vertex, l.px.x, l.px.y, l.sd_px]))
                 .collect();
@@ -950,8 +1009,7 @@ mod tests {
                 camera,
                 v.units,
                 v.side,
-                [&v.points[0], &v.points[1]],
-                &v.landmarks,
+                v.marks(),
                 v.sizes,
                 [Some("front.jpg"), Some("profile.jpg")],
             );
@@ -990,15 +1048,7 @@ mod tests {
             px: Point2::new(1000.25, 1490.5),
             sd_px: 2.75,
         }];
-        let text = views_json(
-            &v.camera,
-            v.units,
-            v.side,
-            [&v.points[0], &v.points[1]],
-            &v.landmarks,
-            v.sizes,
-            [None, None],
-        );
+        let text = views_json(&v.camera, v.units, v.side, v.marks(), v.sizes, [None, None]);
         let back = parse_views(&text, Path::new("v.json")).unwrap();
         assert_eq!(back.landmarks, v.landmarks);
         assert_eq!(back.views().unwrap().front_landmarks, v.landmarks);
@@ -1041,6 +1091,32 @@ mod tests {
                 .to_string();
             assert!(e.contains(field), "{row}: {e}");
             assert!(e.contains(says), "{row}: {e}");
+        }
+    }
+
+    #[test]
+    fn a_points_own_deviation_reads_back_and_a_bad_one_is_named() {
+        let text = EXAMPLE.replace(
+            "\"chin\": [995.3, 1700.0]",
+            "\"chin\": [995.3, 1700.0, 6.5]",
+        );
+        let v = parse_views(&text, Path::new("v.json")).unwrap();
+        assert_eq!(v.points[0]["chin"], Point2::new(995.3, 1700.0));
+        assert_eq!(v.point_sd[0].get("chin"), Some(&6.5));
+        assert_eq!(v.point_sd[0].len(), 1);
+        let again = views_json(&v.camera, v.units, v.side, v.marks(), v.sizes, [None, None]);
+        let back = parse_views(&again, Path::new("v.json")).unwrap();
+        assert_eq!(back.point_sd, v.point_sd);
+        assert_eq!(back.points, v.points);
+        for sd in ["0", "-1", "-0.5"] {
+            let bad = EXAMPLE.replace(
+                "\"chin\": [995.3, 1700.0]",
+                &format!("\"chin\": [995.3, 1700.0, {sd}]"),
+            );
+            let e = parse_views(&bad, Path::new("v.json"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("chin") && e.contains("sd_px"), "{sd}: {e}");
         }
     }
 
