@@ -39,6 +39,10 @@ pub struct Document {
     /// The frontal photo's landmarks, tied to the head's vertices, from its
     /// last detection: the prior fits them beside the marks.
     pub landmarks: Vec<VertexMark>,
+    /// Feature -> where a detection (or the file read) put the point and
+    /// its standard deviation there, pixels. It holds while the point stays
+    /// there ([`Document::point_sd`]): a point the user moves has none.
+    pub found_sd: [BTreeMap<String, (Point2<f64>, f64)>; 2],
 }
 
 /// The index of a view in the per-view arrays.
@@ -62,6 +66,7 @@ impl Default for Document {
             camera: default_camera([None, None]),
             marks: [BTreeMap::new(), BTreeMap::new()],
             landmarks: Vec::new(),
+            found_sd: [BTreeMap::new(), BTreeMap::new()],
         }
     }
 }
@@ -141,6 +146,16 @@ impl Document {
                 Mark::At(p) => Some((name.clone(), *p)),
                 Mark::Hidden => None,
             })
+            .collect()
+    }
+
+    /// The standard deviations of `view`'s points that are still where they
+    /// were found.
+    pub fn point_sd(&self, view: View) -> BTreeMap<String, f64> {
+        let k = slot(view);
+        (self.found_sd[k].iter())
+            .filter(|(name, (at, _))| self.marks[k].get(*name) == Some(&Mark::At(*at)))
+            .map(|(name, (_, sd))| (name.clone(), *sd))
             .collect()
     }
 

@@ -1,4 +1,5 @@
 //! Changes to the [`Document`] and their history (undo / redo).
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use face_core::adapt::VertexMark;
@@ -58,6 +59,13 @@ pub enum Edit {
     },
     /// The frontal photo's landmarks, from its detection.
     Landmarks(Vec<VertexMark>),
+    /// Where a detection put a photo's points, and their deviations there.
+    FoundSd {
+        /// The photo.
+        view: View,
+        /// Feature -> pixel and standard deviation, pixels.
+        sd: BTreeMap<String, (Point2<f64>, f64)>,
+    },
     /// Place the given unplaced features.
     Layout {
         /// The photo.
@@ -97,8 +105,10 @@ impl Edit {
                 if view == View::Front {
                     doc.landmarks.clear();
                 }
+                doc.found_sd[k].clear();
             }
             Edit::Landmarks(landmarks) => doc.landmarks = landmarks,
+            Edit::FoundSd { view, sd } => doc.found_sd[slot(view)] = sd,
             Edit::Layout { view, marks } => place(doc, view, marks),
         }
     }

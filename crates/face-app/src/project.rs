@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use face_core::io::read::{TEXT_LIMIT, read_text};
 use face_core::io::resolve::focal_guesses;
-use face_core::io::views::{CameraSpec, parse_views, views_json};
+use face_core::io::views::{CameraSpec, Marks, parse_views, views_json};
 use serde::{Deserialize, Serialize};
 
 use crate::document::{CameraMode, Document, EstimateSetup, Mark, VIEWS, default_camera, slot};
@@ -119,6 +119,11 @@ pub fn parse_project(text: &str, path: &Path) -> Result<Project, String> {
         photos: file.images.clone(),
         sizes: file.sizes,
         landmarks: file.landmarks.clone(),
+        found_sd: [0, 1].map(|k| {
+            (file.point_sd[k].iter())
+                .filter_map(|(name, sd)| Some((name.clone(), (*file.points[k].get(name)?, *sd))))
+                .collect()
+        }),
         ..Document::default()
     };
     doc.camera = file.pair().unwrap_or_else(|| default_camera(file.sizes));
@@ -174,8 +179,11 @@ pub fn views_file_json(doc: &Document, path: &Path) -> String {
         &doc.spec(),
         doc.camera.units,
         doc.camera.side,
-        [&doc.placed(VIEWS[0]), &doc.placed(VIEWS[1])],
-        &doc.landmarks,
+        Marks {
+            points: [&doc.placed(VIEWS[0]), &doc.placed(VIEWS[1])],
+            point_sd: [&doc.point_sd(VIEWS[0]), &doc.point_sd(VIEWS[1])],
+            landmarks: &doc.landmarks,
+        },
         doc.sizes,
         [names[0].as_deref(), names[1].as_deref()],
     )

@@ -38,6 +38,10 @@ fn two_new_photos_get_their_points_found() {
     let saved = face_app::project::views_file_json(doc, &dir.join("p.json"));
     let back = face_core::io::views::parse_views(&saved, &dir.join("p.json")).unwrap();
     assert_eq!(back.landmarks, doc.landmarks);
+    // So are the found points' own deviations, each point's.
+    let sd = doc.point_sd(View::Front);
+    assert_eq!(sd.len(), front.len());
+    assert_eq!(back.point_sd[0], sd);
     let said: Vec<&str> = h.state().messages.iter().map(|m| m.text.as_str()).collect();
     assert!(
         said.iter().any(|m| m.contains("points automatically")),
@@ -47,10 +51,15 @@ fn two_new_photos_get_their_points_found() {
     assert!(h.state().next_anchor(View::Front).is_none());
     assert!(h.state().adaptation().is_some());
     assert_eq!(h.state().own_marks(View::Front), 0);
+    let front_count = doc.marks[0].len();
     // A found point dragged is the user's: finding again asks first.
     let at = h.state().mark_on_screen(View::Front, "chin").unwrap();
     drag(&mut h, at, vec2(0.0, 12.0));
     assert_eq!(h.state().own_marks(View::Front), 1);
+    // The dragged point is where the user put it, with no deviation of
+    // the detection's.
+    let sd = h.state().history.doc.point_sd(View::Front);
+    assert!(!sd.contains_key("chin") && sd.len() == front_count - 1);
     h.get_all_by_label("Find points").next().unwrap().click();
     h.run_steps(2);
     settle(&mut h);

@@ -182,7 +182,9 @@ impl FaceApp {
             units: doc.camera.units,
             side: doc.camera.side,
         };
+        let point_sd = VIEWS.map(|v| doc.point_sd(v));
         let input = EstimateInput {
+            mark_sd_px: [&point_sd[0], &point_sd[1]],
             marks,
             front_landmarks: landmarks,
             cameras: std::array::from_fn(|k| CameraGuess {

@@ -108,6 +108,11 @@ impl FaceApp {
             self.history
                 .apply(Edit::Landmarks(found.landmarks), Some(group.clone()));
         }
+        let sd = (found.points.iter())
+            .map(|(name, f)| (name.clone(), (f.at, f.sd_px())))
+            .collect();
+        self.history
+            .apply(Edit::FoundSd { view, sd }, Some(group.clone()));
         self.history.apply(edit, Some(group));
         self.ui.found[slot(view)] = found.points;
         said
