@@ -618,13 +618,18 @@ fn a_mesh_in_the_wrong_unit_is_named() {
 }
 
 #[test]
-fn a_point_of_three_numbers_or_a_mesh_as_the_model_says_what_is_expected() {
+fn a_point_of_four_numbers_or_a_mesh_as_the_model_says_what_is_expected() {
     let s = Scratch::new("expected");
     let mut v = views_json();
-    v["front"]["points"]["chin"] = json!([1.0, 2.0, 3.0]);
+    v["front"]["points"]["chin"] = json!([1.0, 2.0, 3.0, 4.0]);
     assert_refused(
         &adapt_views(&s, &v),
-        "point 'chin': expected [x, y] in pixels, got 3 numbers",
+        "point 'chin': expected [x, y] or [x, y, sd_px] in pixels, got 4 numbers",
+    );
+    v["front"]["points"]["chin"] = json!([1.0, 2.0, 0.0]);
+    assert_refused(
+        &adapt_views(&s, &v),
+        "point 'chin': sd_px must be a positive number of pixels, got 0",
     );
     let mesh = root().join("assets/ict-head/head.obj");
     let views = example_views();
