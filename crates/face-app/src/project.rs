@@ -248,6 +248,10 @@ mod tests {
             Mark::At(Point2::new(401.123456789, 600.5)),
         );
         doc.marks[1].insert("ear_r".into(), Mark::Hidden);
+        // A found point's deviation, and one of a point moved since.
+        doc.found_sd[0].insert("nose_tip".into(), (Point2::new(401.123456789, 600.5), 7.25));
+        doc.found_sd[0].insert("chin".into(), (Point2::new(1.0, 2.0), 3.0));
+        doc.marks[0].insert("chin".into(), Mark::At(Point2::new(5.0, 6.0)));
         let settings = Settings {
             names: true,
             ..Settings::default()
@@ -260,6 +264,8 @@ mod tests {
         assert_eq!(back.doc.marks, doc.marks);
         assert_eq!(back.doc.sizes, doc.sizes);
         assert_eq!(back.doc.mode, doc.mode);
+        assert_eq!(back.doc.point_sd(View::Front), doc.point_sd(View::Front));
+        assert_eq!(back.doc.point_sd(View::Front).len(), 1);
         // The pair's numbers are saved where the pair is what is used.
         let mut pair = doc.clone();
         pair.mode = CameraMode::Pair;
@@ -274,7 +280,7 @@ mod tests {
                 .map(Result::unwrap),
             Some(dir.join("photos/front.jpg"))
         );
-        assert_eq!(back.doc.placed(View::Front).len(), 1);
+        assert_eq!(back.doc.placed(View::Front).len(), 2);
         assert!(back.doc.placed(View::Profile).is_empty());
     }
 
