@@ -368,7 +368,10 @@ pub fn marks_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
                                 None => (false, "not placed: select, then click on the photo"),
                             };
                             let colour = if mark.is_some_and(|m| matches!(m, Mark::At(_))) {
-                                residual_colour(residual)
+                                residual_colour(
+                                    residual,
+                                    app.derived.mark_sd_px[k].get(name).copied(),
+                                )
                             } else {
                                 Color32::GRAY
                             };
@@ -885,9 +888,9 @@ fn residuals_ui(ui: &mut egui::Ui, app: &FaceApp) {
                 ui.label(name);
                 for k in 0..2 {
                     match app.derived.residual_px[k].get(name) {
-                        Some(&e) => ui.label(
-                            RichText::new(format!("{e:.2}")).color(residual_colour(Some(e))),
-                        ),
+                        Some(&e) => ui.label(RichText::new(format!("{e:.2}")).color(
+                            residual_colour(Some(e), app.derived.mark_sd_px[k].get(name).copied()),
+                        )),
                         None => ui.label("–"),
                     };
                 }

@@ -73,6 +73,8 @@ pub struct Overlay<'a> {
     pub wireframe: Option<EguiMesh>,
     /// Reprojection error per feature in this view (pixels).
     pub residual_px: &'a BTreeMap<String, f64>,
+    /// The marks' own deviations, pixels, where they have one.
+    pub mark_sd_px: &'a BTreeMap<String, f64>,
     /// Where the adapted mesh puts each feature in this photo.
     pub node_px: &'a BTreeMap<String, Point2<f64>>,
     /// The selected feature, if it is in this view.
@@ -93,9 +95,12 @@ const PICK_RADIUS: f32 = 10.0;
 /// The ring around a point that is probably misplaced.
 pub const SUSPECT: Color32 = Color32::from_rgb(230, 80, 230);
 
-/// The colour of a residual: green below 2 px, amber below 5, red above.
-pub fn residual_colour(px: Option<f64>) -> Color32 {
-    match px {
+/// The colour of a residual: green below 2 px, amber below 5, red above;
+/// for a mark with a wider deviation of its own (`sd_px`: a found point),
+/// below one and two and a half of those.
+pub fn residual_colour(px: Option<f64>, sd_px: Option<f64>) -> Color32 {
+    let scale = sd_px.map_or(1.0, |sd| (sd / 2.0).max(1.0));
+    match px.map(|e| e / scale) {
         None => Color32::from_gray(170),
         Some(e) if e < 2.0 => Color32::from_rgb(70, 210, 90),
         Some(e) if e < 5.0 => Color32::from_rgb(240, 190, 40),
@@ -334,7 +339,7 @@ pub fn photo_ui(
     });
     for (name, p) in &placed {
         let residual = overlay.residual_px.get(*name).copied();
-        let colour = residual_colour(residual);
+        let colour = residual_colour(residual, overlay.mark_sd_px.get(*name).copied());
         if let Some(node) = overlay.node_px.get(*name).and_then(|n| state.to_screen(*n)) {
             painter.line_segment([*p, node], Stroke::new(1.5, colour));
         }
@@ -507,5 +512,17 @@ mod tests {
             (shown_width(&state, rect) - 2.2 * 340.0).abs() < 1.0,
             "{state:?}"
         );
+    }
+
+    #[test]
+    fn a_found_point_is_graded_by_its_own_deviation() {
+        let [green, amber, red] = [0.5, 3.0, 8.0].map(|e| residual_colour(Some(e), None));
+        assert!(green != amber && amber != red && green != red);
+        // 8 px off a point found to within 10 px: within its deviation.
+        assert_eq!(residual_colour(Some(8.0), Some(10.0)), green);
+        assert_eq!(residual_colour(Some(20.0), Some(10.0)), amber);
+        assert_eq!(residual_colour(Some(30.0), Some(10.0)), red);
+        // A deviation below 2 px grades as a mark does.
+        assert_eq!(residual_colour(Some(3.0), Some(0.5)), amber);
     }
 }

@@ -26,6 +26,9 @@ pub struct Derived {
     pub result: Option<Result<Adaptation, String>>,
     /// Per view: feature -> reprojection error in pixels of the shown mesh.
     pub residual_px: [BTreeMap<String, f64>; 2],
+    /// Per view: feature -> the mark's own deviation, pixels, where it has
+    /// one ([`crate::document::Document::point_sd`]).
+    pub mark_sd_px: [BTreeMap<String, f64>; 2],
     /// Per view: feature -> the shown mesh's node in the photo.
     pub node_px: [BTreeMap<String, Point2<f64>>; 2],
     /// The 3D view's mesh.
@@ -251,6 +254,7 @@ impl FaceApp {
                 .map(|a| frame_3d(a, vertices, &self.model.model.mesh.triangles));
         }
         self.derived.residual_px = residual_px;
+        self.derived.mark_sd_px = VIEWS.map(|v| doc.point_sd(v));
         self.derived.node_px = node_px;
         self.derived.frame = frame;
     }

@@ -135,6 +135,7 @@ impl FaceApp {
                         size,
                         wireframe: wire,
                         residual_px: &self.derived.residual_px[k],
+                        mark_sd_px: &self.derived.mark_sd_px[k],
                         node_px: &self.derived.node_px[k],
                         selected,
                         suspect: &self.derived.suspect,
