@@ -541,16 +541,12 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
         .into_iter()
         .enumerate()
     {
-        // Where a mark may be: in the image, give or take half of it, or
-        // within a million pixels where the size is not given.
         let inside = |field: &str, px: [f64; 2]| -> Result<Point2<f64>, IoError> {
             if !px.iter().all(|c| c.is_finite()) {
                 return Err(bad(field, "coordinates must be finite numbers".into()));
             }
-            let [w, h] = view
-                .size_px
-                .map_or([2e6 / 3.0; 2], |[w, h]| [w as f64, h as f64]);
-            if px[0] < -0.5 * w || px[0] > 1.5 * w || px[1] < -0.5 * h || px[1] > 1.5 * h {
+            let [w, h] = image_extent(view.size_px);
+            if !near_image(px, view.size_px) {
                 let image = match view.size_px {
                     Some(_) => format!("the {w} x {h} image"),
                     None => "any image".into(),
@@ -626,6 +622,19 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
     })
 }
 
+/// The width and height of an image of `size_px`, or two thirds of a
+/// million pixels where the size is not given.
+fn image_extent(size_px: Option<[u32; 2]>) -> [f64; 2] {
+    size_px.map_or([2e6 / 3.0; 2], |[w, h]| [f64::from(w), f64::from(h)])
+}
+
+/// Whether `px` is where a mark may be: in the image of `size_px`, give or
+/// take half of it, or within a million pixels where the size is not given.
+fn near_image(px: [f64; 2], size_px: Option<[u32; 2]>) -> bool {
+    let [w, h] = image_extent(size_px);
+    (-0.5 * w..=1.5 * w).contains(&px[0]) && (-0.5 * h..=1.5 * h).contains(&px[1])
+}
+
 /// The `front.landmarks` of a views file: `[vertex, x, y, sd_px]` rows,
 /// the pixels within the photo of `size_px` give or take half of it. An
 /// error is the field and what is wrong.
@@ -637,7 +646,7 @@ fn landmarks_of(
         let m = "expected an array of [vertex, x, y, sd_px] rows".to_string();
         ("front.landmarks".to_string(), m)
     })?;
-    let [w, h] = size_px.map_or([2e6 / 3.0; 2], |[w, h]| [f64::from(w), f64::from(h)]);
+    let [w, h] = image_extent(size_px);
     rows.iter()
         .enumerate()
         .map(|(j, row)| {
@@ -658,7 +667,7 @@ fn landmarks_of(
             if !(sd.is_finite() && sd > 0.0) {
                 return Err((field, format!("sd_px must be a positive number, got {sd}")));
             }
-            if !((-0.5 * w..=1.5 * w).contains(&x) && (-0.5 * h..=1.5 * h).contains(&y)) {
+            if !near_image([x, y], size_px) {
                 return Err((
                     field,
                     format!("[{x}, {y}] is not a pixel of the {w} x {h} image"),
