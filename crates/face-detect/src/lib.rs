@@ -14,7 +14,7 @@ use face_core::adapt::VertexMark;
 use face_core::camera::ProfileSide;
 use face_core::model::Model;
 use image::RgbImage;
-use nalgebra::Point3;
+use nalgebra::{Point2, Point3};
 
 pub mod detector;
 pub mod face;
@@ -65,9 +65,10 @@ pub fn front(photo: RgbImage) -> Result<FrontPoints, FaceError> {
         ));
     }
     let [w, h] = pyramid.size().map(f64::from);
+    let inside = |p: &Point2<f64>| p.x >= 0.0 && p.y >= 0.0 && p.x < w && p.y < h;
     let outside: Vec<String> = points
         .iter()
-        .filter(|(_, p)| !(p.at.x >= 0.0 && p.at.y >= 0.0 && p.at.x < w && p.at.y < h))
+        .filter(|(_, p)| !inside(&p.at))
         .map(|(n, _)| n.clone())
         .collect();
     if !outside.is_empty() {
@@ -78,7 +79,7 @@ pub fn front(photo: RgbImage) -> Result<FrontPoints, FaceError> {
         points.retain(|n, _| !outside.contains(n));
     }
     let mut landmarks = features::front_landmarks(&face, features::mapping());
-    landmarks.retain(|l| l.px.x >= 0.0 && l.px.y >= 0.0 && l.px.x < w && l.px.y < h);
+    landmarks.retain(|l| inside(&l.px));
     Ok(FrontPoints {
         face,
         points,
