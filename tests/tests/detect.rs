@@ -2,6 +2,8 @@
 //! two photos with no marks, against the true head where the photos are
 //! rendered from one, and photos the detector cannot use.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
+use std::process::Output;
+
 use face_core::camera::ProfileSide;
 use face_core::io::ict::{IctData, locate};
 use face_core::io::obj::read_obj;
@@ -16,21 +18,27 @@ fn phone_photos(s: &Scratch) {
     }
 }
 
+/// `face-cli adapt --front FRONT --profile PROFILE --out OUT`, then `more`.
+fn adapt_photos(s: &Scratch, [front, profile]: [&str; 2], out: &str, more: &[&str]) -> Output {
+    let mut args = vec![
+        "adapt",
+        "--front",
+        front,
+        "--profile",
+        profile,
+        "--out",
+        out,
+    ];
+    args.extend_from_slice(more);
+    s.run(&args)
+}
+
 #[test]
 fn two_photos_without_marks_make_a_head() {
     let s = Scratch::new("detect-adapt");
     phone_photos(&s);
-    let o = s.run(&[
-        "adapt",
-        "--front",
-        "front.jpg",
-        "--profile",
-        "profile.jpg",
-        "--out",
-        "head.glb",
-        "--report",
-        "report.json",
-    ]);
+    let photos = ["front.jpg", "profile.jpg"];
+    let o = adapt_photos(&s, photos, "head.glb", &["--report", "report.json"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let glb = std::fs::read(s.join("head.glb")).unwrap();
     assert_eq!(&glb[..4], b"glTF");
@@ -70,15 +78,7 @@ fn heads_from_rendered_photos_are_within_the_measured_error_of_the_true_heads() 
             );
             photo.save(s.join(name)).unwrap();
         }
-        let o = s.run(&[
-            "adapt",
-            "--front",
-            "front.png",
-            "--profile",
-            "profile.png",
-            "--out",
-            "head.obj",
-        ]);
+        let o = adapt_photos(&s, ["front.png", "profile.png"], "head.obj", &[]);
         assert!(o.status.success(), "seed {seed}: {}", stderr(&o));
         // The views' units are cm, as the truth's.
         let head = read_obj(&s.join("head.obj")).unwrap();
@@ -132,15 +132,7 @@ fn detect_writes_a_views_file_that_adapt_reads_and_a_report_of_confidences() {
     assert!(o.status.success(), "{}", stderr(&o));
     // Nothing lost on the way through the file: the head that `adapt
     // --front --profile` makes in one step.
-    let o = s.run(&[
-        "adapt",
-        "--front",
-        "front.jpg",
-        "--profile",
-        "profile.jpg",
-        "--out",
-        "direct.obj",
-    ]);
+    let o = adapt_photos(&s, ["front.jpg", "profile.jpg"], "direct.obj", &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let vertices = |f: &str| -> Vec<String> {
         let text = std::fs::read_to_string(s.join(f)).unwrap();
