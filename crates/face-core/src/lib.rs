@@ -64,6 +64,7 @@ pub mod surface;
 pub mod symmetry;
 #[cfg(any(test, feature = "eval"))]
 pub mod synthetic;
+pub mod texture;
 pub mod triangulate;
 
 pub use adapt::{AdaptError, AdaptOptions, Adaptation, Stage, Views, adapt, adapt_with};

@@ -3,6 +3,7 @@
 //! feature points are known exactly.
 use crate::camera::Camera;
 use crate::io::export::vertex_normals;
+use crate::model::MeshUvs;
 use image::{Rgb, RgbImage};
 use nalgebra::{Point3, Vector3};
 
@@ -51,26 +52,110 @@ pub fn render_with(
     camera: &Camera,
     positions: &[Point3<f64>],
     triangles: &[[u32; 3]],
-    [w, h]: [u32; 2],
+    size: [u32; 2],
     look: &Look,
 ) -> RgbImage {
-    let mut img = RgbImage::from_fn(w, h, |_, y| match look.background {
+    let normals = vertex_normals(positions, triangles);
+    let rotation = camera.camera_from_rig.rotation;
+    let light = look.light.normalize();
+    let mut img = background(size, look.background);
+    rasterise(
+        camera,
+        positions,
+        triangles,
+        &mut img,
+        |k, screen, _, facing| {
+            if !facing {
+                return INSIDE;
+            }
+            let [na, nb, nc] = triangles[k].map(|i| rotation * normals[i as usize]);
+            let n = (na * screen[0] + nb * screen[1] + nc * screen[2]).normalize();
+            let diffuse = n.dot(&light).max(0.0);
+            look.skin
+                .map(|s| s * (look.ambient + (1.0 - look.ambient) * diffuse))
+        },
+    );
+    img
+}
+
+/// A known skin for [`render_textured`].
+#[derive(Clone, Copy, Debug)]
+pub struct Skin<'a> {
+    /// The UVs (OBJ convention, in `texture`'s unit square).
+    pub uvs: &'a MeshUvs,
+    /// The true texture.
+    pub texture: &'a RgbImage,
+    /// A gain per channel: this photo's own exposure and white balance.
+    pub gain: [f64; 3],
+    /// A flat background colour.
+    pub background: [u8; 3],
+}
+
+/// The head `positions` (rig frame) with `triangles`, seen by `camera`,
+/// each pixel the skin's texture there (nearest texel, unlit) times its
+/// gain.
+pub fn render_textured(
+    camera: &Camera,
+    positions: &[Point3<f64>],
+    triangles: &[[u32; 3]],
+    skin: &Skin,
+    size: [u32; 2],
+) -> RgbImage {
+    let Skin {
+        uvs,
+        texture,
+        gain,
+        background: background_colour,
+    } = *skin;
+    let mut img = background(size, Some(background_colour));
+    let (tw, th) = (texture.width() as f64, texture.height() as f64);
+    rasterise(camera, positions, triangles, &mut img, |k, _, l, facing| {
+        if !facing {
+            return INSIDE;
+        }
+        let [a, b, c] = uvs.triangles[k].map(|i| uvs.texcoords[i as usize]);
+        let u = a[0] as f64 * l[0] + b[0] as f64 * l[1] + c[0] as f64 * l[2];
+        let v = a[1] as f64 * l[0] + b[1] as f64 * l[1] + c[1] as f64 * l[2];
+        let x = (u * tw).clamp(0.0, tw - 1.0) as u32;
+        let y = ((1.0 - v) * th).clamp(0.0, th - 1.0) as u32;
+        // The gain acts on light, not on the sRGB bytes.
+        let t = texture.get_pixel(x, y).0;
+        std::array::from_fn(|i| {
+            let linear = ((t[i] as f64 / 255.0 + 0.055) / 1.055).powf(2.4) * gain[i];
+            // Rounded: the rasteriser truncates.
+            255.0 * (1.055 * linear.min(1.0).powf(1.0 / 2.4) - 0.055) + 0.5
+        })
+    });
+    img
+}
+
+fn background([w, h]: [u32; 2], colour: Option<[u8; 3]>) -> RgbImage {
+    RgbImage::from_fn(w, h, |_, y| match colour {
         Some(c) => Rgb(c),
         None => {
             let t = y as f64 / h as f64;
             let g = (95.0 + 40.0 * t) as u8;
             Rgb([g, g, (g as f64 * 1.08).min(255.0) as u8])
         }
-    });
-    let normals = vertex_normals(positions, triangles);
-    let rotation = camera.camera_from_rig.rotation;
+    })
+}
+
+/// Draws each triangle's nearest pixels into `img`, coloured by
+/// `shade(triangle, screen weights, perspective-correct weights, facing)`.
+fn rasterise(
+    camera: &Camera,
+    positions: &[Point3<f64>],
+    triangles: &[[u32; 3]],
+    img: &mut RgbImage,
+    mut shade: impl FnMut(usize, [f64; 3], [f64; 3], bool) -> [f64; 3],
+) {
+    let (w, h) = img.dimensions();
     let cam: Vec<Point3<f64>> = positions
         .iter()
         .map(|p| camera.point_in_camera(p))
         .collect();
-    let light = look.light.normalize();
     let mut depth = vec![f64::INFINITY; (w * h) as usize];
-    for t in triangles {
+    for (k, t) in triangles.iter().enumerate() {
         let [a, b, c] = t.map(|i| cam[i as usize]);
         if a.z <= 0.0 || b.z <= 0.0 || c.z <= 0.0 {
             continue;
@@ -87,7 +172,6 @@ pub fn render_with(
             continue;
         }
         let facing = (b - a).cross(&(c - a)).dot(&a.coords) < 0.0;
-        let [na, nb, nc] = t.map(|i| rotation * normals[i as usize]);
         let x0 = pa[0].min(pb[0]).min(pc[0]).floor().max(0.0) as u32;
         let x1 = pa[0].max(pb[0]).max(pc[0]).ceil().min(w as f64 - 1.0) as u32;
         let y0 = pa[1].min(pb[1]).min(pc[1]).floor().max(0.0) as u32;
@@ -101,23 +185,17 @@ pub fn render_with(
                 if wa < 0.0 || wb < 0.0 || wc < 0.0 {
                     continue;
                 }
-                let z = 1.0 / (wa / a.z + wb / b.z + wc / c.z);
-                let k = (y * w + x) as usize;
-                if z >= depth[k] {
+                let inv = wa / a.z + wb / b.z + wc / c.z;
+                let z = 1.0 / inv;
+                let k_px = (y * w + x) as usize;
+                if z >= depth[k_px] {
                     continue;
                 }
-                depth[k] = z;
-                let n = (na * wa + nb * wb + nc * wc).normalize();
-                let colour = if facing {
-                    let diffuse = n.dot(&light).max(0.0);
-                    look.skin
-                        .map(|s| s * (look.ambient + (1.0 - look.ambient) * diffuse))
-                } else {
-                    INSIDE
-                };
+                depth[k_px] = z;
+                let l = [wa / a.z * z, wb / b.z * z, wc / c.z * z];
+                let colour = shade(k, [wa, wb, wc], l, facing);
                 img.put_pixel(x, y, Rgb(colour.map(|c| c.clamp(0.0, 255.0) as u8)));
             }
         }
     }
-    img
 }

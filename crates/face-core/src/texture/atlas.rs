@@ -1,0 +1,190 @@
+//! One texture for a UV layout that may span several unit tiles (UDIMs:
+//! the shipped head keeps its face in tile 0 and the back of the head in
+//! tile 1): the tiles side by side in one image, and which triangle covers
+//! each texel.
+use crate::model::MeshUvs;
+
+/// The texel covered by no triangle.
+pub(crate) const NONE: u32 = u32::MAX;
+
+/// The UV layout packed into one image of `size` x `size` texels.
+pub(crate) struct Atlas {
+    /// The packed UVs (OBJ convention: v up), one per corner as `uvs`.
+    pub uvs: MeshUvs,
+    /// The image's side, in texels.
+    pub size: u32,
+    /// For each texel (row-major, row 0 at the top), the triangle whose UV
+    /// triangle holds its centre, or [`NONE`].
+    pub triangle: Vec<u32>,
+    /// For each texel, another triangle whose UVs hold it too, or [`NONE`]
+    /// (a layout whose two halves of the face share their UVs: the caller
+    /// keeps whichever the photos see better).
+    pub other: Vec<u32>,
+}
+
+impl Atlas {
+    /// Packs `uvs` into one image and rasterises its triangles.
+    pub fn new(uvs: &MeshUvs, size: u32) -> Atlas {
+        let uvs = pack(uvs);
+        let (triangle, other) = rasterise(&uvs, size);
+        Atlas {
+            uvs,
+            size,
+            triangle,
+            other,
+        }
+    }
+
+    /// The texel coordinates (x right, y down, texel centres at +0.5) of
+    /// triangle `t`'s corners.
+    pub fn corners(&self, t: usize) -> [[f64; 2]; 3] {
+        let s = self.size as f64;
+        self.uvs.triangles[t].map(|i| {
+            let [u, v] = self.uvs.texcoords[i as usize];
+            [u as f64 * s, (1.0 - v as f64) * s]
+        })
+    }
+}
+
+/// `uvs` with its unit tiles (each triangle lies in the tile of its
+/// centroid) packed side by side into the unit square, in a grid of as
+/// many columns as rows or one more.
+pub(crate) fn pack(uvs: &MeshUvs) -> MeshUvs {
+    let tile_of = |t: &[u32; 3]| {
+        let c = t.iter().fold([0.0f64; 2], |a, &i| {
+            let uv = uvs.texcoords.get(i as usize).copied().unwrap_or([0.0; 2]);
+            [a[0] + uv[0] as f64 / 3.0, a[1] + uv[1] as f64 / 3.0]
+        });
+        [c[0].floor() as i64, c[1].floor() as i64]
+    };
+    let mut tiles: Vec<[i64; 2]> = uvs.triangles.iter().map(tile_of).collect();
+    tiles.sort_unstable();
+    tiles.dedup();
+    let columns = (tiles.len() as f64).sqrt().ceil().max(1.0) as usize;
+    let rows = tiles.len().div_ceil(columns).max(1);
+    // One packed UV per texcoord and tile (a texcoord on a tile's edge may
+    // serve triangles of both tiles).
+    let mut index = std::collections::HashMap::new();
+    let mut texcoords = Vec::with_capacity(uvs.texcoords.len());
+    let mut triangles = Vec::with_capacity(uvs.triangles.len());
+    for t in &uvs.triangles {
+        let tile = tile_of(t);
+        let k = tiles.binary_search(&tile).unwrap_or(0);
+        let (col, row) = ((k % columns) as f64, (k / columns) as f64);
+        let mut corners = [0u32; 3];
+        for (c, &i) in t.iter().enumerate() {
+            corners[c] = *index.entry((i, k)).or_insert_with(|| {
+                let uv = uvs.texcoords.get(i as usize).copied().unwrap_or([0.0; 2]);
+                let u = (col + (uv[0] as f64 - tile[0] as f64).clamp(0.0, 1.0)) / columns as f64;
+                // Rows of tiles run down the image, v up within a tile.
+                let v = (rows as f64 - 1.0 - row + (uv[1] as f64 - tile[1] as f64).clamp(0.0, 1.0))
+                    / rows as f64;
+                texcoords.push([u as f32, v as f32]);
+                texcoords.len() as u32 - 1
+            });
+        }
+        triangles.push(corners);
+    }
+    MeshUvs {
+        texcoords,
+        triangles,
+    }
+}
+
+/// The barycentric weights of point `p` in the triangle `[a, b, c]` (2D),
+/// `None` for a degenerate triangle.
+pub(crate) fn barycentric(p: [f64; 2], [a, b, c]: [[f64; 2]; 3]) -> Option<[f64; 3]> {
+    let area = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+    if area.abs() < 1e-12 {
+        return None;
+    }
+    let wa = ((b[0] - p[0]) * (c[1] - p[1]) - (b[1] - p[1]) * (c[0] - p[0])) / area;
+    let wb = ((c[0] - p[0]) * (a[1] - p[1]) - (c[1] - p[1]) * (a[0] - p[0])) / area;
+    Some([wa, wb, 1.0 - wa - wb])
+}
+
+/// Calls `each(x, y, weights)` for every pixel of a `w` x `h` grid whose
+/// centre lies in the triangle (inclusive edges, so neighbours leave no
+/// crack).
+pub(crate) fn for_each_pixel(
+    corners: [[f64; 2]; 3],
+    [w, h]: [usize; 2],
+    mut each: impl FnMut(usize, usize, [f64; 3]),
+) {
+    let [a, b, c] = corners;
+    let lo = |i: usize| a[i].min(b[i]).min(c[i]);
+    let hi = |i: usize| a[i].max(b[i]).max(c[i]);
+    if !(hi(0) >= 0.0 && hi(1) >= 0.0 && lo(0) < w as f64 && lo(1) < h as f64) {
+        return;
+    }
+    let x0 = (lo(0) - 0.5).ceil().max(0.0) as usize;
+    let y0 = (lo(1) - 0.5).ceil().max(0.0) as usize;
+    let x1 = ((hi(0) - 0.5).floor() as usize).min(w - 1);
+    let y1 = ((hi(1) - 0.5).floor() as usize).min(h - 1);
+    for y in y0..=y1 {
+        for x in x0..=x1 {
+            let Some(bary) = barycentric([x as f64 + 0.5, y as f64 + 0.5], corners) else {
+                return;
+            };
+            if bary.iter().all(|&b| b >= -1e-9) {
+                each(x, y, bary);
+            }
+        }
+    }
+}
+
+/// Which triangle covers each texel, and another that covers it too.
+fn rasterise(uvs: &MeshUvs, size: u32) -> (Vec<u32>, Vec<u32>) {
+    let n = size as usize;
+    let mut triangle = vec![NONE; n * n];
+    let mut other = vec![NONE; n * n];
+    let s = size as f64;
+    for (k, t) in uvs.triangles.iter().enumerate() {
+        let corners = t.map(|i| {
+            let [u, v] = uvs.texcoords[i as usize];
+            [u as f64 * s, (1.0 - v as f64) * s]
+        });
+        for_each_pixel(corners, [n, n], |x, y, _| {
+            let texel = y * n + x;
+            if triangle[texel] != NONE {
+                other[texel] = triangle[texel];
+            }
+            triangle[texel] = k as u32;
+        });
+    }
+    (triangle, other)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_tiles_go_side_by_side_and_every_texel_has_its_triangle() {
+        // A unit square in tile 0 and the same square in tile 1.
+        let uvs = MeshUvs {
+            texcoords: vec![
+                [0.0, 0.0],
+                [1.0, 0.0],
+                [1.0, 1.0],
+                [0.0, 1.0],
+                [1.0, 0.0],
+                [2.0, 0.0],
+                [2.0, 1.0],
+                [1.0, 1.0],
+            ],
+            triangles: vec![[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]],
+        };
+        let atlas = Atlas::new(&uvs, 64);
+        assert!(atlas.triangle.iter().all(|&t| t != NONE), "no gaps");
+        // The left half is tile 0's, the right half tile 1's.
+        assert!(atlas.triangle[10 * 64 + 5] < 2);
+        assert!(atlas.triangle[10 * 64 + 40] >= 2);
+        let u: Vec<f32> = atlas.uvs.texcoords.iter().map(|t| t[0]).collect();
+        assert!(u.iter().all(|&u| (0.0..=1.0).contains(&u)));
+        assert_eq!(
+            atlas.uvs.texcoords[atlas.uvs.triangles[2][1] as usize],
+            [1.0, 0.0]
+        );
+    }
+}

@@ -1,0 +1,240 @@
+//! The head seen by one camera: the depth of the nearest surface at each
+//! pixel of a reduced copy of the photo, and a weight that fades to zero
+//! towards the head's silhouette and the photo's border (where a small error
+//! of the fitted shape would sample the background).
+use nalgebra::Point3;
+
+use super::atlas::for_each_pixel;
+use crate::camera::Camera;
+
+/// The longest side of the depth map, in pixels: enough to tell the nose
+/// from the cheek behind it, small enough to cost a few milliseconds.
+const MAX_SIDE: f64 = 1024.0;
+
+/// The fade band's width as a share of the head's size in the photo (the
+/// square root of its area there).
+const FADE_SHARE: f64 = 0.05;
+
+pub(crate) struct DepthMap {
+    /// Map pixels per photo pixel.
+    scale: f64,
+    w: usize,
+    h: usize,
+    depth: Vec<f32>,
+    fade: Vec<f32>,
+    /// How far behind the nearest surface a point still counts as seen.
+    tolerance: f64,
+    /// Photo pixels (x, y) of the background near the head.
+    pub around: Vec<[f64; 2]>,
+    /// Photo pixels (x, y) well inside the head.
+    pub within: Vec<[f64; 2]>,
+}
+
+impl DepthMap {
+    /// The head `vertices` with `triangles`, seen by `camera` in a photo of
+    /// `size` pixels; `tolerance` in the vertices' units.
+    pub fn new(
+        camera: &Camera,
+        vertices: &[Point3<f64>],
+        triangles: &[[u32; 3]],
+        size: [u32; 2],
+        tolerance: f64,
+    ) -> DepthMap {
+        let scale = (MAX_SIDE / size[0].max(size[1]).max(1) as f64).min(1.0);
+        let [w, h] = size.map(|s| ((s as f64 * scale).round() as usize).max(1));
+        let cam: Vec<Point3<f64>> = vertices.iter().map(|p| camera.point_in_camera(p)).collect();
+        let px = |p: &Point3<f64>| {
+            [
+                (camera.fx * p.x / p.z + camera.cx) * scale,
+                (camera.fy * p.y / p.z + camera.cy) * scale,
+            ]
+        };
+        let mut depth = vec![f32::INFINITY; w * h];
+        for t in triangles {
+            let [a, b, c] = t.map(|i| cam[i as usize]);
+            if a.z <= 0.0 || b.z <= 0.0 || c.z <= 0.0 {
+                continue;
+            }
+            let inv = [1.0 / a.z, 1.0 / b.z, 1.0 / c.z];
+            for_each_pixel([px(&a), px(&b), px(&c)], [w, h], |x, y, l| {
+                let z = (1.0 / (l[0] * inv[0] + l[1] * inv[1] + l[2] * inv[2])) as f32;
+                let d = &mut depth[y * w + x];
+                if z < *d {
+                    *d = z;
+                }
+            });
+        }
+        // The head's outline: the eyes and the mouth are holes in the mesh,
+        // not background; only what the photo's border reaches is.
+        let covered = inside_outline(&depth, w, h);
+        let distance = distance_to(&covered, false, w, h);
+        let area = covered.iter().filter(|&&c| c).count() as f64;
+        let band = (FADE_SHARE * area.sqrt()).max(2.0) as f32;
+        let fade = distance
+            .iter()
+            .map(|&d| {
+                let t = (d / band).clamp(0.0, 1.0);
+                t * t * (3.0 - 2.0 * t)
+            })
+            .collect();
+        // The photo's pixels just outside the head, and well inside it.
+        let outside = distance_to(&covered, true, w, h);
+        let at = |k: usize| {
+            [
+                ((k % w) as f64 + 0.5) / scale,
+                ((k / w) as f64 + 0.5) / scale,
+            ]
+        };
+        let around = (0..w * h)
+            .filter(|&k| !covered[k] && outside[k] >= band && outside[k] <= 4.0 * band)
+            .map(at)
+            .collect();
+        let within = (0..w * h)
+            .filter(|&k| covered[k] && distance[k] >= 2.0 * band)
+            .map(at)
+            .collect();
+        DepthMap {
+            scale,
+            w,
+            h,
+            depth,
+            fade,
+            tolerance,
+            around,
+            within,
+        }
+    }
+
+    /// The map pixel of photo pixel `(x, y)`, `None` outside the photo.
+    fn pixel(&self, x: f64, y: f64) -> Option<usize> {
+        let (mx, my) = (x * self.scale, y * self.scale);
+        if !(mx >= 0.0 && my >= 0.0) {
+            return None;
+        }
+        let (mx, my) = (mx as usize, my as usize);
+        (mx < self.w && my < self.h).then_some(my * self.w + mx)
+    }
+
+    /// The weight of a surface point at photo pixel `(x, y)` and depth `z`:
+    /// zero where a nearer surface hides it or outside the photo, fading
+    /// towards the silhouette and the border.
+    pub fn weight(&self, x: f64, y: f64, z: f64) -> f32 {
+        let Some(k) = self.pixel(x, y) else {
+            return 0.0;
+        };
+        // The nearest surface of the pixel and its right and lower
+        // neighbours, so that a point on an occluding edge is not seen
+        // through it.
+        let (cx, cy) = (k % self.w, k / self.w);
+        let mut nearest = self.depth[k];
+        if cx + 1 < self.w {
+            nearest = nearest.min(self.depth[k + 1]);
+        }
+        if cy + 1 < self.h {
+            nearest = nearest.min(self.depth[k + self.w]);
+        }
+        if z > nearest as f64 + self.tolerance {
+            return 0.0;
+        }
+        self.fade[k]
+    }
+}
+
+/// For each pixel, whether it lies inside the outline of the covered
+/// pixels: covered, or in a hole that the uncovered pixels along the
+/// image's border do not reach.
+fn inside_outline(depth: &[f32], w: usize, h: usize) -> Vec<bool> {
+    let mut inside = vec![true; w * h];
+    let mut stack: Vec<usize> = (0..w)
+        .flat_map(|x| [x, (h - 1) * w + x])
+        .chain((0..h).flat_map(|y| [y * w, y * w + w - 1]))
+        .filter(|&k| !depth[k].is_finite())
+        .collect();
+    while let Some(k) = stack.pop() {
+        if !inside[k] || depth[k].is_finite() {
+            continue;
+        }
+        inside[k] = false;
+        let (x, y) = (k % w, k / w);
+        if x > 0 {
+            stack.push(k - 1);
+        }
+        if x + 1 < w {
+            stack.push(k + 1);
+        }
+        if y > 0 {
+            stack.push(k - w);
+        }
+        if y + 1 < h {
+            stack.push(k + w);
+        }
+    }
+    inside
+}
+
+/// For each pixel, its distance (chamfer, in pixels) to the nearest pixel
+/// whose `covered` flag is `to`; past the image's edge counts as
+/// uncovered.
+fn distance_to(covered: &[bool], to: bool, w: usize, h: usize) -> Vec<f32> {
+    const STRAIGHT: f32 = 1.0;
+    const DIAGONAL: f32 = std::f32::consts::SQRT_2;
+    let mut d: Vec<f32> = covered
+        .iter()
+        .map(|&c| if c == to { 0.0 } else { f32::INFINITY })
+        .collect();
+    let edge = if to { f32::INFINITY } else { 0.0 };
+    let at = |d: &[f32], x: isize, y: isize| -> f32 {
+        if x < 0 || y < 0 || x >= w as isize || y >= h as isize {
+            edge
+        } else {
+            d[y as usize * w + x as usize]
+        }
+    };
+    for y in 0..h as isize {
+        for x in 0..w as isize {
+            let k = y as usize * w + x as usize;
+            let best = d[k]
+                .min(at(&d, x - 1, y) + STRAIGHT)
+                .min(at(&d, x, y - 1) + STRAIGHT)
+                .min(at(&d, x - 1, y - 1) + DIAGONAL)
+                .min(at(&d, x + 1, y - 1) + DIAGONAL);
+            d[k] = best;
+        }
+    }
+    for y in (0..h as isize).rev() {
+        for x in (0..w as isize).rev() {
+            let k = y as usize * w + x as usize;
+            let best = d[k]
+                .min(at(&d, x + 1, y) + STRAIGHT)
+                .min(at(&d, x, y + 1) + STRAIGHT)
+                .min(at(&d, x + 1, y + 1) + DIAGONAL)
+                .min(at(&d, x - 1, y + 1) + DIAGONAL);
+            d[k] = best;
+        }
+    }
+    d
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn distance_grows_inwards_from_the_edge() {
+        // A 9 x 9 square covered but for its border ring.
+        let (w, h) = (9, 9);
+        let covered: Vec<bool> = (0..w * h)
+            .map(|k| {
+                let (x, y) = (k % w, k / w);
+                !(x == 0 || y == 0 || x == w - 1 || y == h - 1)
+            })
+            .collect();
+        let d = distance_to(&covered, false, w, h);
+        let out = distance_to(&covered, true, w, h);
+        assert_eq!(out[1], 1.0);
+        assert_eq!(out[w + 1], 0.0);
+        assert_eq!(d[0], 0.0);
+        assert_eq!(d[w + 1], 1.0);
+        assert_eq!(d[4 * w + 4], 4.0);
+    }
+}

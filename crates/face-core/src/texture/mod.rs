@@ -1,0 +1,667 @@
+//! The person's skin on the head: one texture for the head's UV layout,
+//! taken from the photos.
+//!
+//! For each texel: its point on the adapted surface and, in each photo,
+//! whether that point is seen (a depth buffer of the head from the photo's
+//! camera, so the nose hides the cheek behind it) and with what weight: the
+//! viewing angle (fading out towards grazing angles), the photo's pixel
+//! density there, and the distance to the head's silhouette and to the
+//! photo's border (so that a small error of the fitted shape never takes
+//! the background in). Then:
+//! - the other photos' colours are matched to the first's by a gain per
+//!   channel over the skin both see;
+//! - the photos are blended in two bands: the low frequencies by the
+//!   weights, so no seam shows, and the detail from the best photo alone,
+//!   so no detail is doubled where the photos disagree by a little;
+//! - what no photo sees is taken from its mirror image across the face's
+//!   symmetry plane, where a photo sees that;
+//! - what is left, and the gutters between UV islands (so that mipmaps do
+//!   not bleed), is filled smoothly from around it (push-pull).
+//!
+//! Colours are blended in linear light and written as sRGB.
+mod atlas;
+mod background;
+mod depth;
+mod fill;
+
+use image::{RgbImage, RgbaImage};
+use nalgebra::{Point3, Vector3};
+use rayon::prelude::*;
+
+use crate::adapt::Adaptation;
+use crate::camera::Camera;
+use crate::io::export::vertex_normals;
+use crate::model::{MeshUvs, Model};
+use crate::symmetry::Plane;
+
+/// A photo and the camera that took it (the adaptation's, rig frame).
+#[derive(Clone, Copy, Debug)]
+pub struct Photo<'a> {
+    /// The camera, in the frame of the head's vertices.
+    pub camera: Camera,
+    /// The photo, upright, in the camera's pixels.
+    pub image: &'a RgbaImage,
+}
+
+/// The smallest and largest texture side.
+pub const SIZES: std::ops::RangeInclusive<u32> = 16..=8192;
+
+/// What a texture is made from: one photo per layer, direct or mirrored.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Source {
+    /// A texel no triangle covers (a gutter between UV islands, padded).
+    Unused,
+    /// Mostly from this photo (its index in the photos given).
+    Photo(usize),
+    /// From this photo's view of the mirror image of the point.
+    Mirrored(usize),
+    /// Seen by no photo, directly or mirrored: filled from around it.
+    Filled,
+}
+
+/// The share of the head's texels (those a triangle covers) by source.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Shares {
+    /// Mostly from each photo, in the order given.
+    pub photos: Vec<f64>,
+    /// From a mirror image.
+    pub mirrored: f64,
+    /// Filled from around.
+    pub filled: f64,
+}
+
+/// A texture for the head.
+#[derive(Clone, Debug)]
+pub struct Texture {
+    /// The texture (sRGB), row 0 at the top.
+    pub image: RgbImage,
+    /// The UVs the texture is laid out for (OBJ convention, v up): the
+    /// model's, with its unit tiles packed side by side into one image.
+    pub uvs: MeshUvs,
+    /// Where each texel came from, row-major.
+    pub source: Vec<Source>,
+    /// The shares of the head's texels by source.
+    pub shares: Shares,
+    /// The gain applied to each photo's linear colours (the first's is 1).
+    pub gains: Vec<[f64; 3]>,
+}
+
+/// Why no texture was made.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum TextureError {
+    /// The mesh has no UVs to lay a texture out on.
+    #[error("the model's mesh has no texture coordinates (UVs): no texture can be laid out")]
+    NoUvs,
+    /// A texture side outside [`SIZES`].
+    #[error("a texture of {0} x {0} texels; the side must be 16 to 8192")]
+    Size(u32),
+    /// The vertices are not the mesh's.
+    #[error("{given} vertices for a mesh of {mesh}")]
+    Vertices {
+        /// Vertices given.
+        given: usize,
+        /// The mesh's.
+        mesh: usize,
+    },
+    /// No photo, or more than two.
+    #[error("{0} photos: a texture is made from one or two")]
+    Photos(usize),
+}
+
+/// The angle past which a photo gives nothing (80 degrees from straight
+/// on), as a cosine.
+const GRAZING_COS: f64 = 0.17;
+
+/// Below this much direct weight a texel also takes its mirror image.
+const MIRROR_BELOW: f32 = 0.15;
+
+/// Texels per cell of the grid the low band is blurred on.
+const CELL: usize = 4;
+
+/// Layers: each photo direct, then each photo mirrored.
+const MAX_LAYERS: usize = 4;
+
+/// The texture of the head whose rig-frame `vertices` has the `triangles`
+/// and `uvs` of its model, from `photos`; `mirror` is the face's symmetry
+/// plane (rig frame), where known; `size` the texture's side.
+pub fn texture(
+    triangles: &[[u32; 3]],
+    uvs: Option<&MeshUvs>,
+    vertices: &[Point3<f64>],
+    mirror: Option<&Plane>,
+    photos: &[Photo],
+    size: u32,
+) -> Result<Texture, TextureError> {
+    let uvs = uvs.ok_or(TextureError::NoUvs)?;
+    if !SIZES.contains(&size) {
+        return Err(TextureError::Size(size));
+    }
+    if !(1..=2).contains(&photos.len()) {
+        return Err(TextureError::Photos(photos.len()));
+    }
+    let used = triangles
+        .iter()
+        .flatten()
+        .map(|&i| i as usize + 1)
+        .max()
+        .unwrap_or(0);
+    if used > vertices.len() || uvs.triangles.len() != triangles.len() {
+        return Err(TextureError::Vertices {
+            given: vertices.len(),
+            mesh: used,
+        });
+    }
+    let atlas = atlas::Atlas::new(uvs, size);
+    let sampler = Sampler::new(triangles, vertices, photos);
+    let n = size as usize;
+    let layers = 2 * photos.len();
+    let cells = n.div_ceil(CELL);
+
+    // Pass 1, by bands of CELL rows: each texel's layers, the low band's
+    // sums per cell, and the sums that match the photos' colours.
+    let bands: Vec<Band> = (0..cells)
+        .into_par_iter()
+        .map(|band| {
+            let mut out = Band::new(n, cells, layers);
+            for y in band * CELL..((band + 1) * CELL).min(n) {
+                for x in 0..n {
+                    let k = y * n + x;
+                    let t = atlas.triangle[k];
+                    // The texel's point on each triangle its UVs give it;
+                    // the one the photos see best.
+                    let centre = [x as f64 + 0.5, y as f64 + 0.5];
+                    let texel = [t, atlas.other[k]]
+                        .into_iter()
+                        .filter(|&t| t != atlas::NONE)
+                        .map(|t| {
+                            let l = atlas::barycentric(centre, atlas.corners(t as usize))
+                                .unwrap_or([1.0 / 3.0; 3]);
+                            sampler.texel(triangles[t as usize], l, mirror)
+                        })
+                        .max_by(|a, b| a.top().total_cmp(&b.top()))
+                        .unwrap_or(Texel::EMPTY);
+                    out.add_overlap(&texel, photos.len());
+                    if let Some(best) = texel.best {
+                        for (j, &w) in texel.weights[..layers].iter().enumerate() {
+                            if w > 0.0 {
+                                let cell = &mut out.cells[(x / CELL) * layers + j];
+                                let c = &texel.colours[j];
+                                *cell = [
+                                    cell[0] + w,
+                                    cell[1] + w * c[0],
+                                    cell[2] + w * c[1],
+                                    cell[3] + w * c[2],
+                                ];
+                            }
+                        }
+                        out.texels.push(Stored::of(&texel, best));
+                    } else {
+                        out.texels.push(Stored::empty(t != atlas::NONE));
+                    }
+                }
+            }
+            out
+        })
+        .collect();
+    let gains = gains(&bands, photos.len());
+    // The low band of each layer: its weighted colours blurred on the grid
+    // of cells, divided by its blurred weights.
+    let radius = (n / 512).max(1);
+    let mut low = vec![vec![[0.0f32; 3]; cells * cells]; layers];
+    for (j, low) in low.iter_mut().enumerate() {
+        let mut channels = vec![vec![0.0f32; cells * cells]; 4];
+        for (row, band) in bands.iter().enumerate() {
+            for x in 0..cells {
+                let s = band.cells[x * layers + j];
+                for c in 0..4 {
+                    channels[c][row * cells + x] = s[c];
+                }
+            }
+        }
+        for ch in &mut channels {
+            fill::blur(ch, cells, cells, radius);
+        }
+        for (i, l) in low.iter_mut().enumerate() {
+            let w = channels[0][i];
+            if w > 1e-6 {
+                *l = [channels[1][i] / w, channels[2][i] / w, channels[3][i] / w];
+            }
+        }
+    }
+
+    // Pass 2: the blended low band plus the best layer's detail.
+    let mut colour = vec![[0.0f32; 3]; n * n];
+    let mut known = vec![false; n * n];
+    let mut source = vec![Source::Unused; n * n];
+    let photo_of = |j: usize| j % photos.len();
+    colour
+        .par_chunks_mut(n)
+        .zip(known.par_chunks_mut(n))
+        .zip(source.par_chunks_mut(n))
+        .enumerate()
+        .for_each(|(y, ((colour, known), source))| {
+            let (cy, fy) = cell_coordinate(y);
+            for x in 0..n {
+                let s = &bands[y / CELL].texels[(y % CELL) * n + x];
+                let Some(best) = s.best() else {
+                    if s.covered {
+                        source[x] = Source::Filled;
+                    }
+                    continue;
+                };
+                let (cx, fx) = cell_coordinate(x);
+                let at = |j: usize| up(&low[j], cells, cx, cy, fx, fy);
+                let mut sum = [0.0f32; 3];
+                let mut total = 0.0f32;
+                let mut best_low = [0.0f32; 3];
+                for j in 0..layers {
+                    let w = s.weights[j] as f32;
+                    if w == 0.0 && j != best {
+                        continue;
+                    }
+                    let l = at(j);
+                    let g = gains[photo_of(j)];
+                    if j == best {
+                        best_low = l;
+                    }
+                    for c in 0..3 {
+                        sum[c] += w * g[c] as f32 * l[c];
+                    }
+                    total += w;
+                }
+                let g = gains[photo_of(best)];
+                for c in 0..3 {
+                    let detail = s.colour[c] as f32 / 65535.0 - best_low[c];
+                    colour[x][c] = (sum[c] / total.max(1e-6) + g[c] as f32 * detail).max(0.0);
+                }
+                known[x] = true;
+                source[x] = if best < photos.len() {
+                    Source::Photo(best)
+                } else {
+                    Source::Mirrored(best - photos.len())
+                };
+            }
+        });
+    fill::push_pull(&mut colour, &known, n, n);
+
+    let to_srgb = srgb_table();
+    let mut image = RgbImage::new(size, size);
+    for (p, c) in image.pixels_mut().zip(&colour) {
+        p.0 = c.map(|v| to_srgb[((v.clamp(0.0, 1.0) * 4095.0).round()) as usize]);
+    }
+    let shares = shares(&source, photos.len());
+    Ok(Texture {
+        image,
+        uvs: atlas.uvs,
+        source,
+        shares,
+        gains,
+    })
+}
+
+/// The face's plane of symmetry on the adapted head: the model's own,
+/// carried by the adaptation's pose into the rig frame.
+pub fn mirror_plane(model: &Model, adaptation: &Adaptation) -> Option<Plane> {
+    let pose = adaptation.pose();
+    model
+        .symmetry_plane
+        .map(|p| p.transformed(&pose.rotation(), pose.scale, &pose.translation))
+}
+
+/// The UVs a texture of `uvs` is laid out for: its unit tiles (UDIMs)
+/// packed side by side into one image (the shipped head's two tiles each
+/// take half the width).
+pub fn packed_uvs(uvs: &MeshUvs) -> MeshUvs {
+    atlas::pack(uvs)
+}
+
+impl Texture {
+    /// Where each texel came from, as a picture: the first photo red, the
+    /// second green (darker where mirrored), filled blue, unused black.
+    pub fn source_image(&self) -> RgbImage {
+        let side = self.image.width();
+        RgbImage::from_fn(side, side, |x, y| {
+            image::Rgb(match self.source[(y * side + x) as usize] {
+                Source::Unused => [0, 0, 0],
+                Source::Photo(0) => [230, 70, 60],
+                Source::Photo(_) => [70, 200, 80],
+                Source::Mirrored(0) => [120, 35, 30],
+                Source::Mirrored(_) => [35, 100, 40],
+                Source::Filled => [60, 80, 230],
+            })
+        })
+    }
+}
+
+/// The cell below and the fraction towards the next, for texel `i`'s
+/// centre on the grid of cell centres.
+fn cell_coordinate(i: usize) -> (usize, f32) {
+    let t = ((i as f32 + 0.5) / CELL as f32 - 0.5).max(0.0);
+    (t as usize, t.fract())
+}
+
+/// The low band `g` between cells `(cx, cy)` and the next ones.
+fn up(g: &[[f32; 3]], cells: usize, cx: usize, cy: usize, fx: f32, fy: f32) -> [f32; 3] {
+    let (x1, y1) = ((cx + 1).min(cells - 1), (cy + 1).min(cells - 1));
+    let (cx, cy) = (cx.min(cells - 1), cy.min(cells - 1));
+    let mut out = [0.0; 3];
+    for (c, o) in out.iter_mut().enumerate() {
+        let top = g[cy * cells + cx][c] * (1.0 - fx) + g[cy * cells + x1][c] * fx;
+        let bottom = g[y1 * cells + cx][c] * (1.0 - fx) + g[y1 * cells + x1][c] * fx;
+        *o = top * (1.0 - fy) + bottom * fy;
+    }
+    out
+}
+
+/// The gain per channel that matches each photo's linear colours to the
+/// first's, over the skin both see well; 1 where they share too little.
+fn gains(bands: &[Band], photos: usize) -> Vec<[f64; 3]> {
+    let mut sums = [[0.0f64; 3]; 2];
+    let mut count = 0.0;
+    for b in bands {
+        for (s, bs) in sums.iter_mut().zip(&b.overlap) {
+            for c in 0..3 {
+                s[c] += bs[c];
+            }
+        }
+        count += b.overlap_weight;
+    }
+    let mut gains = vec![[1.0; 3]; photos];
+    // At least a few hundred texels of shared skin.
+    if photos == 2 && count > 200.0 {
+        gains[1] = std::array::from_fn(|c| {
+            let g = sums[0][c] / sums[1][c];
+            if g.is_finite() {
+                g.clamp(0.25, 4.0)
+            } else {
+                1.0
+            }
+        });
+    }
+    gains
+}
+
+fn shares(source: &[Source], photos: usize) -> Shares {
+    let mut counts = vec![0usize; photos];
+    let (mut mirrored, mut filled, mut covered) = (0usize, 0usize, 0usize);
+    for s in source {
+        match *s {
+            Source::Unused => continue,
+            Source::Photo(k) => counts[k] += 1,
+            Source::Mirrored(_) => mirrored += 1,
+            Source::Filled => filled += 1,
+        }
+        covered += 1;
+    }
+    let share = |c: usize| c as f64 / covered.max(1) as f64;
+    Shares {
+        photos: counts.into_iter().map(share).collect(),
+        mirrored: share(mirrored),
+        filled: share(filled),
+    }
+}
+
+/// sRGB bytes of linear values `i / 4095`.
+fn srgb_table() -> Vec<u8> {
+    (0..4096)
+        .map(|i| {
+            let v = i as f64 / 4095.0;
+            let s = if v <= 0.003_130_8 {
+                12.92 * v
+            } else {
+                1.055 * v.powf(1.0 / 2.4) - 0.055
+            };
+            (s * 255.0).round().clamp(0.0, 255.0) as u8
+        })
+        .collect()
+}
+
+/// Linear values of sRGB bytes.
+fn linear_table() -> [f32; 256] {
+    std::array::from_fn(|i| {
+        let s = i as f64 / 255.0;
+        (if s <= 0.040_45 {
+            s / 12.92
+        } else {
+            ((s + 0.055) / 1.055).powf(2.4)
+        }) as f32
+    })
+}
+
+/// One texel's layers, as pass 1 finds them.
+struct Texel {
+    weights: [f32; MAX_LAYERS],
+    colours: [[f32; 3]; MAX_LAYERS],
+    best: Option<usize>,
+}
+
+impl Texel {
+    const EMPTY: Texel = Texel {
+        weights: [0.0; MAX_LAYERS],
+        colours: [[0.0; 3]; MAX_LAYERS],
+        best: None,
+    };
+
+    /// The best layer's weight.
+    fn top(&self) -> f32 {
+        self.best.map_or(0.0, |b| self.weights[b])
+    }
+}
+
+/// A texel as kept for pass 2: its layers' weights relative to the best
+/// one's, and the best layer's colour (linear, 16 bits).
+struct Stored {
+    weights: [u8; MAX_LAYERS],
+    best: u8,
+    covered: bool,
+    colour: [u16; 3],
+}
+
+impl Stored {
+    const NO_BEST: u8 = u8::MAX;
+
+    fn of(t: &Texel, best: usize) -> Stored {
+        let top = t.weights[best].max(1e-12);
+        Stored {
+            weights: t.weights.map(|w| (w / top * 255.0).round() as u8),
+            best: best as u8,
+            covered: true,
+            colour: t.colours[best].map(|c| (c.clamp(0.0, 1.0) * 65535.0).round() as u16),
+        }
+    }
+
+    fn empty(covered: bool) -> Stored {
+        Stored {
+            weights: [0; MAX_LAYERS],
+            best: Self::NO_BEST,
+            covered,
+            colour: [0; 3],
+        }
+    }
+
+    fn best(&self) -> Option<usize> {
+        (self.best != Self::NO_BEST).then_some(self.best as usize)
+    }
+}
+
+/// What one band of CELL rows yields in pass 1.
+struct Band {
+    texels: Vec<Stored>,
+    /// Per cell of the band's row and layer: the sums of weight and of
+    /// weighted linear colour.
+    cells: Vec<[f32; 4]>,
+    /// The weighted colours of the first two photos where both see well.
+    overlap: [[f64; 3]; 2],
+    overlap_weight: f64,
+}
+
+impl Band {
+    /// Adds `t`'s colours to the sums that match the photos, where the
+    /// first two photos both see it well.
+    fn add_overlap(&mut self, t: &Texel, photos: usize) {
+        let m = t.weights[0].min(t.weights[1]);
+        if photos < 2 || m <= 0.1 {
+            return;
+        }
+        for (s, c) in self.overlap.iter_mut().zip(&t.colours) {
+            for i in 0..3 {
+                s[i] += m as f64 * c[i] as f64;
+            }
+        }
+        self.overlap_weight += m as f64;
+    }
+
+    fn new(n: usize, cells: usize, layers: usize) -> Band {
+        Band {
+            texels: Vec::with_capacity(n * CELL),
+            cells: vec![[0.0; 4]; cells * layers],
+            overlap: [[0.0; 3]; 2],
+            overlap_weight: 0.0,
+        }
+    }
+}
+
+/// How each photo sees a surface point.
+struct Sampler<'a> {
+    vertices: &'a [Point3<f64>],
+    normals: Vec<Vector3<f64>>,
+    photos: &'a [Photo<'a>],
+    centres: Vec<Point3<f64>>,
+    depth: Vec<depth::DepthMap>,
+    background: Vec<background::Background>,
+    /// Per photo, `1 / density^2` of the densest photo at the head's centre.
+    density_norm: f64,
+    linear: [f32; 256],
+}
+
+impl<'a> Sampler<'a> {
+    fn new(triangles: &[[u32; 3]], vertices: &'a [Point3<f64>], photos: &'a [Photo<'a>]) -> Self {
+        let (lo, hi) = vertices.iter().fold(
+            (Vector3::repeat(f64::MAX), Vector3::repeat(f64::MIN)),
+            |(lo, hi), p| (lo.inf(&p.coords), hi.sup(&p.coords)),
+        );
+        let head = Point3::from((lo + hi) / 2.0);
+        let tolerance = 0.02 * (hi - lo).norm();
+        let depth = photos
+            .iter()
+            .map(|p| {
+                depth::DepthMap::new(
+                    &p.camera,
+                    vertices,
+                    triangles,
+                    [p.image.width(), p.image.height()],
+                    tolerance,
+                )
+            })
+            .collect::<Vec<_>>();
+        let background = photos
+            .iter()
+            .zip(&depth)
+            .map(|(p, d)| background::Background::new(p.image, &d.around, &d.within))
+            .collect();
+        let densest = photos
+            .iter()
+            .map(|p| p.camera.fx / p.camera.depth(&head).max(1e-12))
+            .fold(0.0, f64::max);
+        Sampler {
+            vertices,
+            normals: vertex_normals(vertices, triangles),
+            photos,
+            centres: photos.iter().map(|p| p.camera.centre_in_rig()).collect(),
+            depth,
+            background,
+            density_norm: 1.0 / (densest * densest).max(1e-300),
+            linear: linear_table(),
+        }
+    }
+
+    /// The texel at weights `l` of `triangle`: each layer's weight and colour.
+    fn texel(&self, triangle: [u32; 3], l: [f64; 3], mirror: Option<&Plane>) -> Texel {
+        let [a, b, c] = triangle.map(|i| i as usize);
+        let p = Point3::from(
+            self.vertices[a].coords * l[0]
+                + self.vertices[b].coords * l[1]
+                + self.vertices[c].coords * l[2],
+        );
+        let n = self.normals[a] * l[0] + self.normals[b] * l[1] + self.normals[c] * l[2];
+        let photos = self.photos.len();
+        let mut t = Texel::EMPTY;
+        let mut direct = 0.0;
+        for k in 0..photos {
+            (t.weights[k], t.colours[k]) = self.sample(k, &p, &n);
+            direct += t.weights[k];
+        }
+        if direct < MIRROR_BELOW
+            && let Some(plane) = mirror
+        {
+            let share = 1.0 - direct / MIRROR_BELOW;
+            let q = plane.reflect(&p);
+            let nq = n - plane.normal * (2.0 * n.dot(&plane.normal));
+            for k in 0..photos {
+                let (w, c) = self.sample(k, &q, &nq);
+                t.weights[photos + k] = share * w;
+                t.colours[photos + k] = c;
+            }
+        }
+        let (best, &top) = t.weights[..2 * photos]
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .unwrap_or((0, &0.0));
+        t.best = (top > 1e-4).then_some(best);
+        t
+    }
+
+    /// Photo `k`'s weight for the surface point `p` with normal `n`, and
+    /// its linear colour there.
+    fn sample(&self, k: usize, p: &Point3<f64>, n: &Vector3<f64>) -> (f32, [f32; 3]) {
+        let photo = &self.photos[k];
+        let cam = photo.camera.point_in_camera(p);
+        if cam.z <= 0.0 {
+            return (0.0, [0.0; 3]);
+        }
+        let towards = (self.centres[k] - p).normalize();
+        let cos = n.normalize().dot(&towards);
+        if !(cos > GRAZING_COS) {
+            return (0.0, [0.0; 3]);
+        }
+        let x = photo.camera.fx * cam.x / cam.z + photo.camera.cx;
+        let y = photo.camera.fy * cam.y / cam.z + photo.camera.cy;
+        let seen = self.depth[k].weight(x, y, cam.z);
+        if seen <= 0.0 {
+            return (0.0, [0.0; 3]);
+        }
+        let angle = ((cos - GRAZING_COS) / (1.0 - GRAZING_COS)).powi(2);
+        let density = (photo.camera.fx / cam.z).powi(2) * self.density_norm;
+        let (colour, taps) = self.colour(photo.image, x, y);
+        let keep = taps
+            .iter()
+            .map(|&t| self.background[k].keep(t))
+            .fold(1.0, f32::min);
+        let w = (angle * density) as f32 * seen * keep;
+        (w, colour)
+    }
+
+    /// The photo's linear colour at pixel position `(x, y)`, bilinear, and
+    /// the four pixels it is interpolated from.
+    fn colour(&self, img: &RgbaImage, x: f64, y: f64) -> ([f32; 3], [[u8; 4]; 4]) {
+        let (w, h) = (img.width() as usize, img.height() as usize);
+        let fx = (x - 0.5).clamp(0.0, (w - 1) as f64);
+        let fy = (y - 0.5).clamp(0.0, (h - 1) as f64);
+        let (x0, y0) = (fx as usize, fy as usize);
+        let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+        let (tx, ty) = ((fx - x0 as f64) as f32, (fy - y0 as f64) as f32);
+        let raw = img.as_raw();
+        let px = |x: usize, y: usize, c: usize| self.linear[raw[(y * w + x) * 4 + c] as usize];
+        let colour = std::array::from_fn(|c| {
+            let top = px(x0, y0, c) * (1.0 - tx) + px(x1, y0, c) * tx;
+            let bottom = px(x0, y1, c) * (1.0 - tx) + px(x1, y1, c) * tx;
+            top * (1.0 - ty) + bottom * ty
+        });
+        let tap = |x: usize, y: usize| {
+            let k = (y * w + x) * 4;
+            [raw[k], raw[k + 1], raw[k + 2], raw[k + 3]]
+        };
+        (colour, [tap(x0, y0), tap(x1, y0), tap(x0, y1), tap(x1, y1)])
+    }
+}
