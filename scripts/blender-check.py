@@ -1,6 +1,9 @@
 # Imports a GLB into Blender (headless) and checks that the head comes in at
-# human size, upright and facing the front view:
+# human size, upright and facing the front view, with its texture where the
+# file has one:
 #   blender -b --python scripts/blender-check.py -- head.glb
+import json
+import struct
 import sys
 
 import bpy
@@ -20,4 +23,16 @@ print("blender: %d vertices, %.3f x %.3f x %.3f m (width, depth, height); nose a
 ok = 0.12 < size[0] < 0.30 and 0.15 < size[1] < 0.32 and 0.20 < size[2] < 0.40 and size[2] > size[0]
 ok = ok and min(zs) < nose.z < max(zs) and (max(zs) - nose.z) < (nose.z - min(zs)) * 1.5
 print("blender: " + ("size and orientation as expected" if ok else "WRONG size or orientation"))
+with open(sys.argv[-1], "rb") as f:
+    glb = f.read()
+(length,) = struct.unpack("<I", glb[12:16])
+has_image = bool(json.loads(glb[20:20 + length]).get("images"))
+if has_image:
+    images = [n.image for m in mesh.data.materials if m and m.use_nodes
+              for n in m.node_tree.nodes if n.type == 'TEX_IMAGE' and n.image]
+    size = tuple(images[0].size) if images else (0, 0)
+    textured = size[0] > 0 and size[1] > 0 and len(mesh.data.uv_layers) > 0
+    print("blender: texture %d x %d on the base colour, %d UV layer(s)%s"
+          % (size[0], size[1], len(mesh.data.uv_layers), "" if textured else ": MISSING"))
+    ok = ok and textured
 sys.exit(0 if ok else 1)

@@ -193,10 +193,145 @@ fn batch_writes_obj_and_reads_a_manifest_from_standard_input() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     out.sort();
-    assert_eq!(out, ["views.mtl", "views.obj"]);
+    assert_eq!(
+        out,
+        ["views.mtl", "views.obj", "views.png"],
+        "the texture too"
+    );
     let obj = std::fs::read_to_string(s.join("out/views.obj")).unwrap();
     assert!(
         obj.contains("mtllib views.mtl")
             && obj.lines().filter(|l| l.starts_with("v ")).count() > 10_000
     );
+}
+
+/// The PNG's width and height, from its header.
+fn png_size(bytes: &[u8]) -> [u32; 2] {
+    assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"), "not a PNG");
+    let word =
+        |at: usize| u32::from_be_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]]);
+    [word(16), word(20)]
+}
+
+#[test]
+fn the_head_carries_the_photos_as_its_texture() {
+    let s = Scratch::new("texture");
+    let v = views_in(&s, "views.json");
+    let o = s.run(&[
+        "adapt",
+        "--views",
+        &v,
+        "--out",
+        "head.glb",
+        "--report",
+        "r.json",
+        "--texture-size",
+        "256",
+        "--texture-sources",
+        "sources.png",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stderr(&o).contains("texture 256 x 256: "), "{}", stderr(&o));
+    // The GLB: the image in its binary chunk, the material's base colour.
+    let glb = gltf::Gltf::from_slice(&std::fs::read(s.join("head.glb")).unwrap()).unwrap();
+    let material = glb.materials().next().unwrap();
+    let texture = material
+        .pbr_metallic_roughness()
+        .base_color_texture()
+        .unwrap()
+        .texture();
+    let gltf::image::Source::View { view, mime_type } = texture.source().source() else {
+        panic!("the image is not embedded");
+    };
+    assert_eq!(mime_type, "image/png");
+    let bin = glb.blob.as_deref().unwrap();
+    assert_eq!(
+        png_size(&bin[view.offset()..view.offset() + view.length()]),
+        [256, 256]
+    );
+    assert_eq!(
+        png_size(&std::fs::read(s.join("sources.png")).unwrap()),
+        [256, 256]
+    );
+    // The report: the shares of the head's texels add up.
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(s.join("r.json")).unwrap()).unwrap();
+    let t = &r["texture"];
+    let sum = t["shares"]["photos"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .sum::<f64>()
+        + t["shares"]["mirrored"].as_f64().unwrap()
+        + t["shares"]["filled"].as_f64().unwrap();
+    assert!((sum - 1.0).abs() < 1e-9, "{t}");
+    assert!(t["shares"]["photos"][0].as_f64().unwrap() > 0.2, "{t}");
+    // OBJ: the image beside it, named by the MTL, UVs inside the image.
+    let o = s.run(&[
+        "adapt",
+        "--views",
+        &v,
+        "--out",
+        "head.obj",
+        "--texture-size",
+        "128",
+        "--texture-format",
+        "jpeg",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let mtl = std::fs::read_to_string(s.join("head.mtl")).unwrap();
+    assert!(mtl.contains("map_Kd head.jpg\n"), "{mtl}");
+    assert!(
+        std::fs::read(s.join("head.jpg"))
+            .unwrap()
+            .starts_with(&[0xFF, 0xD8])
+    );
+    let obj = std::fs::read_to_string(s.join("head.obj")).unwrap();
+    for line in obj.lines().filter(|l| l.starts_with("vt ")) {
+        let uv: Vec<f64> = line[3..].split(' ').map(|x| x.parse().unwrap()).collect();
+        assert!(uv.iter().all(|c| (0.0..=1.0).contains(c)), "{line}");
+    }
+    // --no-texture: the grey head, as before.
+    let o = s.run(&["adapt", "--views", &v, "--out", "grey.glb", "--no-texture"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let grey = gltf::Gltf::from_slice(&std::fs::read(s.join("grey.glb")).unwrap()).unwrap();
+    assert_eq!(grey.images().count(), 0);
+}
+
+#[test]
+fn a_photo_the_texture_cannot_use_costs_a_warning_not_the_head() {
+    let s = Scratch::new("texture-missing");
+    let v = views_in(&s, "views.json");
+    std::fs::remove_file(s.join("profile.jpg")).unwrap();
+    let o = s.run(&[
+        "adapt",
+        "--views",
+        &v,
+        "--out",
+        "head.glb",
+        "--texture-size",
+        "64",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("warning: no texture from the profile photo: ") && e.contains("profile.jpg"),
+        "{e}"
+    );
+    assert!(
+        e.contains("texture 64 x 64: ") && e.contains("from the front photo"),
+        "{e}"
+    );
+    // An OBJ's texture would replace the front photo: refused before any work.
+    let o = s.run(&[
+        "adapt",
+        "--views",
+        &v,
+        "--out",
+        "front.obj",
+        "--texture-format",
+        "jpeg",
+    ]);
+    assert_refused(&o, "--out's texture front.jpg is the front photo");
 }

@@ -236,7 +236,15 @@ fn the_exported_head_has_the_bytes_face_cli_writes() {
         &AdaptOptions::default(),
     )
     .unwrap();
-    let cli = mesh_files(&model.model.mesh, &a, file.units, Frame::Model, "", &glb);
+    let cli = mesh_files(
+        &model.model.mesh,
+        &a,
+        file.units,
+        Frame::Model,
+        "",
+        &glb,
+        None,
+    );
     assert_eq!(cli.len(), 1);
     assert!(
         std::fs::read(&glb).unwrap() == cli[0].1,

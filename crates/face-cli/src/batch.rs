@@ -164,8 +164,22 @@ fn run_case(
     let (views, warnings) = load_views(model, &case.views)?;
     let mut inputs = inputs(args.model.as_deref(), model, &case.views, &views);
     inputs.push(("the manifest".into(), manifest.to_path_buf()));
-    refuse_overwriting_inputs(&mesh_outputs("the output", &case.out), &inputs)?;
-    let (_, adaptation) = adapt_views(model, &views, &case.views, args.stage.into())?;
+    let texture_format = (!args.no_texture).then(|| args.texture_format.into());
+    refuse_overwriting_inputs(
+        &mesh_outputs("the output", &case.out, texture_format),
+        &inputs,
+    )?;
+    let (resolved, adaptation) = adapt_views(model, &views, &case.views, args.stage.into())?;
+    let mut warnings = warnings;
+    let encoded = match texture_format {
+        Some(format) => {
+            let (made, more) =
+                crate::texture::make(model, &views, &resolved, &adaptation, args.texture_size)?;
+            warnings.extend(more);
+            made.map(|m| m.texture.encoded(format))
+        }
+        None => None,
+    };
     let files = mesh_files(
         &model.model.mesh,
         &adaptation,
@@ -173,6 +187,7 @@ fn run_case(
         args.frame.into(),
         &case.views.display().to_string(),
         &case.out,
+        encoded.as_ref(),
     );
     write_files(&files)?;
     Ok(warnings)

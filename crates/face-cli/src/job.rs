@@ -11,6 +11,7 @@ use face_core::io::report::Report;
 use face_core::io::resolve::{Resolved, resolve};
 use face_core::io::views::{CameraSpec, ViewsFile, read_views, views_json};
 use face_core::io::write::write_all_atomic;
+use face_core::texture::ImageFormat;
 
 use crate::{AdaptArgs, Failure, shown};
 
@@ -59,7 +60,13 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
         }
     };
     let views_path = views_path.as_path();
-    let mut outputs = mesh_outputs("--out", &args.out);
+    let texture_format = (!args.no_texture).then(|| args.texture_format.into());
+    let mut outputs = mesh_outputs("--out", &args.out, texture_format);
+    outputs.extend(
+        args.texture_sources
+            .iter()
+            .map(|p| ("--texture-sources".to_string(), p.clone())),
+    );
     outputs.extend(
         args.report
             .iter()
@@ -112,6 +119,43 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
     }
     // Every output is made first, then all are written together.
     let t = Instant::now();
+    let made = match texture_format {
+        Some(_) => {
+            let (made, warnings) =
+                crate::texture::make(&model, &views, &resolved, &adaptation, args.texture_size)?;
+            for w in &warnings {
+                eprintln!("warning: {w}");
+            }
+            made
+        }
+        None => None,
+    };
+    if args.texture_sources.is_some() && made.is_none() {
+        return Err(Failure::Input(anyhow!(
+            "--texture-sources: no texture was made (the views name no photos, or --no-texture)"
+        )));
+    }
+    let encoded = made
+        .as_ref()
+        .zip(texture_format)
+        .map(|(m, format)| m.texture.encoded(format));
+    if let Some(m) = &made {
+        let s = &m.texture.shares;
+        let seen: Vec<String> = m
+            .photos
+            .iter()
+            .zip(&s.photos)
+            .map(|(name, share)| format!("{:.0} % from the {name} photo", share * 100.0))
+            .collect();
+        eprintln!(
+            "texture {0} x {0}: {1}, {2:.0} % mirrored, {3:.0} % filled ({4:.0} ms)",
+            m.texture.image.width(),
+            seen.join(", "),
+            s.mirrored * 100.0,
+            s.filled * 100.0,
+            m.seconds * 1e3
+        );
+    }
     let mut files = mesh_files(
         &model.model.mesh,
         &adaptation,
@@ -119,7 +163,14 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
         args.frame.into(),
         &views_path.display().to_string(),
         &args.out,
+        encoded.as_ref(),
     );
+    if let (Some(path), Some(m)) = (&args.texture_sources, &made) {
+        files.push((
+            path.clone(),
+            face_core::texture::encode(&m.texture.source_image(), ImageFormat::Png),
+        ));
+    }
     if let Some(path) = &args.resolved_views {
         let images = views
             .images
@@ -151,6 +202,9 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
         .with_input_warnings(&input_warnings);
         if let Some(e) = &resolved.estimated {
             report = report.with_cameras(e);
+        }
+        if let Some(m) = &made {
+            report = report.with_texture(&m.texture, m.photos.clone(), m.seconds);
         }
         let text = serde_json::to_string_pretty(&report)
             .map_err(|e| Failure::Internal(anyhow!(e)))?
@@ -212,11 +266,22 @@ pub(crate) fn inputs(
     inputs
 }
 
-/// The files a mesh output `out` (given as `flag`) writes.
-pub(crate) fn mesh_outputs(flag: &str, out: &Path) -> Vec<(String, PathBuf)> {
+/// The files a mesh output `out` (given as `flag`) writes, with a texture
+/// of `texture` format where one may be made.
+pub(crate) fn mesh_outputs(
+    flag: &str,
+    out: &Path,
+    texture: Option<ImageFormat>,
+) -> Vec<(String, PathBuf)> {
     let mut outputs = vec![(flag.to_string(), out.to_path_buf())];
     if extension(out).as_deref() == Some("obj") {
         outputs.push((format!("{flag}'s material file"), out.with_extension("mtl")));
+        if let Some(format) = texture {
+            outputs.push((
+                format!("{flag}'s texture"),
+                out.with_extension(format.extension()),
+            ));
+        }
     }
     outputs
 }

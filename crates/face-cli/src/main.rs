@@ -4,6 +4,7 @@
 mod batch;
 mod detect;
 mod job;
+mod texture;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -103,6 +104,20 @@ pub(crate) struct AdaptArgs {
     /// calibrated-pair views file with the same marks.
     #[arg(long, conflicts_with = "batch")]
     resolved_views: Option<PathBuf>,
+    /// Make no texture. By default one is made from the photos the views file names (or
+    /// --front and --profile), into the GLB, or beside an OBJ as head.png.
+    #[arg(long)]
+    no_texture: bool,
+    /// The texture's side in texels (the shipped head's two UV tiles share it side by side).
+    #[arg(long, default_value_t = 2048, value_parser = clap::value_parser!(u32).range(16..=8192))]
+    texture_size: u32,
+    /// The texture's image format.
+    #[arg(long, value_enum, default_value_t = TextureFormatArg::Png)]
+    texture_format: TextureFormatArg,
+    /// Also write a PNG of where each texel came from: red the front photo, green the profile
+    /// (darker: from the mirror image), blue filled from around, black unused.
+    #[arg(long, conflicts_with = "batch")]
+    texture_sources: Option<PathBuf>,
     /// Output frame: the model's own (upright, facing +z, at the measured size) or the rig's
     /// (eq. 1's, the calibrated pair's, or for `estimate` the frontal camera's).
     #[arg(long, value_enum, default_value_t = FrameArg::Model)]
@@ -132,6 +147,23 @@ impl FormatArg {
         match self {
             FormatArg::Glb => "glb",
             FormatArg::Obj => "obj",
+        }
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum TextureFormatArg {
+    /// Lossless PNG.
+    Png,
+    /// JPEG (quality 92): about a fifth of the size.
+    Jpeg,
+}
+
+impl From<TextureFormatArg> for face_core::texture::ImageFormat {
+    fn from(f: TextureFormatArg) -> Self {
+        match f {
+            TextureFormatArg::Png => Self::Png,
+            TextureFormatArg::Jpeg => Self::Jpeg,
         }
     }
 }

@@ -190,6 +190,7 @@ impl FaceApp {
             Frame::Model,
             &source,
             path,
+            None,
         ) {
             Ok(()) => {
                 self.say(format!("Exported the head {}.", path.display()), false);

@@ -32,6 +32,18 @@ pub fn obj_text(
     comment: &str,
     mtl_name: &str,
 ) -> (String, String) {
+    obj_text_textured(mesh, positions, comment, mtl_name, None)
+}
+
+/// [`obj_text`], the MTL naming `texture` (a file beside it) as the
+/// diffuse map where one is given.
+pub fn obj_text_textured(
+    mesh: &Mesh,
+    positions: &[Point3<f64>],
+    comment: &str,
+    mtl_name: &str,
+    texture: Option<&str>,
+) -> (String, String) {
     let normals = vertex_normals(positions, &mesh.triangles);
     let mut s = String::with_capacity(positions.len() * 80);
     for line in comment.lines() {
@@ -82,7 +94,10 @@ pub fn obj_text(
             }
         }
     }
-    let mtl = "# faceadapt head material\nnewmtl head\nKa 0 0 0\nKd 0.8 0.68 0.6\nKs 0.05 0.05 0.05\nNs 10\nd 1\nillum 2\n".to_string();
+    let mtl = match texture {
+        None => "# faceadapt head material\nnewmtl head\nKa 0 0 0\nKd 0.8 0.68 0.6\nKs 0.05 0.05 0.05\nNs 10\nd 1\nillum 2\n".to_string(),
+        Some(file) => format!("# faceadapt head material\nnewmtl head\nKa 0 0 0\nKd 1 1 1\nKs 0.05 0.05 0.05\nNs 10\nd 1\nillum 2\nmap_Kd {file}\n"),
+    };
     (s, mtl)
 }
 
@@ -91,6 +106,26 @@ pub fn obj_text(
 /// UVs, vertices on UV seams are split so that every glTF vertex has one UV
 /// (glTF's V runs down, so `v` becomes `1 - v`).
 pub fn glb_bytes(mesh: &Mesh, positions: &[Point3<f64>], generator: &str) -> Vec<u8> {
+    glb_bytes_textured(mesh, positions, generator, None)
+}
+
+/// An image embedded in a GLB: its encoded bytes and MIME type.
+#[derive(Clone, Copy, Debug)]
+pub struct Embedded<'a> {
+    /// PNG or JPEG bytes.
+    pub bytes: &'a [u8],
+    /// `image/png` or `image/jpeg`.
+    pub mime: &'static str,
+}
+
+/// [`glb_bytes`], with `texture` as the base colour of the material (read
+/// with the mesh's UVs) where one is given.
+pub fn glb_bytes_textured(
+    mesh: &Mesh,
+    positions: &[Point3<f64>],
+    generator: &str,
+    texture: Option<Embedded>,
+) -> Vec<u8> {
     let normals = vertex_normals(positions, &mesh.triangles);
     // One glTF vertex per (position, uv) pair.
     let mut key_to_index = std::collections::HashMap::new();
@@ -140,6 +175,10 @@ pub fn glb_bytes(mesh: &Mesh, positions: &[Point3<f64>], generator: &str) -> Vec
     for i in &indices {
         bin.extend_from_slice(&i.to_le_bytes());
     }
+    let image_offset = bin.len();
+    if let Some(t) = &texture {
+        bin.extend_from_slice(t.bytes);
+    }
     while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
@@ -162,17 +201,39 @@ pub fn glb_bytes(mesh: &Mesh, positions: &[Point3<f64>], generator: &str) -> Vec
     }
     views.push(serde_json::json!({"buffer": 0, "byteOffset": idx_offset, "byteLength": indices.len() * 4, "target": 34963}));
     accessors.push(serde_json::json!({"bufferView": views.len() - 1, "componentType": 5125, "count": indices.len(), "type": "SCALAR"}));
-    let json = serde_json::json!({
+    let mut material = serde_json::json!({"name": "skin", "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.68, 0.6, 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.7}});
+    let mut extra = serde_json::Map::new();
+    if let Some(t) = texture.filter(|_| mesh.uvs.is_some()) {
+        views.push(serde_json::json!({"buffer": 0, "byteOffset": image_offset, "byteLength": t.bytes.len()}));
+        extra.insert(
+            "images".into(),
+            serde_json::json!([{"bufferView": views.len() - 1, "mimeType": t.mime}]),
+        );
+        // Linear filtering with mipmaps; clamped, so the packed tiles'
+        // edges never wrap onto each other.
+        extra.insert("samplers".into(), serde_json::json!([{"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}]));
+        extra.insert(
+            "textures".into(),
+            serde_json::json!([{"sampler": 0, "source": 0}]),
+        );
+        material["pbrMetallicRoughness"]["baseColorFactor"] =
+            serde_json::json!([1.0, 1.0, 1.0, 1.0]);
+        material["pbrMetallicRoughness"]["baseColorTexture"] = serde_json::json!({"index": 0});
+    }
+    let mut json = serde_json::json!({
         "asset": {"version": "2.0", "generator": generator},
         "scene": 0,
         "scenes": [{"nodes": [0]}],
         "nodes": [{"mesh": 0, "name": "head"}],
         "meshes": [{"name": "head", "primitives": [{"attributes": attributes, "indices": accessors.len() - 1, "material": 0, "mode": 4}]}],
-        "materials": [{"name": "skin", "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.68, 0.6, 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.7}}],
+        "materials": [material],
         "accessors": accessors,
         "bufferViews": views,
         "buffers": [{"byteLength": bin.len()}],
     });
+    if let Some(root) = json.as_object_mut() {
+        root.extend(extra);
+    }
     let mut json = serde_json::to_vec(&json).unwrap_or_default();
     while !json.len().is_multiple_of(4) {
         json.push(b' ');
@@ -228,6 +289,33 @@ mod tests {
             "counter-clockwise faces face +z"
         );
         assert_eq!(reader.read_indices().unwrap().into_u32().count(), 6);
+    }
+
+    #[test]
+    fn a_texture_is_embedded_as_the_base_colour() {
+        let mesh = quad();
+        let png = [0x89, b'P', b'N', b'G', 1, 2, 3];
+        let texture = Embedded {
+            bytes: &png,
+            mime: "image/png",
+        };
+        let bytes = glb_bytes_textured(&mesh, &mesh.positions, "test", Some(texture));
+        let doc = gltf::Gltf::from_slice(&bytes).expect("a valid GLB");
+        let material = doc.materials().next().unwrap();
+        let info = material
+            .pbr_metallic_roughness()
+            .base_color_texture()
+            .unwrap();
+        assert_eq!(info.tex_coord(), 0);
+        let image = info.texture().source();
+        let gltf::image::Source::View { view, mime_type } = image.source() else {
+            panic!("the image is not in the binary chunk");
+        };
+        assert_eq!(mime_type, "image/png");
+        let bin = doc.blob.as_deref().unwrap();
+        assert_eq!(&bin[view.offset()..view.offset() + view.length()], &png);
+        let (_, mtl) = obj_text_textured(&mesh, &mesh.positions, "", "head.mtl", Some("head.png"));
+        assert!(mtl.contains("map_Kd head.png\n"), "{mtl}");
     }
 
     #[test]

@@ -8,11 +8,12 @@ use nalgebra::Point3;
 
 use super::IoError;
 use super::definition::{LoadedModel, parse_model, parse_prepared_model};
-use super::export::{glb_bytes, obj_text};
+use super::export::{Embedded, glb_bytes_textured, obj_text_textured};
 use super::views::Units;
 use super::write::write_all_atomic;
 use crate::adapt::Adaptation;
 use crate::model::Mesh;
+use crate::texture::Encoded;
 
 use faceadapt_assets::{HEAD_MODES, HEAD_OBJ, HEAD_PREPARED, HEAD_TOML};
 
@@ -70,8 +71,15 @@ pub fn extension(path: &Path) -> Option<String> {
         .map(str::to_ascii_lowercase)
 }
 
+/// The file a texture of an OBJ `out` is written to: beside it, named
+/// after it.
+pub fn texture_path(out: &Path, texture: &Encoded) -> PathBuf {
+    out.with_extension(texture.format.extension())
+}
+
 /// The files of `a`'s final mesh for `out` (`.obj` gives the OBJ and its
-/// MTL, anything else a GLB), `source` naming the views in the OBJ header.
+/// MTL, and the texture's image beside them; anything else a GLB with the
+/// texture inside), `source` naming the views in the OBJ header.
 pub fn mesh_files(
     mesh: &Mesh,
     a: &Adaptation,
@@ -79,7 +87,20 @@ pub fn mesh_files(
     frame: Frame,
     source: &str,
     out: &Path,
+    texture: Option<&Encoded>,
 ) -> Vec<(PathBuf, Vec<u8>)> {
+    // A texture comes with its own UVs (the model's tiles packed).
+    let textured;
+    let mesh = match texture {
+        Some(t) => {
+            textured = Mesh {
+                uvs: Some(t.uvs.clone()),
+                ..mesh.clone()
+            };
+            &textured
+        }
+        None => mesh,
+    };
     let positions: Vec<Point3<f64>> = match frame {
         Frame::Model => a.vertices.iter().map(|v| a.to_model_frame(v)).collect(),
         Frame::World => a.vertices.clone(),
@@ -101,15 +122,29 @@ pub fn mesh_files(
             "{generator} adaptation of {source}\nunits: {} (OBJ has no units field)\nframe: {frame_text}",
             units.name()
         );
-        let (obj, mtl) = obj_text(mesh, &positions, &comment, &mtl_name);
+        let image = texture.map(|t| (texture_path(out, t), t));
+        let image_name = image
+            .as_ref()
+            .and_then(|(p, _)| p.file_name().map(|n| n.to_string_lossy().into_owned()));
+        let (obj, mtl) =
+            obj_text_textured(mesh, &positions, &comment, &mtl_name, image_name.as_deref());
         // The OBJ first: an error (no such folder) names the file asked for.
-        vec![
+        let mut files = vec![
             (out.to_path_buf(), obj.into_bytes()),
             (mtl_path, mtl.into_bytes()),
-        ]
+        ];
+        files.extend(image.map(|(p, t)| (p, t.bytes.clone())));
+        files
     } else {
         let metres: Vec<Point3<f64>> = positions.iter().map(|p| p * units.metres()).collect();
-        vec![(out.to_path_buf(), glb_bytes(mesh, &metres, &generator))]
+        let embedded = texture.map(|t| Embedded {
+            bytes: &t.bytes,
+            mime: t.format.mime(),
+        });
+        vec![(
+            out.to_path_buf(),
+            glb_bytes_textured(mesh, &metres, &generator, embedded),
+        )]
     }
 }
 
@@ -121,8 +156,9 @@ pub fn write_mesh(
     frame: Frame,
     source: &str,
     out: &Path,
+    texture: Option<&Encoded>,
 ) -> Result<(), IoError> {
-    let files = mesh_files(mesh, a, units, frame, source, out);
+    let files = mesh_files(mesh, a, units, frame, source, out, texture);
     let files: Vec<(&Path, &[u8])> = files.iter().map(|(p, b)| (p.as_path(), &b[..])).collect();
     write_all_atomic(&files)
 }

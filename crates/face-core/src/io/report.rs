@@ -27,8 +27,24 @@ pub struct Report {
     points: Vec<Point>,
     symmetry_plane: Option<Plane>,
     parts: Vec<Part>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    texture: Option<TextureReport>,
     warnings: Vec<String>,
     timings_ms: Timings,
+}
+
+/// What the texture was made of.
+#[derive(Serialize)]
+struct TextureReport {
+    size_px: u32,
+    /// The photos it was made from, in order: front, then profile.
+    photos: Vec<&'static str>,
+    /// Shares of the head's texels: mostly from each photo, from a mirror
+    /// image, filled from around.
+    shares: crate::texture::Shares,
+    /// The gain per channel (linear light) applied to each photo.
+    gains: Vec<[f64; 3]>,
+    ms: f64,
 }
 
 #[derive(Serialize)]
@@ -285,6 +301,7 @@ impl Report {
                 offset: p.offset,
             }),
             parts,
+            texture: None,
             warnings: a.warnings.iter().map(ToString::to_string).collect(),
             timings_ms: Timings {
                 load: load_s * 1e3,
@@ -304,6 +321,24 @@ impl Report {
     /// The report with `warnings` about its input (marks ignored) first.
     pub fn with_input_warnings(mut self, warnings: &[String]) -> Report {
         self.warnings.splice(0..0, warnings.iter().cloned());
+        self
+    }
+
+    /// The report with the texture made for it from `photos` (their names)
+    /// in `seconds`.
+    pub fn with_texture(
+        mut self,
+        texture: &crate::texture::Texture,
+        photos: Vec<&'static str>,
+        seconds: f64,
+    ) -> Report {
+        self.texture = Some(TextureReport {
+            size_px: texture.image.width(),
+            photos,
+            shares: texture.shares.clone(),
+            gains: texture.gains.clone(),
+            ms: seconds * 1e3,
+        });
         self
     }
 

@@ -2,6 +2,8 @@
 //! the shipped head keeps its face in tile 0 and the back of the head in
 //! tile 1): the tiles side by side in one image, and which triangle covers
 //! each texel.
+use rayon::prelude::*;
+
 use crate::model::MeshUvs;
 
 /// The texel covered by no triangle.
@@ -121,37 +123,73 @@ pub(crate) fn for_each_pixel(
     let y0 = (lo(1) - 0.5).ceil().max(0.0) as usize;
     let x1 = ((hi(0) - 0.5).floor() as usize).min(w - 1);
     let y1 = ((hi(1) - 0.5).floor() as usize).min(h - 1);
+    let area = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+    if area.abs() < 1e-12 {
+        return;
+    }
+    let inv = 1.0 / area;
     for y in y0..=y1 {
+        let py = y as f64 + 0.5;
         for x in x0..=x1 {
-            let Some(bary) = barycentric([x as f64 + 0.5, y as f64 + 0.5], corners) else {
-                return;
-            };
-            if bary.iter().all(|&b| b >= -1e-9) {
-                each(x, y, bary);
+            let px = x as f64 + 0.5;
+            let wa = ((b[0] - px) * (c[1] - py) - (b[1] - py) * (c[0] - px)) * inv;
+            let wb = ((c[0] - px) * (a[1] - py) - (c[1] - py) * (a[0] - px)) * inv;
+            let wc = 1.0 - wa - wb;
+            if wa >= -1e-9 && wb >= -1e-9 && wc >= -1e-9 {
+                each(x, y, [wa, wb, wc]);
             }
         }
     }
 }
 
-/// Which triangle covers each texel, and another that covers it too.
+/// Which triangle covers each texel, and another that covers it too; by
+/// bands of rows, in parallel.
 fn rasterise(uvs: &MeshUvs, size: u32) -> (Vec<u32>, Vec<u32>) {
+    const BAND: usize = 64;
     let n = size as usize;
+    let s = size as f64;
+    let corners: Vec<[[f64; 2]; 3]> = uvs
+        .triangles
+        .iter()
+        .map(|t| {
+            t.map(|i| {
+                let [u, v] = uvs.texcoords[i as usize];
+                [u as f64 * s, (1.0 - v as f64) * s]
+            })
+        })
+        .collect();
+    let rows: Vec<(f64, f64)> = corners
+        .iter()
+        .map(|c| {
+            let ys = c.map(|p| p[1]);
+            (ys[0].min(ys[1]).min(ys[2]), ys[0].max(ys[1]).max(ys[2]))
+        })
+        .collect();
     let mut triangle = vec![NONE; n * n];
     let mut other = vec![NONE; n * n];
-    let s = size as f64;
-    for (k, t) in uvs.triangles.iter().enumerate() {
-        let corners = t.map(|i| {
-            let [u, v] = uvs.texcoords[i as usize];
-            [u as f64 * s, (1.0 - v as f64) * s]
-        });
-        for_each_pixel(corners, [n, n], |x, y, _| {
-            let texel = y * n + x;
-            if triangle[texel] != NONE {
-                other[texel] = triangle[texel];
+    triangle
+        .par_chunks_mut(n * BAND)
+        .zip(other.par_chunks_mut(n * BAND))
+        .enumerate()
+        .for_each(|(band, (triangle, other))| {
+            let top = band * BAND;
+            let height = triangle.len() / n;
+            for (k, c) in corners.iter().enumerate() {
+                let (lo, hi) = rows[k];
+                if hi < top as f64 || lo > (top + height) as f64 {
+                    continue;
+                }
+                // The triangle moved into the band's own rows.
+                let shifted = c.map(|p| [p[0], p[1] - top as f64]);
+                for_each_pixel(shifted, [n, height], |x, y, _| {
+                    let texel = y * n + x;
+                    if triangle[texel] != NONE {
+                        other[texel] = triangle[texel];
+                    }
+                    triangle[texel] = k as u32;
+                });
             }
-            triangle[texel] = k as u32;
         });
-    }
     (triangle, other)
 }
 

@@ -1,5 +1,6 @@
 //! Smoothing and filling on a grid of texels: a box blur (three passes
 //! approach a Gaussian) and the push-pull fill of what no photo gave.
+use rayon::prelude::*;
 
 /// Blurs the `w` x `h` grid `values` in place by three box passes of
 /// `radius` along each axis (cells past the edge count as zero).
@@ -83,25 +84,28 @@ fn fill_level(colour: &mut [[f32; 3]], weight: &[f32], w: usize, h: usize) {
     }
     // Pull: a texel short of full weight is topped up from the coarser
     // level, interpolated between the four nearest coarse cells.
-    for y in 0..h {
-        for x in 0..w {
-            let k = y * w + x;
-            let wk = weight[k].min(1.0);
-            if wk >= 1.0 {
-                continue;
+    colour
+        .par_chunks_mut(w)
+        .zip(weight.par_chunks(w))
+        .enumerate()
+        .for_each(|(y, (colour, weight))| {
+            for x in 0..w {
+                let wk = weight[x].min(1.0);
+                if wk >= 1.0 {
+                    continue;
+                }
+                let up = bilinear(
+                    &coarse,
+                    cw,
+                    ch,
+                    (x as f32 + 0.5) / 2.0,
+                    (y as f32 + 0.5) / 2.0,
+                );
+                for i in 0..3 {
+                    colour[x][i] = wk * colour[x][i] + (1.0 - wk) * up[i];
+                }
             }
-            let up = bilinear(
-                &coarse,
-                cw,
-                ch,
-                (x as f32 + 0.5) / 2.0,
-                (y as f32 + 0.5) / 2.0,
-            );
-            for i in 0..3 {
-                colour[k][i] = wk * colour[k][i] + (1.0 - wk) * up[i];
-            }
-        }
-    }
+        });
 }
 
 /// The grid `g` (`w` x `h` cells, values at cell centres) at `(x, y)` in

@@ -116,7 +116,7 @@ const GRAZING_COS: f64 = 0.17;
 const MIRROR_BELOW: f32 = 0.15;
 
 /// Texels per cell of the grid the low band is blurred on.
-const CELL: usize = 4;
+const CELL: usize = 8;
 
 /// Layers: each photo direct, then each photo mirrored.
 const MAX_LAYERS: usize = 4;
@@ -152,7 +152,7 @@ pub fn texture(
         });
     }
     let atlas = atlas::Atlas::new(uvs, size);
-    let sampler = Sampler::new(triangles, vertices, photos);
+    let sampler = Sampler::new(triangles, vertices, photos, mirror);
     let n = size as usize;
     let layers = 2 * photos.len();
     let cells = n.div_ceil(CELL);
@@ -176,7 +176,7 @@ pub fn texture(
                         .map(|t| {
                             let l = atlas::barycentric(centre, atlas.corners(t as usize))
                                 .unwrap_or([1.0 / 3.0; 3]);
-                            sampler.texel(triangles[t as usize], l, mirror)
+                            sampler.texel(triangles[t as usize], l)
                         })
                         .max_by(|a, b| a.top().total_cmp(&b.top()))
                         .unwrap_or(Texel::EMPTY);
@@ -206,9 +206,9 @@ pub fn texture(
     let gains = gains(&bands, photos.len());
     // The low band of each layer: its weighted colours blurred on the grid
     // of cells, divided by its blurred weights.
-    let radius = (n / 512).max(1);
+    let radius = (n / 1024).max(1);
     let mut low = vec![vec![[0.0f32; 3]; cells * cells]; layers];
-    for (j, low) in low.iter_mut().enumerate() {
+    low.par_iter_mut().enumerate().for_each(|(j, low)| {
         let mut channels = vec![vec![0.0f32; cells * cells]; 4];
         for (row, band) in bands.iter().enumerate() {
             for x in 0..cells {
@@ -227,7 +227,7 @@ pub fn texture(
                 *l = [channels[1][i] / w, channels[2][i] / w, channels[3][i] / w];
             }
         }
-    }
+    });
 
     // Pass 2: the blended low band plus the best layer's detail.
     let mut colour = vec![[0.0f32; 3]; n * n];
@@ -285,10 +285,11 @@ pub fn texture(
     fill::push_pull(&mut colour, &known, n, n);
 
     let to_srgb = srgb_table();
-    let mut image = RgbImage::new(size, size);
-    for (p, c) in image.pixels_mut().zip(&colour) {
-        p.0 = c.map(|v| to_srgb[((v.clamp(0.0, 1.0) * 4095.0).round()) as usize]);
-    }
+    let bytes: Vec<u8> = colour
+        .par_iter()
+        .flat_map_iter(|c| c.map(|v| to_srgb[(v.clamp(0.0, 1.0) * 4095.0 + 0.5) as usize]))
+        .collect();
+    let image = RgbImage::from_raw(size, size, bytes).unwrap_or_default();
     let shares = shares(&source, photos.len());
     Ok(Texture {
         image,
@@ -315,7 +316,76 @@ pub fn packed_uvs(uvs: &MeshUvs) -> MeshUvs {
     atlas::pack(uvs)
 }
 
+/// How a texture is stored.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ImageFormat {
+    /// Lossless PNG.
+    #[default]
+    Png,
+    /// JPEG at quality 92: a fifth of the size.
+    Jpeg,
+}
+
+impl ImageFormat {
+    /// The file extension.
+    pub fn extension(self) -> &'static str {
+        match self {
+            ImageFormat::Png => "png",
+            ImageFormat::Jpeg => "jpg",
+        }
+    }
+
+    /// The MIME type glTF names it by.
+    pub fn mime(self) -> &'static str {
+        match self {
+            ImageFormat::Png => "image/png",
+            ImageFormat::Jpeg => "image/jpeg",
+        }
+    }
+}
+
+/// A texture ready to write: its UVs and its encoded image.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Encoded {
+    /// The UVs the image is laid out for ([`Texture::uvs`]).
+    pub uvs: MeshUvs,
+    /// The image file's bytes.
+    pub bytes: Vec<u8>,
+    /// Their format.
+    pub format: ImageFormat,
+}
+
+/// `image` as `format` bytes.
+pub fn encode(image: &RgbImage, format: ImageFormat) -> Vec<u8> {
+    use image::ImageEncoder;
+    let mut bytes = Vec::new();
+    let (w, h) = image.dimensions();
+    let written = match format {
+        ImageFormat::Png => image::codecs::png::PngEncoder::new_with_quality(
+            &mut bytes,
+            image::codecs::png::CompressionType::Fast,
+            image::codecs::png::FilterType::Adaptive,
+        )
+        .write_image(image.as_raw(), w, h, image::ExtendedColorType::Rgb8),
+        ImageFormat::Jpeg => image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, 92)
+            .write_image(image.as_raw(), w, h, image::ExtendedColorType::Rgb8),
+    };
+    // Encoding into memory fails only on a wrong buffer size, which an
+    // `RgbImage` cannot have.
+    debug_assert!(written.is_ok(), "{written:?}");
+    bytes
+}
+
 impl Texture {
+    /// The texture encoded as `format`, with its UVs.
+    pub fn encoded(&self, format: ImageFormat) -> Encoded {
+        Encoded {
+            uvs: self.uvs.clone(),
+            bytes: encode(&self.image, format),
+            format,
+        }
+    }
+
     /// Where each texel came from, as a picture: the first photo red, the
     /// second green (darker where mirrored), filled blue, unused black.
     pub fn source_image(&self) -> RgbImage {
@@ -463,10 +533,10 @@ impl Stored {
     fn of(t: &Texel, best: usize) -> Stored {
         let top = t.weights[best].max(1e-12);
         Stored {
-            weights: t.weights.map(|w| (w / top * 255.0).round() as u8),
+            weights: t.weights.map(|w| (w / top * 255.0 + 0.5) as u8),
             best: best as u8,
             covered: true,
-            colour: t.colours[best].map(|c| (c.clamp(0.0, 1.0) * 65535.0).round() as u16),
+            colour: t.colours[best].map(|c| (c.clamp(0.0, 1.0) * 65535.0 + 0.5) as u16),
         }
     }
 
@@ -521,29 +591,37 @@ impl Band {
     }
 }
 
-/// How each photo sees a surface point.
+/// How each photo sees the head: per vertex and layer (each photo direct,
+/// then each photo seeing the vertex's mirror image), where it falls in
+/// the photo, its depth there and its weight from the viewing angle and
+/// the pixel density. A texel interpolates these from its triangle's
+/// corners (a triangle spans a few pixels, so the projection is as good as
+/// linear over it), then looks up what only a pixel can tell: whether a
+/// nearer surface hides it, how near the silhouette it is, and its colour.
 struct Sampler<'a> {
-    vertices: &'a [Point3<f64>],
-    normals: Vec<Vector3<f64>>,
     photos: &'a [Photo<'a>],
-    centres: Vec<Point3<f64>>,
+    /// Per layer, per vertex: photo x, y, depth and weight.
+    seen: Vec<Vec<[f32; 4]>>,
     depth: Vec<depth::DepthMap>,
     background: Vec<background::Background>,
-    /// Per photo, `1 / density^2` of the densest photo at the head's centre.
-    density_norm: f64,
     linear: [f32; 256],
 }
 
 impl<'a> Sampler<'a> {
-    fn new(triangles: &[[u32; 3]], vertices: &'a [Point3<f64>], photos: &'a [Photo<'a>]) -> Self {
+    fn new(
+        triangles: &[[u32; 3]],
+        vertices: &'a [Point3<f64>],
+        photos: &'a [Photo<'a>],
+        mirror: Option<&Plane>,
+    ) -> Self {
         let (lo, hi) = vertices.iter().fold(
             (Vector3::repeat(f64::MAX), Vector3::repeat(f64::MIN)),
             |(lo, hi), p| (lo.inf(&p.coords), hi.sup(&p.coords)),
         );
         let head = Point3::from((lo + hi) / 2.0);
         let tolerance = 0.02 * (hi - lo).norm();
-        let depth = photos
-            .iter()
+        let depth: Vec<depth::DepthMap> = photos
+            .par_iter()
             .map(|p| {
                 depth::DepthMap::new(
                     &p.camera,
@@ -553,54 +631,83 @@ impl<'a> Sampler<'a> {
                     tolerance,
                 )
             })
-            .collect::<Vec<_>>();
+            .collect();
         let background = photos
-            .iter()
+            .par_iter()
             .zip(&depth)
             .map(|(p, d)| background::Background::new(p.image, &d.around, &d.within))
             .collect();
+        // The weights' scale: the densest photo's density at the head's centre.
         let densest = photos
             .iter()
             .map(|p| p.camera.fx / p.camera.depth(&head).max(1e-12))
             .fold(0.0, f64::max);
+        let norm = 1.0 / (densest * densest).max(1e-300);
+        let normals = vertex_normals(vertices, triangles);
+        let view = |photo: &Photo, p: &Point3<f64>, n: &Vector3<f64>| -> [f32; 4] {
+            let cam = photo.camera.point_in_camera(p);
+            if cam.z <= 0.0 {
+                return [0.0; 4];
+            }
+            let towards = (photo.camera.centre_in_rig() - p).normalize();
+            let cos = n.dot(&towards);
+            let angle = ((cos - GRAZING_COS) / (1.0 - GRAZING_COS)).max(0.0).powi(2);
+            let density = (photo.camera.fx / cam.z).powi(2) * norm;
+            [
+                (photo.camera.fx * cam.x / cam.z + photo.camera.cx) as f32,
+                (photo.camera.fy * cam.y / cam.z + photo.camera.cy) as f32,
+                cam.z as f32,
+                (angle * density) as f32,
+            ]
+        };
+        let mut seen: Vec<Vec<[f32; 4]>> = photos
+            .iter()
+            .map(|photo| {
+                vertices
+                    .iter()
+                    .zip(&normals)
+                    .map(|(p, n)| view(photo, p, n))
+                    .collect()
+            })
+            .collect();
+        if let Some(plane) = mirror {
+            for photo in photos {
+                seen.push(
+                    vertices
+                        .iter()
+                        .zip(&normals)
+                        .map(|(p, n)| {
+                            let nq = n - plane.normal * (2.0 * n.dot(&plane.normal));
+                            view(photo, &plane.reflect(p), &nq)
+                        })
+                        .collect(),
+                );
+            }
+        }
         Sampler {
-            vertices,
-            normals: vertex_normals(vertices, triangles),
             photos,
-            centres: photos.iter().map(|p| p.camera.centre_in_rig()).collect(),
+            seen,
             depth,
             background,
-            density_norm: 1.0 / (densest * densest).max(1e-300),
             linear: linear_table(),
         }
     }
 
     /// The texel at weights `l` of `triangle`: each layer's weight and colour.
-    fn texel(&self, triangle: [u32; 3], l: [f64; 3], mirror: Option<&Plane>) -> Texel {
-        let [a, b, c] = triangle.map(|i| i as usize);
-        let p = Point3::from(
-            self.vertices[a].coords * l[0]
-                + self.vertices[b].coords * l[1]
-                + self.vertices[c].coords * l[2],
-        );
-        let n = self.normals[a] * l[0] + self.normals[b] * l[1] + self.normals[c] * l[2];
+    fn texel(&self, triangle: [u32; 3], l: [f64; 3]) -> Texel {
         let photos = self.photos.len();
+        let l = l.map(|v| v as f32);
         let mut t = Texel::EMPTY;
         let mut direct = 0.0;
         for k in 0..photos {
-            (t.weights[k], t.colours[k]) = self.sample(k, &p, &n);
+            (t.weights[k], t.colours[k]) = self.sample(k, k, triangle, l, 1.0);
             direct += t.weights[k];
         }
-        if direct < MIRROR_BELOW
-            && let Some(plane) = mirror
-        {
+        if direct < MIRROR_BELOW && self.seen.len() > photos {
             let share = 1.0 - direct / MIRROR_BELOW;
-            let q = plane.reflect(&p);
-            let nq = n - plane.normal * (2.0 * n.dot(&plane.normal));
             for k in 0..photos {
-                let (w, c) = self.sample(k, &q, &nq);
-                t.weights[photos + k] = share * w;
-                t.colours[photos + k] = c;
+                let j = photos + k;
+                (t.weights[j], t.colours[j]) = self.sample(j, k, triangle, l, share);
             }
         }
         let (best, &top) = t.weights[..2 * photos]
@@ -612,34 +719,32 @@ impl<'a> Sampler<'a> {
         t
     }
 
-    /// Photo `k`'s weight for the surface point `p` with normal `n`, and
-    /// its linear colour there.
-    fn sample(&self, k: usize, p: &Point3<f64>, n: &Vector3<f64>) -> (f32, [f32; 3]) {
-        let photo = &self.photos[k];
-        let cam = photo.camera.point_in_camera(p);
-        if cam.z <= 0.0 {
+    /// Layer `j`'s weight (times `share`) for the point at weights `l` of
+    /// `triangle`, and photo `k`'s linear colour there.
+    fn sample(
+        &self,
+        j: usize,
+        k: usize,
+        triangle: [u32; 3],
+        l: [f32; 3],
+        share: f32,
+    ) -> (f32, [f32; 3]) {
+        let [a, b, c] = triangle.map(|i| self.seen[j][i as usize]);
+        if a[3] <= 0.0 && b[3] <= 0.0 && c[3] <= 0.0 {
             return (0.0, [0.0; 3]);
         }
-        let towards = (self.centres[k] - p).normalize();
-        let cos = n.normalize().dot(&towards);
-        if !(cos > GRAZING_COS) {
+        let at = |i: usize| a[i] * l[0] + b[i] * l[1] + c[i] * l[2];
+        let (x, y, z, w) = (at(0) as f64, at(1) as f64, at(2) as f64, at(3));
+        let seen = self.depth[k].weight(x, y, z);
+        if seen <= 0.0 || w <= 0.0 {
             return (0.0, [0.0; 3]);
         }
-        let x = photo.camera.fx * cam.x / cam.z + photo.camera.cx;
-        let y = photo.camera.fy * cam.y / cam.z + photo.camera.cy;
-        let seen = self.depth[k].weight(x, y, cam.z);
-        if seen <= 0.0 {
-            return (0.0, [0.0; 3]);
-        }
-        let angle = ((cos - GRAZING_COS) / (1.0 - GRAZING_COS)).powi(2);
-        let density = (photo.camera.fx / cam.z).powi(2) * self.density_norm;
-        let (colour, taps) = self.colour(photo.image, x, y);
+        let (colour, taps) = self.colour(self.photos[k].image, x, y);
         let keep = taps
             .iter()
             .map(|&t| self.background[k].keep(t))
             .fold(1.0, f32::min);
-        let w = (angle * density) as f32 * seen * keep;
-        (w, colour)
+        (share * w * seen * keep, colour)
     }
 
     /// The photo's linear colour at pixel position `(x, y)`, bilinear, and
