@@ -236,6 +236,30 @@ fn the_exported_head_has_the_bytes_face_cli_writes() {
         &AdaptOptions::default(),
     )
     .unwrap();
+    // With the texture face-cli makes from the same photos.
+    let paths = [0, 1].map(|k| file.images[k].as_deref());
+    let (photos, warnings) = face_detect::photo::read_for_texture(paths, file.sizes);
+    assert!(warnings.is_empty(), "{warnings:?}");
+    let rig = file.views().unwrap().rig;
+    let photos: Vec<face_core::texture::Photo> = photos
+        .iter()
+        .zip([rig.front, rig.profile])
+        .map(|(image, camera)| face_core::texture::Photo {
+            camera,
+            image: image.as_ref().unwrap(),
+        })
+        .collect();
+    let mesh = &model.model.mesh;
+    let texture = face_core::texture::texture(
+        &mesh.triangles,
+        mesh.uvs.as_ref(),
+        &a.vertices,
+        face_core::texture::mirror_plane(&model.model, &a).as_ref(),
+        &photos,
+        2048,
+    )
+    .unwrap()
+    .encoded(face_core::texture::ImageFormat::Png);
     let cli = mesh_files(
         &model.model.mesh,
         &a,
@@ -243,7 +267,7 @@ fn the_exported_head_has_the_bytes_face_cli_writes() {
         Frame::Model,
         "",
         &glb,
-        None,
+        Some(&texture),
     );
     assert_eq!(cli.len(), 1);
     assert!(

@@ -32,8 +32,13 @@ pub(crate) fn make(
     size: u32,
 ) -> Result<(Option<Made>, Vec<String>), Failure> {
     let t0 = Instant::now();
-    let named = (0..2).any(|k| views.images[k].is_some() && !views.points[k].is_empty());
-    if !named {
+    // A view without points has no measured camera.
+    let paths: [Option<&std::path::Path>; 2] = std::array::from_fn(|k| {
+        views.images[k]
+            .as_deref()
+            .filter(|_| !views.points[k].is_empty())
+    });
+    if paths.iter().all(Option::is_none) {
         return Ok((None, Vec::new()));
     }
     if model.model.mesh.uvs.is_none() {
@@ -42,46 +47,20 @@ pub(crate) fn make(
             vec!["no texture: the model's mesh has no texture coordinates (UVs)".into()],
         ));
     }
-    let mut warnings = Vec::new();
+    let (read, warnings) = face_detect::photo::read_for_texture(paths, views.sizes);
     let mut images = Vec::new();
     let mut names = Vec::new();
     let mut cameras = Vec::new();
-    for (k, (view, name)) in [(View::Front, "front"), (View::Profile, "profile")]
+    for ((photo, view), name) in read
         .into_iter()
-        .enumerate()
+        .zip([View::Front, View::Profile])
+        .zip(["front", "profile"])
     {
-        let Some(path) = &views.images[k] else {
-            continue;
-        };
-        if views.points[k].is_empty() {
-            continue;
+        if let Some(photo) = photo {
+            images.push(photo);
+            names.push(name);
+            cameras.push(*resolved.views.rig.camera(view));
         }
-        // The texture is an extra: a photo that cannot be used costs a
-        // warning, not the head.
-        let photo = match face_detect::photo::read_photo(path) {
-            Ok(p) => p,
-            Err(e) => {
-                warnings.push(format!("no texture from the {name} photo: {e}"));
-                continue;
-            }
-        };
-        let size_px = [photo.width(), photo.height()];
-        if let Some(given) = views.sizes[k]
-            && given != size_px
-        {
-            warnings.push(format!(
-                "no texture from the {name} photo: {} is {} x {} pixels, but the views file's {name}.size_px is {} x {}: its points and camera are not this photo's",
-                path.display(),
-                size_px[0],
-                size_px[1],
-                given[0],
-                given[1]
-            ));
-            continue;
-        }
-        images.push(photo);
-        names.push(name);
-        cameras.push(*resolved.views.rig.camera(view));
     }
     if images.is_empty() {
         return Ok((None, warnings));

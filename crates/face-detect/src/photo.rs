@@ -21,6 +21,43 @@ pub fn read_photo(path: &Path) -> Result<RgbaImage, String> {
     decode_photo(&bytes).map_err(|e| format!("{}: {e}", path.display()))
 }
 
+/// The front and profile photos at `paths` for a texture, each where it
+/// reads and has the size its marks were placed on (`sizes`, where known);
+/// one that does not is left out, with a warning that names it and why.
+pub fn read_for_texture(
+    paths: [Option<&Path>; 2],
+    sizes: [Option<[u32; 2]>; 2],
+) -> ([Option<RgbaImage>; 2], Vec<String>) {
+    let mut warnings = Vec::new();
+    let mut photos = [None, None];
+    for (k, name) in ["front", "profile"].into_iter().enumerate() {
+        let Some(path) = paths[k] else { continue };
+        let photo = match read_photo(path) {
+            Ok(p) => p,
+            Err(e) => {
+                warnings.push(format!("no texture from the {name} photo: {e}"));
+                continue;
+            }
+        };
+        let size = [photo.width(), photo.height()];
+        if let Some(given) = sizes[k]
+            && given != size
+        {
+            warnings.push(format!(
+                "no texture from the {name} photo: {} is {} x {} pixels, but its marks were placed on {} x {} ({name}.size_px): they are not this photo's",
+                path.display(),
+                size[0],
+                size[1],
+                given[0],
+                given[1]
+            ));
+            continue;
+        }
+        photos[k] = Some(photo);
+    }
+    (photos, warnings)
+}
+
 /// Decodes photo bytes (see [`read_photo`]); the size is checked from the
 /// header before any pixel is decoded.
 pub fn decode_photo(bytes: &[u8]) -> Result<RgbaImage, String> {

@@ -2,10 +2,12 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use face_core::adapt::Adaptation;
 use face_core::camera::View;
 use face_core::io::output::{Frame, MESH_EXTENSIONS, extension, write_mesh};
 use face_core::io::report::Report;
 use face_core::io::write::write_atomic;
+use face_core::texture::{Encoded, ImageFormat, Photo as TexturePhoto, mirror_plane, texture};
 
 use super::photo_load::{Found, Photo, Purpose};
 use super::{AUTOSAVE_EVERY, Autosaved, Command, Derived, FaceApp, PathPrompt, Pick};
@@ -13,6 +15,9 @@ use crate::document::{Document, VIEWS, default_camera, slot};
 use crate::edit::{Edit, History};
 use crate::photo_view::PhotoState;
 use crate::project::{project_json, read_project};
+
+/// The side of an exported head's texture, as `face-cli adapt`'s default.
+const TEXTURE_SIZE: u32 = 2048;
 
 impl FaceApp {
     pub(super) fn open(&mut self, ctx: &egui::Context, path: &Path) {
@@ -183,6 +188,7 @@ impl FaceApp {
             .as_ref()
             .map_or("the faceadapt app".to_string(), |p| p.display().to_string());
         let units = self.history.doc.camera.units;
+        let (texture, warnings) = self.texture_for_export(a);
         match write_mesh(
             &self.model.model.mesh,
             a,
@@ -190,14 +196,69 @@ impl FaceApp {
             Frame::Model,
             &source,
             path,
-            None,
+            texture.as_ref(),
         ) {
             Ok(()) => {
-                self.say(format!("Exported the head {}.", path.display()), false);
+                let with = if texture.is_some() {
+                    " with its texture from the photos"
+                } else {
+                    ""
+                };
+                let note = warnings
+                    .iter()
+                    .map(|w| format!(" ({w})"))
+                    .collect::<String>();
+                self.say(
+                    format!("Exported the head {}{with}.{note}", path.display()),
+                    !warnings.is_empty(),
+                );
                 self.remember_dir(path);
                 self.ui.exported = Some(path.to_path_buf());
             }
             Err(e) => self.say(format!("Not written: {e}"), true),
+        }
+    }
+
+    /// The texture of `a` from the document's photos that have marks, as
+    /// `face-cli adapt` makes it, and why a photo was left out.
+    fn texture_for_export(&self, a: &Adaptation) -> (Option<Encoded>, Vec<String>) {
+        let doc = &self.history.doc;
+        let (Some(rig), Some(_)) = (self.derived.rig, &self.model.model.mesh.uvs) else {
+            return (None, Vec::new());
+        };
+        let paths = VIEWS.map(|v| {
+            doc.photos[slot(v)]
+                .as_deref()
+                .filter(|_| !doc.placed(v).is_empty())
+        });
+        let (read, mut warnings) = face_detect::photo::read_for_texture(paths, doc.sizes);
+        let photos: Vec<TexturePhoto> = read
+            .iter()
+            .zip(VIEWS)
+            .filter_map(|(image, v)| {
+                Some(TexturePhoto {
+                    camera: *rig.camera(v),
+                    image: image.as_ref()?,
+                })
+            })
+            .collect();
+        if photos.is_empty() {
+            return (None, warnings);
+        }
+        let mesh = &self.model.model.mesh;
+        match texture(
+            &mesh.triangles,
+            mesh.uvs.as_ref(),
+            &a.vertices,
+            mirror_plane(&self.model.model, a).as_ref(),
+            &photos,
+            TEXTURE_SIZE,
+        ) {
+            Ok(t) => (Some(t.encoded(ImageFormat::Png)), warnings),
+            Err(e) => {
+                warnings.push(format!("no texture: {e}"));
+                (None, warnings)
+            }
         }
     }
 
