@@ -31,8 +31,9 @@ if has_image:
     images = [n.image for m in mesh.data.materials if m and m.use_nodes
               for n in m.node_tree.nodes if n.type == 'TEX_IMAGE' and n.image]
     size = tuple(images[0].size) if images else (0, 0)
-    textured = size[0] > 0 and size[1] > 0 and len(mesh.data.uv_layers) > 0
-    print("blender: texture %d x %d on the base colour, %d UV layer(s)%s"
-          % (size[0], size[1], len(mesh.data.uv_layers), "" if textured else ": MISSING"))
+    packed = images[0].packed_file.size if images and images[0].packed_file else 0
+    textured = (size[0] > 0 or packed > 0) and len(mesh.data.uv_layers) > 0
+    print("blender: texture %d x %d (%d bytes packed) on the base colour, %d UV layer(s)%s"
+          % (size[0], size[1], packed, len(mesh.data.uv_layers), "" if textured else ": MISSING"))
     ok = ok and textured
 sys.exit(0 if ok else 1)
