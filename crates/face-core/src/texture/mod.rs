@@ -8,8 +8,11 @@
 //! density there, and the distance to the head's silhouette and to the
 //! photo's border (so that a small error of the fitted shape never takes
 //! the background in). Then:
-//! - the other photos' colours are matched to the first's by a gain per
-//!   channel over the skin both see;
+//! - the other photo's colours are matched to the first's by a gain per
+//!   channel: the ratio of the two photos' smooth colours where both see the
+//!   skin, carried smoothly over the rest (so light falling differently on
+//!   the two photos leaves no seam), or one global gain where they share
+//!   too little;
 //! - the photos are blended in two bands: the low frequencies by the
 //!   weights, so no seam shows, and the detail from the best photo alone,
 //!   so no detail is doubled where the photos disagree by a little;
@@ -82,7 +85,8 @@ pub struct Texture {
     pub source: Vec<Source>,
     /// The shares of the head's texels by source.
     pub shares: Shares,
-    /// The gain applied to each photo's linear colours (the first's is 1).
+    /// Each photo's global gain against the first's (linear light; the
+    /// first's is 1): the mean of the smooth gain applied where both see.
     pub gains: Vec<[f64; 3]>,
 }
 
@@ -208,26 +212,32 @@ pub fn texture(
     // of cells, divided by its blurred weights.
     let radius = (n / 1024).max(1);
     let mut low = vec![vec![[0.0f32; 3]; cells * cells]; layers];
-    low.par_iter_mut().enumerate().for_each(|(j, low)| {
-        let mut channels = vec![vec![0.0f32; cells * cells]; 4];
-        for (row, band) in bands.iter().enumerate() {
-            for x in 0..cells {
-                let s = band.cells[x * layers + j];
-                for c in 0..4 {
-                    channels[c][row * cells + x] = s[c];
+    let mut low_weight = vec![vec![0.0f32; cells * cells]; layers];
+    low.par_iter_mut()
+        .zip(&mut low_weight)
+        .enumerate()
+        .for_each(|(j, (low, low_weight))| {
+            let mut channels = vec![vec![0.0f32; cells * cells]; 4];
+            for (row, band) in bands.iter().enumerate() {
+                for x in 0..cells {
+                    let s = band.cells[x * layers + j];
+                    for c in 0..4 {
+                        channels[c][row * cells + x] = s[c];
+                    }
                 }
             }
-        }
-        for ch in &mut channels {
-            fill::blur(ch, cells, cells, radius);
-        }
-        for (i, l) in low.iter_mut().enumerate() {
-            let w = channels[0][i];
-            if w > 1e-6 {
-                *l = [channels[1][i] / w, channels[2][i] / w, channels[3][i] / w];
+            for ch in &mut channels {
+                fill::blur(ch, cells, cells, radius);
             }
-        }
-    });
+            for (i, l) in low.iter_mut().enumerate() {
+                let w = channels[0][i];
+                if w > 1e-6 {
+                    *l = [channels[1][i] / w, channels[2][i] / w, channels[3][i] / w];
+                }
+            }
+            *low_weight = std::mem::take(&mut channels[0]);
+        });
+    let gain_grid = gain_fields(&low, &low_weight, &gains, cells);
 
     // Pass 2: the blended low band plus the best layer's detail.
     let mut colour = vec![[0.0f32; 3]; n * n];
@@ -260,19 +270,19 @@ pub fn texture(
                         continue;
                     }
                     let l = at(j);
-                    let g = gains[photo_of(j)];
+                    let g = up(&gain_grid[photo_of(j)], cells, cx, cy, fx, fy);
                     if j == best {
                         best_low = l;
                     }
                     for c in 0..3 {
-                        sum[c] += w * g[c] as f32 * l[c];
+                        sum[c] += w * g[c] * l[c];
                     }
                     total += w;
                 }
-                let g = gains[photo_of(best)];
+                let g = up(&gain_grid[photo_of(best)], cells, cx, cy, fx, fy);
                 for c in 0..3 {
                     let detail = s.colour[c] as f32 / 65535.0 - best_low[c];
-                    colour[x][c] = (sum[c] / total.max(1e-6) + g[c] as f32 * detail).max(0.0);
+                    colour[x][c] = (sum[c] / total.max(1e-6) + g[c] * detail).max(0.0);
                 }
                 known[x] = true;
                 source[x] = if best < photos.len() {
@@ -449,6 +459,58 @@ fn gains(bands: &[Band], photos: usize) -> Vec<[f64; 3]> {
         });
     }
     gains
+}
+
+/// Per photo, a smooth gain per channel on the grid of cells: the first
+/// photo's 1; the second's the ratio of the two photos' low bands where
+/// both see the skin well (so that light falling differently on the two
+/// photos leaves no seam), carried smoothly from there over the rest, and
+/// the global `gains` where they share no cell.
+fn gain_fields(
+    low: &[Vec<[f32; 3]>],
+    weight: &[Vec<f32>],
+    gains: &[[f64; 3]],
+    cells: usize,
+) -> Vec<Vec<[f32; 3]>> {
+    let mut fields = vec![vec![[1.0f32; 3]; cells * cells]];
+    if gains.len() < 2 {
+        return fields;
+    }
+    let global = gains[1].map(|g| g as f32);
+    let top = weight[0]
+        .iter()
+        .chain(&weight[1])
+        .fold(0.0f32, |a, &b| a.max(b));
+    let mut field = vec![global; cells * cells];
+    let mut known = vec![false; cells * cells];
+    for i in 0..cells * cells {
+        if weight[0][i] > 0.1 * top && weight[1][i] > 0.1 * top {
+            for c in 0..3 {
+                let r = low[0][i][c] / low[1][i][c];
+                field[i][c] = if r.is_finite() {
+                    r.clamp(0.25, 4.0)
+                } else {
+                    global[c]
+                };
+            }
+            known[i] = true;
+        }
+    }
+    if known.iter().any(|&k| k) {
+        fill::push_pull(&mut field, &known, cells, cells);
+        for c in 0..3 {
+            let mut channel: Vec<f32> = field.iter().map(|f| f[c]).collect();
+            fill::blur(&mut channel, cells, cells, 4);
+            // The blur counts past the edge as zero: divide by its weight.
+            let mut ones = vec![1.0f32; cells * cells];
+            fill::blur(&mut ones, cells, cells, 4);
+            for ((f, v), o) in field.iter_mut().zip(&channel).zip(&ones) {
+                f[c] = v / o.max(1e-6);
+            }
+        }
+    }
+    fields.push(field);
+    fields
 }
 
 fn shares(source: &[Source], photos: usize) -> Shares {
