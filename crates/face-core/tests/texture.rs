@@ -259,7 +259,7 @@ fn the_texture_matches_the_true_skin_and_its_seam_does_not_show() {
             "person {seed}: the seam's error {seam:.1} against {away:.1} away from it"
         );
     }
-    // 9.7 to 13.3 measured (2026-12-21): the shape's error of 1 to 2 mm
+    // 9.8 to 13.2 measured (2026-12-21): the shape's error of 1 to 2 mm
     // moves the fine check by a few texels.
     assert!(worst[0] < 16.0, "{worst:?}");
 }
