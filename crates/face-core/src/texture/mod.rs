@@ -86,7 +86,8 @@ pub struct Texture {
     /// The shares of the head's texels by source.
     pub shares: Shares,
     /// Each photo's global gain against the first's (linear light; the
-    /// first's is 1): the mean of the smooth gain applied where both see.
+    /// first's is 1): its summed colours against the first's where both
+    /// see the skin. The gain applied varies smoothly about it.
     pub gains: Vec<[f64; 3]>,
 }
 
