@@ -109,7 +109,7 @@ pub(crate) struct AdaptArgs {
     #[arg(long)]
     no_texture: bool,
     /// The texture's side in texels (the shipped head's two UV tiles share it side by side).
-    #[arg(long, default_value_t = 2048, value_parser = clap::value_parser!(u32).range(16..=8192))]
+    #[arg(long, default_value_t = 2048, value_parser = clap::value_parser!(u32).range(16..=4096))]
     texture_size: u32,
     /// The texture's image format.
     #[arg(long, value_enum, default_value_t = TextureFormatArg::Png)]

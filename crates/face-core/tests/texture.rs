@@ -194,7 +194,7 @@ fn errors(c: &Case, band: i64) -> [f64; 3] {
                     && (0..n).contains(&yy)
                     && let Source::Photo(p) = c.texture.source[(yy * n + xx) as usize]
                 {
-                    seen[p] = true;
+                    seen[p as usize] = true;
                 }
             }
         }

@@ -46,8 +46,10 @@ pub struct Photo<'a> {
     pub image: &'a RgbaImage,
 }
 
-/// The smallest and largest texture side.
-pub const SIZES: std::ops::RangeInclusive<u32> = 16..=8192;
+/// The smallest and largest texture side (`face-cli adapt` peaks at 340 MB
+/// at 2048 and 910 MB at 4096, already more texels than a phone photo has
+/// of the face).
+pub const SIZES: std::ops::RangeInclusive<u32> = 16..=4096;
 
 /// What a texture is made from: one photo per layer, direct or mirrored.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -55,9 +57,9 @@ pub enum Source {
     /// A texel no triangle covers (a gutter between UV islands, padded).
     Unused,
     /// Mostly from this photo (its index in the photos given).
-    Photo(usize),
+    Photo(u8),
     /// From this photo's view of the mirror image of the point.
-    Mirrored(usize),
+    Mirrored(u8),
     /// Seen by no photo, directly or mirrored: filled from around it.
     Filled,
 }
@@ -98,7 +100,7 @@ pub enum TextureError {
     #[error("the model's mesh has no texture coordinates (UVs): no texture can be laid out")]
     NoUvs,
     /// A texture side outside [`SIZES`].
-    #[error("a texture of {0} x {0} texels; the side must be 16 to 8192")]
+    #[error("a texture of {0} x {0} texels; the side must be 16 to 4096")]
     Size(u32),
     /// The vertices are not the mesh's.
     #[error("{given} vertices for a mesh of {mesh}")]
@@ -287,9 +289,9 @@ pub fn texture(
                 }
                 known[x] = true;
                 source[x] = if best < photos.len() {
-                    Source::Photo(best)
+                    Source::Photo(best as u8)
                 } else {
-                    Source::Mirrored(best - photos.len())
+                    Source::Mirrored((best - photos.len()) as u8)
                 };
             }
         });
@@ -520,7 +522,7 @@ fn shares(source: &[Source], photos: usize) -> Shares {
     for s in source {
         match *s {
             Source::Unused => continue,
-            Source::Photo(k) => counts[k] += 1,
+            Source::Photo(k) => counts[k as usize] += 1,
             Source::Mirrored(_) => mirrored += 1,
             Source::Filled => filled += 1,
         }
