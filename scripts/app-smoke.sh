@@ -32,11 +32,26 @@ done
 [ -s "$out/display" ] || { echo "app-smoke: Xvfb did not start"; cat "$out/xvfb.log"; exit 1; }
 export DISPLAY=:$(head -n1 "$out/display")
 xdotool getdisplaygeometry >/dev/null || { echo "app-smoke: cannot reach the X server on $DISPLAY"; cat "$out/xvfb.log"; exit 1; }
-XDG_STATE_HOME="$state" target/debug/face-app assets/examples/person-1/views.json >"$out/app.log" 2>&1 &
-app=$!
+start_app() {
+  XDG_STATE_HOME="$state" target/debug/face-app assets/examples/person-1/views.json >"$out/app.log" 2>&1 &
+  app=$!
+}
+start_app
+# Once (seen 2026-12-21, one run in four, the X server still answering
+# xdotool), the app's first connection to Xvfb was refused: it gets one
+# more start for that, and only for that.
+retried=
 for _ in $(seq 60); do
   xdotool search --name 'faceadapt$' >/dev/null 2>&1 && break
-  kill -0 "$app" 2>/dev/null || { echo "app-smoke: the app exited (DISPLAY=$DISPLAY)"; cat "$out/app.log" "$out/xvfb.log"; exit 1; }
+  if ! kill -0 "$app" 2>/dev/null; then
+    if [ -z "$retried" ] && grep -q XOpenDisplayFailed "$out/app.log" && kill -0 "$xvfb" 2>/dev/null; then
+      echo "app-smoke: the app could not open $DISPLAY; starting it once more"
+      retried=1
+      start_app
+      continue
+    fi
+    echo "app-smoke: the app exited (DISPLAY=$DISPLAY)"; cat "$out/app.log" "$out/xvfb.log"; exit 1
+  fi
   sleep 1
 done
 # Wait for the first frame (the photos upload, the software renderer starts).
