@@ -14,7 +14,9 @@ use face_core::synthetic::photo::{Skin, render_textured};
 use face_core::synthetic::{
     DEFAULT_LAYOUT, PhoneParams, Rng, SHIPPED_MODES, ict_model_with_modes, phone_scene,
 };
-use face_core::texture::{Photo, Source, Texture, mirror_plane, packed_uvs, texture};
+use face_core::texture::{
+    Photo, Source, Texture, linear_of_srgb, mirror_plane, packed_uvs, srgb_of_linear, texture,
+};
 use image::{DynamicImage, Rgb, RgbImage};
 
 struct Fixture {
@@ -143,22 +145,11 @@ fn case(f: &Fixture, seed: u64, on_truth: bool) -> Case {
 }
 
 fn linear(s: u8) -> f64 {
-    let s = s as f64 / 255.0;
-    if s <= 0.04045 {
-        s / 12.92
-    } else {
-        ((s + 0.055) / 1.055).powf(2.4)
-    }
+    linear_of_srgb(s as f64 / 255.0)
 }
 
 fn srgb(l: f64) -> f64 {
-    let l = l.clamp(0.0, 1.0);
-    255.0
-        * if l <= 0.0031308 {
-            12.92 * l
-        } else {
-            1.055 * l.powf(1.0 / 2.4) - 0.055
-        }
+    255.0 * srgb_of_linear(l.clamp(0.0, 1.0))
 }
 
 /// Mean absolute error per channel (sRGB, 0..255) of the texels each photo

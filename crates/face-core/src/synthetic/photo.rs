@@ -4,6 +4,7 @@
 use crate::camera::Camera;
 use crate::io::export::vertex_normals;
 use crate::model::MeshUvs;
+use crate::texture::{linear_of_srgb, srgb_of_linear};
 use image::{Rgb, RgbImage};
 use nalgebra::{Point3, Vector3};
 
@@ -121,9 +122,9 @@ pub fn render_textured(
         // The gain acts on light, not on the sRGB bytes.
         let t = texture.get_pixel(x, y).0;
         std::array::from_fn(|i| {
-            let linear = ((t[i] as f64 / 255.0 + 0.055) / 1.055).powf(2.4) * gain[i];
+            let linear = linear_of_srgb(t[i] as f64 / 255.0) * gain[i];
             // Rounded: the rasteriser truncates.
-            255.0 * (1.055 * linear.min(1.0).powf(1.0 / 2.4) - 0.055) + 0.5
+            255.0 * srgb_of_linear(linear.min(1.0)) + 0.5
         })
     });
     img

@@ -253,7 +253,8 @@ pub fn texture(
         .zip(source.par_chunks_mut(n))
         .enumerate()
         .for_each(|(y, ((colour, known), source))| {
-            let (cy, fy) = cell_coordinate(y);
+            // The texel's centre on the grid of cells.
+            let cy = (y as f32 + 0.5) / CELL as f32;
             for x in 0..n {
                 let s = &bands[y / CELL].texels[(y % CELL) * n + x];
                 let Some(best) = s.best() else {
@@ -262,8 +263,8 @@ pub fn texture(
                     }
                     continue;
                 };
-                let (cx, fx) = cell_coordinate(x);
-                let at = |j: usize| up(&low[j], cells, cx, cy, fx, fy);
+                let cx = (x as f32 + 0.5) / CELL as f32;
+                let at = |g: &[[f32; 3]]| fill::bilinear(g, cells, cells, cx, cy);
                 let mut sum = [0.0f32; 3];
                 let mut total = 0.0f32;
                 let mut best_low = [0.0f32; 3];
@@ -272,8 +273,8 @@ pub fn texture(
                     if w == 0.0 && j != best {
                         continue;
                     }
-                    let l = at(j);
-                    let g = up(&gain_grid[photo_of(j)], cells, cx, cy, fx, fy);
+                    let l = at(&low[j]);
+                    let g = at(&gain_grid[photo_of(j)]);
                     if j == best {
                         best_low = l;
                     }
@@ -282,7 +283,7 @@ pub fn texture(
                     }
                     total += w;
                 }
-                let g = up(&gain_grid[photo_of(best)], cells, cx, cy, fx, fy);
+                let g = at(&gain_grid[photo_of(best)]);
                 for c in 0..3 {
                     let detail = s.colour[c] as f32 / 65535.0 - best_low[c];
                     colour[x][c] = (sum[c] / total.max(1e-6) + g[c] * detail).max(0.0);
@@ -416,26 +417,6 @@ impl Texture {
     }
 }
 
-/// The cell below and the fraction towards the next, for texel `i`'s
-/// centre on the grid of cell centres.
-fn cell_coordinate(i: usize) -> (usize, f32) {
-    let t = ((i as f32 + 0.5) / CELL as f32 - 0.5).max(0.0);
-    (t as usize, t.fract())
-}
-
-/// The low band `g` between cells `(cx, cy)` and the next ones.
-fn up(g: &[[f32; 3]], cells: usize, cx: usize, cy: usize, fx: f32, fy: f32) -> [f32; 3] {
-    let (x1, y1) = ((cx + 1).min(cells - 1), (cy + 1).min(cells - 1));
-    let (cx, cy) = (cx.min(cells - 1), cy.min(cells - 1));
-    let mut out = [0.0; 3];
-    for (c, o) in out.iter_mut().enumerate() {
-        let top = g[cy * cells + cx][c] * (1.0 - fx) + g[cy * cells + x1][c] * fx;
-        let bottom = g[y1 * cells + cx][c] * (1.0 - fx) + g[y1 * cells + x1][c] * fx;
-        *o = top * (1.0 - fy) + bottom * fy;
-    }
-    out
-}
-
 /// The gain per channel that matches each photo's linear colours to the
 /// first's, over the skin both see well; 1 where they share too little.
 fn gains(bands: &[Band], photos: usize) -> Vec<[f64; 3]> {
@@ -536,31 +517,38 @@ fn shares(source: &[Source], photos: usize) -> Shares {
     }
 }
 
+/// The linear light of an sRGB value, both 0..1.
+pub fn linear_of_srgb(s: f64) -> f64 {
+    if s <= 0.040_45 {
+        s / 12.92
+    } else {
+        ((s + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// The sRGB value of linear light, both 0..1.
+pub fn srgb_of_linear(v: f64) -> f64 {
+    if v <= 0.003_130_8 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    }
+}
+
 /// sRGB bytes of linear values `i / 4095`.
 fn srgb_table() -> Vec<u8> {
     (0..4096)
         .map(|i| {
-            let v = i as f64 / 4095.0;
-            let s = if v <= 0.003_130_8 {
-                12.92 * v
-            } else {
-                1.055 * v.powf(1.0 / 2.4) - 0.055
-            };
-            (s * 255.0).round().clamp(0.0, 255.0) as u8
+            (srgb_of_linear(i as f64 / 4095.0) * 255.0)
+                .round()
+                .clamp(0.0, 255.0) as u8
         })
         .collect()
 }
 
 /// Linear values of sRGB bytes.
 fn linear_table() -> [f32; 256] {
-    std::array::from_fn(|i| {
-        let s = i as f64 / 255.0;
-        (if s <= 0.040_45 {
-            s / 12.92
-        } else {
-            ((s + 0.055) / 1.055).powf(2.4)
-        }) as f32
-    })
+    std::array::from_fn(|i| linear_of_srgb(i as f64 / 255.0) as f32)
 }
 
 /// One texel's layers, as pass 1 finds them.
