@@ -9,6 +9,9 @@ pub const HEAD_TOML: &str = include_str!("../ict-head/head.toml");
 pub const HEAD_OBJ: &str = include_str!("../ict-head/head.obj");
 /// The head's identity modes (`face-modes/1`).
 pub const HEAD_MODES: &[u8] = include_bytes!("../ict-head/identity.modes");
+/// The head's expressions (`face-modes/1`): ICT-FaceKit's 53, named in
+/// `head.toml` as ARKit's blendshapes.
+pub const HEAD_EXPRESSIONS: &[u8] = include_bytes!("../ict-head/expressions.modes");
 /// The head's border weights, prepared (`face-prepared/1`: face-core's
 /// `io::prepared`).
 pub const HEAD_PREPARED: &[u8] = include_bytes!("../ict-head/head.prepared");

@@ -49,6 +49,7 @@ pub mod binding;
 pub mod border;
 pub mod calibrate;
 pub mod camera;
+pub mod expressions;
 pub mod initial_marks;
 pub mod io;
 pub mod layout;

@@ -6,6 +6,7 @@ use nalgebra::Point3;
 
 use crate::border::BorderWeights;
 use crate::camera::{ProfileSide, View};
+use crate::expressions::Expressions;
 use crate::io::quoted;
 use crate::modes::Modes;
 use crate::symmetry::{Plane, model_plane};
@@ -275,6 +276,8 @@ pub struct Model {
     pub(crate) modes: Option<Modes>,
     /// Per feature `[xyz][mode]`: the modes at its node, for the prior fit.
     pub(crate) node_modes: Vec<f64>,
+    /// Named expression offsets, where the model has them.
+    pub(crate) expressions: Option<Expressions>,
 }
 
 /// The name of the counterpart of a sided feature: the `r` token of the
@@ -482,6 +485,7 @@ impl Model {
             warnings,
             modes: None,
             node_modes: Vec::new(),
+            expressions: None,
         })
     }
 
@@ -537,6 +541,23 @@ impl Model {
             .iter()
             .flat_map(|&v| (0..3).flat_map(move |a| offsets(v).map(move |o| o[a])))
             .collect()
+    }
+
+    /// The model with expressions (see [`crate::expressions`]).
+    pub fn with_expressions(mut self, expressions: Expressions) -> Result<Model, ModelError> {
+        if expressions.offsets().vertices() != self.mesh.positions.len() {
+            return Err(ModelError::ModesMismatch {
+                modes: expressions.offsets().vertices(),
+                mesh: self.mesh.positions.len(),
+            });
+        }
+        self.expressions = Some(expressions);
+        Ok(self)
+    }
+
+    /// The model's expressions, where it has them.
+    pub fn expressions(&self) -> Option<&Expressions> {
+        self.expressions.as_ref()
     }
 
     /// The model without its shape modes (the pipeline as without a prior).

@@ -241,6 +241,8 @@ pub struct PhoneScene {
     pub truth_in_model: Vec<Point3<f64>>,
     /// The same in the frontal camera's frame (cm).
     pub truth_in_rig: Vec<Point3<f64>>,
+    /// The true head pose, model frame to the frontal camera's.
+    pub rig_from_model: Affine,
     /// The true cameras (frontal camera's frame, cm) and the marks.
     pub views: Views,
     /// Image sizes.
@@ -368,9 +370,15 @@ pub fn phone_scene(data: &IctData, rng: &mut Rng, params: &PhoneParams) -> Phone
         }
     }
     let [front, profile] = marks;
+    let rotation = to_front.rotation.to_rotation_matrix().into_inner();
+    let rig_from_model = Affine {
+        linear: rotation * rig_from_model.linear,
+        offset: rotation * rig_from_model.offset + to_front.translation.vector,
+    };
     PhoneScene {
         truth_in_model,
         truth_in_rig,
+        rig_from_model,
         views: Views {
             rig,
             front,

@@ -7,6 +7,8 @@
 //!   nodes, face parts by vertex ranges from the default layout);
 //! - `assets/ict-head/identity.modes`: the first identity modes, quantised
 //!   (`face-modes/1`), for the identity prior;
+//! - `assets/ict-head/expressions.modes`: the 53 expression shapes,
+//!   quantised the same way, named in `head.toml` as ARKit's blendshapes;
 //! - `assets/ict-head/head.prepared`: its border weights, prepared
 //!   (`face-prepared/1`), so that a run need not solve for them;
 //! - `assets/ict-head/LICENSE-ICT-FaceKit.txt`: the upstream notice;
@@ -232,7 +234,18 @@ fn run() -> Result<(), String> {
     let _ = writeln!(
         toml,
         "# The identity prior: the first {SHIPPED_MODES} ICT-FaceKit identity modes (docs/accuracy.md),\n\
-         # face-modes/1 (docs/formats.md)\nmodes = \"identity.modes\"\n\n[features]"
+         # face-modes/1 (docs/formats.md)\nmodes = \"identity.modes\"\n"
+    );
+    let _ = writeln!(
+        toml,
+        "# The expressions: ICT-FaceKit's {} expression shapes, offsets from this head (face-modes/1),\n\
+         # named as ARKit's blendshapes, in the file's order\n[expressions]\nfile = \"expressions.modes\"\nnames = [{}]\n\n[features]",
+        data.expression_names.len(),
+        data.expression_names
+            .iter()
+            .map(|n| format!("\"{n}\""))
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     let _ = writeln!(
         toml,
@@ -277,6 +290,12 @@ fn run() -> Result<(), String> {
         .map_err(|e| e.to_string())?
         .truncated(SHIPPED_MODES);
     write_atomic(&head_dir.join("identity.modes"), &modes.to_bytes()).map_err(|e| e.to_string())?;
+    let expressions = data.expressions().map_err(|e| e.to_string())?;
+    write_atomic(
+        &head_dir.join("expressions.modes"),
+        &expressions.offsets().to_bytes(),
+    )
+    .map_err(|e| e.to_string())?;
     // The head prepared from the files just written, as a user's run reads them.
     let shipped = face_core::io::definition::read_model(&head_dir.join("head.toml"))
         .map_err(|e| e.to_string())?;

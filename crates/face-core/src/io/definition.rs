@@ -9,6 +9,7 @@ use super::IoError;
 use super::read::{DATA_LIMIT, TEXT_LIMIT, read_bytes, read_text};
 use super::views::Units;
 use super::{key, quoted, vocabulary};
+use crate::expressions::Expressions;
 use crate::layout::{Layout, PartSpec, layout_parts};
 use crate::model::{Feature, Mesh, Model, PartDef, SeenIn, Side};
 use crate::modes::Modes;
@@ -46,7 +47,15 @@ struct Raw {
     parts: Vec<RawPart>,
     layout: Option<RawLayout>,
     modes: Option<String>,
+    expressions: Option<RawExpressions>,
     axes: Option<RawAxes>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawExpressions {
+    file: String,
+    names: Vec<String>,
 }
 
 #[derive(Deserialize)]
@@ -142,10 +151,11 @@ pub(crate) fn parse_prepared_model(
     let mesh_path = path.parent().unwrap_or(Path::new(".")).join(&raw.mesh);
     let mut mesh = load_mesh(&mesh_path)?;
     if let Some(a) = &raw.axes {
-        if raw.modes.is_some() && (a.up != "+y" || a.forward != "+z") {
+        if (raw.modes.is_some() || raw.expressions.is_some()) && (a.up != "+y" || a.forward != "+z")
+        {
             return Err(bad(
                 "axes",
-                "shape modes need the mesh in the model frame (+y up, +z forward); turn the mesh and its modes first".into(),
+                "shape modes and expressions need the mesh in the model frame (+y up, +z forward); turn the mesh and its offsets first".into(),
             ));
         }
         let r = super::axes::rotation(&a.up, &a.forward).map_err(|m| bad("axes", m))?;
@@ -312,6 +322,16 @@ pub(crate) fn parse_prepared_model(
         model = model
             .with_modes(modes)
             .map_err(|e| IoError::parse(path, 0, format!("modes: {e}")))?;
+    }
+    if let Some(e) = raw.expressions {
+        let file = path.parent().unwrap_or(Path::new(".")).join(&e.file);
+        let offsets = Modes::from_bytes(&load_bytes(&file)?, model.mesh.positions.len())
+            .map_err(|e| IoError::parse(&file, 0, format!("expressions: {e}")))?;
+        let expressions = Expressions::new(e.names, offsets)
+            .map_err(|e| bad("expressions.names", e.to_string()))?;
+        model = model
+            .with_expressions(expressions)
+            .map_err(|e| bad("expressions", e.to_string()))?;
     }
     Ok(LoadedModel {
         model,

@@ -22,6 +22,10 @@ pub struct IctData {
     pub identity_modes: Vec<f32>,
     /// Number of identity modes.
     pub mode_count: usize,
+    /// Expression offsets, `[expression][vertex][xyz]`, cm.
+    pub expression_modes: Vec<f32>,
+    /// The expressions' names (ARKit's blendshape names), in order.
+    pub expression_names: Vec<String>,
     /// The feature vocabulary with the ICT vertex of each feature.
     pub features: Vec<IctFeature>,
 }
@@ -38,6 +42,16 @@ pub struct IctFeature {
 #[derive(Deserialize)]
 struct FeaturesFile {
     features: Vec<FeatureEntry>,
+}
+
+#[derive(Deserialize)]
+struct ModesFile {
+    expression_modes: ExpressionEntry,
+}
+
+#[derive(Deserialize)]
+struct ExpressionEntry {
+    names: Vec<String>,
 }
 
 #[derive(Deserialize)]
@@ -88,6 +102,23 @@ impl IctData {
         }
         let identity_modes = crate::modes::f32s(&bytes);
         let mode_count = identity_modes.len() / per_mode;
+        let expressions_path = dir.join("expression_modes.f32");
+        let expression_modes = crate::modes::f32s(&read_bytes(&expressions_path, DATA_LIMIT)?);
+        let json_path = dir.join("modes.json");
+        let json: ModesFile = serde_json::from_str(&read_text(&json_path, DATA_LIMIT)?)
+            .map_err(|e| IoError::parse(&json_path, e.line(), e.to_string()))?;
+        let expression_names = json.expression_modes.names;
+        if expression_modes.len() != expression_names.len() * per_mode {
+            return Err(IoError::parse(
+                &expressions_path,
+                0,
+                format!(
+                    "{} numbers are not the {} named expressions of {MODE_VERTICES} vertices",
+                    expression_modes.len(),
+                    expression_names.len()
+                ),
+            ));
+        }
         let features_path = dir.join("features.json");
         let file: FeaturesFile = serde_json::from_str(&read_text(&features_path, DATA_LIMIT)?)
             .map_err(|e| IoError::parse(&features_path, e.line(), e.to_string()))?;
@@ -128,6 +159,8 @@ impl IctData {
             neutral,
             identity_modes,
             mode_count,
+            expression_modes,
+            expression_names,
             features,
         })
     }
@@ -150,6 +183,28 @@ impl IctData {
     /// The identity modes, quantised as a model holds them.
     pub fn modes(&self) -> Result<crate::modes::Modes, crate::modes::ModesError> {
         crate::modes::Modes::from_mode_major(self.mode_count, MODE_VERTICES, &self.identity_modes)
+    }
+
+    /// The expressions, quantised as a model holds them.
+    pub fn expressions(
+        &self,
+    ) -> Result<crate::expressions::Expressions, Box<dyn std::error::Error + Send + Sync>> {
+        let count = self.expression_names.len();
+        let offsets =
+            crate::modes::Modes::from_mode_major(count, MODE_VERTICES, &self.expression_modes)?;
+        Ok(crate::expressions::Expressions::new(
+            self.expression_names.clone(),
+            offsets,
+        )?)
+    }
+
+    /// The expression `k`'s offsets as the data give them (cm).
+    pub fn expression(&self, k: usize) -> Vec<nalgebra::Vector3<f64>> {
+        let per_mode = MODE_VERTICES * 3;
+        self.expression_modes[k * per_mode..(k + 1) * per_mode]
+            .chunks_exact(3)
+            .map(|d| nalgebra::Vector3::new(d[0] as f64, d[1] as f64, d[2] as f64))
+            .collect()
     }
 
     /// The vocabulary as model features.

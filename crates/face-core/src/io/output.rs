@@ -15,7 +15,7 @@ use crate::adapt::Adaptation;
 use crate::model::Mesh;
 use crate::texture::Encoded;
 
-use faceadapt_assets::{HEAD_MODES, HEAD_OBJ, HEAD_PREPARED, HEAD_TOML};
+use faceadapt_assets::{HEAD_EXPRESSIONS, HEAD_MODES, HEAD_OBJ, HEAD_PREPARED, HEAD_TOML};
 
 /// Where the shipped head's files are said to be (they are embedded).
 pub(crate) const SHIPPED: &str = "<shipped head>";
@@ -35,7 +35,7 @@ pub fn shipped_head() -> Result<LoadedModel, IoError> {
             Some(m) => Ok(m),
             None => super::obj::parse_obj(HEAD_OBJ, p),
         },
-        &|_| Ok(HEAD_MODES.to_vec()),
+        &shipped_bytes,
         Some((border, warnings)),
     )
 }
@@ -47,8 +47,16 @@ pub fn shipped_head_unprepared() -> Result<LoadedModel, IoError> {
         HEAD_TOML,
         Path::new(SHIPPED).join("head.toml").as_path(),
         &|p| super::obj::parse_obj(HEAD_OBJ, p),
-        &|_| Ok(HEAD_MODES.to_vec()),
+        &shipped_bytes,
     )
+}
+
+/// The shipped head's embedded files, by name.
+fn shipped_bytes(path: &Path) -> Result<Vec<u8>, IoError> {
+    match path.file_name().and_then(|n| n.to_str()) {
+        Some("expressions.modes") => Ok(HEAD_EXPRESSIONS.to_vec()),
+        _ => Ok(HEAD_MODES.to_vec()),
+    }
 }
 
 /// The frame of written vertices.
