@@ -260,6 +260,13 @@ fn the_exported_head_has_the_bytes_face_cli_writes() {
     )
     .unwrap()
     .encoded(face_core::texture::ImageFormat::Png);
+    let expressions = face_core::io::output::expressions_of(
+        &model,
+        &a,
+        file.units,
+        face_core::expressions::Transfer::Copy,
+    );
+    assert_eq!(expressions.as_ref().map(|e| e.names.len()), Some(53));
     let cli = mesh_files(
         &model.model.mesh,
         &a,
@@ -267,7 +274,10 @@ fn the_exported_head_has_the_bytes_face_cli_writes() {
         Frame::Model,
         "",
         &glb,
-        Some(&texture),
+        face_core::io::output::Attached {
+            texture: Some(&texture),
+            expressions: expressions.as_ref(),
+        },
     );
     assert_eq!(cli.len(), 1);
     assert!(

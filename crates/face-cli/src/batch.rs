@@ -10,7 +10,7 @@ use face_core::io::read::{TEXT_LIMIT, read_text, read_text_from};
 use rayon::prelude::*;
 use serde::Deserialize;
 
-use face_core::io::output::{MESH_EXTENSIONS, mesh_files};
+use face_core::io::output::{Attached, MESH_EXTENSIONS, mesh_files};
 
 use crate::job::{
     adapt_views, check_output, inputs, load_model, load_views, mesh_outputs,
@@ -180,6 +180,9 @@ fn run_case(
         }
         None => None,
     };
+    let (expressions, more) =
+        crate::expressions::make(args, model, &adaptation, views.units, &case.out)?;
+    warnings.extend(more);
     let files = mesh_files(
         &model.model.mesh,
         &adaptation,
@@ -187,7 +190,10 @@ fn run_case(
         args.frame.into(),
         &case.views.display().to_string(),
         &case.out,
-        encoded.as_ref(),
+        Attached {
+            texture: encoded.as_ref(),
+            expressions: expressions.as_ref().map(|e| &e.carried),
+        },
     );
     write_files(&files)?;
     Ok(warnings)

@@ -6,7 +6,7 @@ use anyhow::anyhow;
 use face_core::adapt::{AdaptOptions, Adaptation, Stage, adapt_with};
 use face_core::calibrate::EstimateOptions;
 use face_core::io::definition::{LoadedModel, read_model};
-use face_core::io::output::{MESH_EXTENSIONS, extension, mesh_files, shipped_head};
+use face_core::io::output::{Attached, MESH_EXTENSIONS, extension, mesh_files, shipped_head};
 use face_core::io::report::Report;
 use face_core::io::resolve::{Resolved, resolve};
 use face_core::io::views::{CameraSpec, ViewsFile, read_views, views_json};
@@ -156,6 +156,11 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
             m.seconds * 1e3
         );
     }
+    let (expressions, warnings) =
+        crate::expressions::make(args, &model, &adaptation, views.units, &args.out)?;
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
     let mut files = mesh_files(
         &model.model.mesh,
         &adaptation,
@@ -163,7 +168,10 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
         args.frame.into(),
         &views_path.display().to_string(),
         &args.out,
-        encoded.as_ref(),
+        Attached {
+            texture: encoded.as_ref(),
+            expressions: expressions.as_ref().map(|e| &e.carried),
+        },
     );
     if let (Some(path), Some(m)) = (&args.texture_sources, &made) {
         files.push((
@@ -205,6 +213,9 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
         }
         if let Some(m) = &made {
             report = report.with_texture(&m.texture, m.photos.clone(), m.seconds);
+        }
+        if let Some(e) = &expressions {
+            report = report.with_expressions(&e.carried, e.how, e.seconds);
         }
         let text = serde_json::to_string_pretty(&report)
             .map_err(|e| Failure::Internal(anyhow!(e)))?

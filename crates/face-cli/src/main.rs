@@ -3,6 +3,7 @@
 //! Exit codes: 0 success, 2 bad input or usage, 1 internal failure.
 mod batch;
 mod detect;
+mod expressions;
 mod job;
 mod texture;
 
@@ -118,6 +119,17 @@ pub(crate) struct AdaptArgs {
     /// (darker: from the mirror image), blue filled from around, black unused.
     #[arg(long, conflicts_with = "batch")]
     texture_sources: Option<PathBuf>,
+    /// The expressions written into a GLB as morph targets (weights zero): `arkit`, the
+    /// model's own (the shipped head's 53 ARKit blendshapes: jawOpen, eyeBlink_L,
+    /// mouthSmile_R, ...; the default where the model has them), or `none`. OBJ cannot carry
+    /// them.
+    #[arg(long, value_enum)]
+    expressions: Option<ExpressionsArg>,
+    /// How the expressions are carried onto the person: the model's offsets as they are
+    /// (measured best on truth-known people), through the adaptation's local stretch, or by
+    /// deformation transfer.
+    #[arg(long, value_enum, default_value_t = TransferArg::Copy)]
+    expression_transfer: TransferArg,
     /// Output frame: the model's own (upright, facing +z, at the measured size) or the rig's
     /// (eq. 1's, the calibrated pair's, or for `estimate` the frontal camera's).
     #[arg(long, value_enum, default_value_t = FrameArg::Model)]
@@ -164,6 +176,34 @@ impl From<TextureFormatArg> for face_core::texture::ImageFormat {
         match f {
             TextureFormatArg::Png => Self::Png,
             TextureFormatArg::Jpeg => Self::Jpeg,
+        }
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum ExpressionsArg {
+    /// None.
+    None,
+    /// The model's expressions (the shipped head's: ARKit's 53).
+    Arkit,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum TransferArg {
+    /// The model's offsets as they are, in the person's units.
+    Copy,
+    /// Each offset through the adaptation's local linear map.
+    Local,
+    /// Deformation transfer (per-triangle gradients).
+    Gradient,
+}
+
+impl From<TransferArg> for face_core::expressions::Transfer {
+    fn from(t: TransferArg) -> Self {
+        match t {
+            TransferArg::Copy => Self::Copy,
+            TransferArg::Local => Self::Local,
+            TransferArg::Gradient => Self::Gradient,
         }
     }
 }

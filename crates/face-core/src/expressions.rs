@@ -412,12 +412,12 @@ mod tests {
     #[test]
     fn names_must_match_the_offsets() {
         let p = grid(3, 3).positions;
-        let modes = Modes::from_mode_major(1, p.len(), &vec![0.5; 27]).unwrap();
+        let modes = Modes::from_mode_major(1, p.len(), &[0.5; 27]).unwrap();
         assert!(matches!(
             Expressions::new(vec![], modes.clone()),
             Err(ExpressionsError::Count { .. })
         ));
-        let two = Modes::from_mode_major(2, p.len(), &vec![0.5; 54]).unwrap();
+        let two = Modes::from_mode_major(2, p.len(), &[0.5; 54]).unwrap();
         assert!(matches!(
             Expressions::new(vec!["a".into(), "a".into()], two),
             Err(ExpressionsError::Name(_))

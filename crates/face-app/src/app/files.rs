@@ -4,7 +4,10 @@ use std::time::Instant;
 
 use face_core::adapt::Adaptation;
 use face_core::camera::View;
-use face_core::io::output::{Frame, MESH_EXTENSIONS, extension, write_mesh};
+use face_core::expressions::Transfer;
+use face_core::io::output::{
+    Attached, Frame, MESH_EXTENSIONS, expressions_of, extension, write_mesh,
+};
 use face_core::io::report::Report;
 use face_core::io::write::write_atomic;
 use face_core::texture::{Encoded, ImageFormat, Photo as TexturePhoto, mirror_plane, texture};
@@ -189,6 +192,10 @@ impl FaceApp {
             .map_or("the faceadapt app".to_string(), |p| p.display().to_string());
         let units = self.history.doc.camera.units;
         let (texture, warnings) = self.texture_for_export(a);
+        // As face-cli writes them: the model's expressions into a GLB.
+        let expressions = (extension(path).as_deref() == Some("glb"))
+            .then(|| expressions_of(&self.model, a, units, Transfer::Copy))
+            .flatten();
         match write_mesh(
             &self.model.model.mesh,
             a,
@@ -196,13 +203,20 @@ impl FaceApp {
             Frame::Model,
             &source,
             path,
-            texture.as_ref(),
+            Attached {
+                texture: texture.as_ref(),
+                expressions: expressions.as_ref(),
+            },
         ) {
             Ok(()) => {
-                let with = if texture.is_some() {
-                    " with its texture from the photos"
-                } else {
-                    ""
+                let with = match (&texture, &expressions) {
+                    (Some(_), Some(e)) => format!(
+                        " with its texture from the photos and {} expressions",
+                        e.names.len()
+                    ),
+                    (Some(_), None) => " with its texture from the photos".into(),
+                    (None, Some(e)) => format!(" with {} expressions", e.names.len()),
+                    (None, None) => String::new(),
                 };
                 let note = warnings
                     .iter()

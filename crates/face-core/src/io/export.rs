@@ -106,7 +106,19 @@ pub fn obj_text_textured(
 /// UVs, vertices on UV seams are split so that every glTF vertex has one UV
 /// (glTF's V runs down, so `v` becomes `1 - v`).
 pub fn glb_bytes(mesh: &Mesh, positions: &[Point3<f64>], generator: &str) -> Vec<u8> {
-    glb_bytes_textured(mesh, positions, generator, None)
+    glb_bytes_textured(mesh, positions, generator, None, None)
+}
+
+/// Morph targets for a GLB: named offsets per mesh vertex, in the units and
+/// frame of the positions written.
+#[derive(Clone, Copy, Debug)]
+pub struct Morphs<'a> {
+    /// One name per target (`mesh.extras.targetNames`).
+    pub names: &'a [String],
+    /// Per target, an offset per mesh vertex.
+    pub offsets: &'a [Vec<Vector3<f64>>],
+    /// Sparse accessors where they take fewer bytes than dense ones.
+    pub sparse: bool,
 }
 
 /// An image embedded in a GLB: its encoded bytes and MIME type.
@@ -119,12 +131,14 @@ pub struct Embedded<'a> {
 }
 
 /// [`glb_bytes`], with `texture` as the base colour of the material (read
-/// with the mesh's UVs) where one is given.
+/// with the mesh's UVs) where one is given, and `morphs` as morph targets
+/// (POSITION and NORMAL offsets, weights zero).
 pub fn glb_bytes_textured(
     mesh: &Mesh,
     positions: &[Point3<f64>],
     generator: &str,
     texture: Option<Embedded>,
+    morphs: Option<Morphs>,
 ) -> Vec<u8> {
     let normals = vertex_normals(positions, &mesh.triangles);
     // One glTF vertex per (position, uv) pair.
@@ -175,6 +189,32 @@ pub fn glb_bytes_textured(
     for i in &indices {
         bin.extend_from_slice(&i.to_le_bytes());
     }
+    // Morph targets' data, laid out after the base mesh's; their views and
+    // accessors are added below, once the base mesh's are.
+    let targets: Vec<[Delta; 2]> = morphs
+        .iter()
+        .flat_map(|m| m.offsets.iter().map(move |o| (m, o)))
+        .map(|(m, offsets)| {
+            let moved: Vec<Point3<f64>> =
+                positions.iter().zip(offsets).map(|(p, d)| p + d).collect();
+            let moved_normals = vertex_normals(&moved, &mesh.triangles);
+            let per_corner = |f: &dyn Fn(usize) -> Vector3<f64>| -> Vec<[f32; 3]> {
+                corners
+                    .iter()
+                    .map(|(p, _)| {
+                        let d = f(*p as usize);
+                        [d.x as f32, d.y as f32, d.z as f32]
+                    })
+                    .collect()
+            };
+            let dp = per_corner(&|v| offsets[v]);
+            let dn = per_corner(&|v| moved_normals[v] - normals[v]);
+            [
+                Delta::pack(&dp, m.sparse, &mut bin),
+                Delta::pack(&dn, m.sparse, &mut bin),
+            ]
+        })
+        .collect();
     let image_offset = bin.len();
     if let Some(t) = &texture {
         bin.extend_from_slice(t.bytes);
@@ -192,6 +232,12 @@ pub fn glb_bytes_textured(
         serde_json::json!({"bufferView": 1, "componentType": 5126, "count": n, "type": "VEC3"}),
     ];
     let mut attributes = serde_json::json!({"POSITION": 0, "NORMAL": 1});
+    let mut primitive_targets = Vec::new();
+    for [position, normal] in &targets {
+        let p = position.accessor(&mut views, &mut accessors, true);
+        let q = normal.accessor(&mut views, &mut accessors, false);
+        primitive_targets.push(serde_json::json!({"POSITION": p, "NORMAL": q}));
+    }
     if mesh.uvs.is_some() {
         views.push(serde_json::json!({"buffer": 0, "byteOffset": uv_offset, "byteLength": n * 8, "target": 34962}));
         accessors.push(
@@ -220,12 +266,22 @@ pub fn glb_bytes_textured(
             serde_json::json!([1.0, 1.0, 1.0, 1.0]);
         material["pbrMetallicRoughness"]["baseColorTexture"] = serde_json::json!({"index": 0});
     }
+    let indices_accessor = accessors.len() - 1;
+    let mut primitive = serde_json::json!({"attributes": attributes, "indices": indices_accessor, "material": 0, "mode": 4});
+    let mut head = serde_json::json!({"name": "head"});
+    if let Some(m) = morphs.filter(|m| !m.names.is_empty()) {
+        primitive["targets"] = serde_json::json!(primitive_targets);
+        head["weights"] = serde_json::json!(vec![0.0; m.names.len()]);
+        // The convention three.js and Blender read the targets' names from.
+        head["extras"] = serde_json::json!({"targetNames": m.names});
+    }
+    head["primitives"] = serde_json::json!([primitive]);
     let mut json = serde_json::json!({
         "asset": {"version": "2.0", "generator": generator},
         "scene": 0,
         "scenes": [{"nodes": [0]}],
         "nodes": [{"mesh": 0, "name": "head"}],
-        "meshes": [{"name": "head", "primitives": [{"attributes": attributes, "indices": accessors.len() - 1, "material": 0, "mode": 4}]}],
+        "meshes": [head],
         "materials": [material],
         "accessors": accessors,
         "bufferViews": views,
@@ -250,6 +306,144 @@ pub fn glb_bytes_textured(
     out.extend_from_slice(b"BIN\0");
     out.extend_from_slice(&bin);
     out
+}
+
+/// One morph target attribute's data in the binary chunk: dense, sparse
+/// (the indices and values of the vertices it moves) or all zero.
+enum Delta {
+    Dense {
+        offset: usize,
+        count: usize,
+        min: [f32; 3],
+        max: [f32; 3],
+    },
+    Sparse {
+        indices: usize,
+        values: usize,
+        moved: usize,
+        count: usize,
+        min: [f32; 3],
+        max: [f32; 3],
+    },
+    Zero {
+        count: usize,
+    },
+}
+
+impl Delta {
+    /// Writes `d` to `bin`, sparse where `sparse` and that is smaller.
+    fn pack(d: &[[f32; 3]], sparse: bool, bin: &mut Vec<u8>) -> Delta {
+        let count = d.len();
+        let moved: Vec<u32> = (0..count as u32)
+            .filter(|&i| d[i as usize] != [0.0; 3])
+            .collect();
+        if moved.is_empty() {
+            return Delta::Zero { count };
+        }
+        let mut min = [f32::MAX; 3];
+        let mut max = [f32::MIN; 3];
+        let mut bound = |v: &[f32; 3]| {
+            for a in 0..3 {
+                min[a] = min[a].min(v[a]);
+                max[a] = max[a].max(v[a]);
+            }
+        };
+        d.iter().for_each(&mut bound);
+        let put = |bin: &mut Vec<u8>, v: &[f32; 3]| {
+            for x in v {
+                bin.extend_from_slice(&x.to_le_bytes());
+            }
+        };
+        // 16 bytes a moved vertex (index and value) against 12 a vertex.
+        if sparse && moved.len() * 16 < count * 12 {
+            let indices = bin.len();
+            for i in &moved {
+                bin.extend_from_slice(&i.to_le_bytes());
+            }
+            let values = bin.len();
+            for &i in &moved {
+                put(bin, &d[i as usize]);
+            }
+            Delta::Sparse {
+                indices,
+                values,
+                moved: moved.len(),
+                count,
+                min,
+                max,
+            }
+        } else {
+            let offset = bin.len();
+            for v in d {
+                put(bin, v);
+            }
+            Delta::Dense {
+                offset,
+                count,
+                min,
+                max,
+            }
+        }
+    }
+
+    /// Adds its buffer views and accessor; the accessor's index.
+    /// `bounds`: whether the accessor carries min and max (glTF requires
+    /// them of a POSITION target).
+    fn accessor(
+        &self,
+        views: &mut Vec<serde_json::Value>,
+        accessors: &mut Vec<serde_json::Value>,
+        bounds: bool,
+    ) -> usize {
+        let mut a = match self {
+            Delta::Dense {
+                offset,
+                count,
+                min,
+                max,
+            } => {
+                views.push(serde_json::json!({"buffer": 0, "byteOffset": offset, "byteLength": count * 12, "target": 34962}));
+                let mut a = serde_json::json!({"bufferView": views.len() - 1, "componentType": 5126, "count": count, "type": "VEC3"});
+                if bounds {
+                    a["min"] = serde_json::json!(min);
+                    a["max"] = serde_json::json!(max);
+                }
+                a
+            }
+            Delta::Sparse {
+                indices,
+                values,
+                moved,
+                count,
+                min,
+                max,
+            } => {
+                views.push(serde_json::json!({"buffer": 0, "byteOffset": indices, "byteLength": moved * 4}));
+                views.push(serde_json::json!({"buffer": 0, "byteOffset": values, "byteLength": moved * 12}));
+                let mut a = serde_json::json!({"componentType": 5126, "count": count, "type": "VEC3", "sparse": {
+                    "count": moved,
+                    "indices": {"bufferView": views.len() - 2, "componentType": 5125},
+                    "values": {"bufferView": views.len() - 1},
+                }});
+                if bounds {
+                    // The vertices not listed are zero.
+                    let (min, max) = (min.map(|x| x.min(0.0)), max.map(|x| x.max(0.0)));
+                    a["min"] = serde_json::json!(min);
+                    a["max"] = serde_json::json!(max);
+                }
+                a
+            }
+            Delta::Zero { count } => {
+                serde_json::json!({"componentType": 5126, "count": count, "type": "VEC3"})
+            }
+        };
+        if bounds && matches!(self, Delta::Zero { .. }) {
+            a["min"] = serde_json::json!([0.0, 0.0, 0.0]);
+            a["max"] = serde_json::json!([0.0, 0.0, 0.0]);
+        }
+        accessors.push(a);
+        accessors.len() - 1
+    }
 }
 
 #[cfg(test)]
@@ -299,7 +493,7 @@ mod tests {
             bytes: &png,
             mime: "image/png",
         };
-        let bytes = glb_bytes_textured(&mesh, &mesh.positions, "test", Some(texture));
+        let bytes = glb_bytes_textured(&mesh, &mesh.positions, "test", Some(texture), None);
         let doc = gltf::Gltf::from_slice(&bytes).expect("a valid GLB");
         let material = doc.materials().next().unwrap();
         let info = material

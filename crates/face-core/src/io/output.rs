@@ -4,14 +4,15 @@
 //! the same bytes.
 use std::path::{Path, PathBuf};
 
-use nalgebra::Point3;
+use nalgebra::{Matrix3, Point3};
 
 use super::IoError;
 use super::definition::{LoadedModel, parse_model, parse_prepared_model};
-use super::export::{Embedded, glb_bytes_textured, obj_text_textured};
+use super::export::{Embedded, Morphs, glb_bytes_textured, obj_text_textured};
 use super::views::Units;
 use super::write::write_all_atomic;
 use crate::adapt::Adaptation;
+use crate::expressions::{Carried, Transfer};
 use crate::model::Mesh;
 use crate::texture::Encoded;
 
@@ -85,9 +86,41 @@ pub fn texture_path(out: &Path, texture: &Encoded) -> PathBuf {
     out.with_extension(texture.format.extension())
 }
 
+/// What a written head carries besides its shape.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Attached<'a> {
+    /// The texture from the photos.
+    pub texture: Option<&'a Encoded>,
+    /// The expressions, carried onto the adaptation's model frame (rig
+    /// units): [`expressions_of`]. A GLB has them as morph targets; an OBJ
+    /// cannot.
+    pub expressions: Option<&'a Carried>,
+}
+
+/// The model's expressions carried onto `a`'s head (`units`: the views',
+/// the unit of the adaptation), `None` where the model has none.
+pub fn expressions_of(
+    loaded: &LoadedModel,
+    a: &Adaptation,
+    units: Units,
+    how: Transfer,
+) -> Option<Carried> {
+    let expressions = loaded.model.expressions()?;
+    let adapted: Vec<Point3<f64>> = a.vertices.iter().map(|v| a.to_model_frame(v)).collect();
+    let scale = loaded.units.metres() / units.metres();
+    Some(crate::expressions::transfer(
+        &loaded.model.mesh,
+        expressions,
+        &adapted,
+        scale,
+        how,
+    ))
+}
+
 /// The files of `a`'s final mesh for `out` (`.obj` gives the OBJ and its
 /// MTL, and the texture's image beside them; anything else a GLB with the
-/// texture inside), `source` naming the views in the OBJ header.
+/// texture and the expressions inside), `source` naming the views in the
+/// OBJ header.
 pub fn mesh_files(
     mesh: &Mesh,
     a: &Adaptation,
@@ -95,8 +128,9 @@ pub fn mesh_files(
     frame: Frame,
     source: &str,
     out: &Path,
-    texture: Option<&Encoded>,
+    attached: Attached,
 ) -> Vec<(PathBuf, Vec<u8>)> {
+    let texture = attached.texture;
     // A texture comes with its own UVs (the model's tiles packed).
     let textured;
     let mesh = match texture {
@@ -149,9 +183,21 @@ pub fn mesh_files(
             bytes: &t.bytes,
             mime: t.format.mime(),
         });
+        let rotation = match frame {
+            Frame::Model => Matrix3::identity(),
+            Frame::World => a.pose().rotation(),
+        };
+        let expressions = attached
+            .expressions
+            .map(|e| e.transformed(&rotation, units.metres()));
+        let morphs = expressions.as_ref().map(|e| Morphs {
+            names: &e.names,
+            offsets: &e.offsets,
+            sparse: true,
+        });
         vec![(
             out.to_path_buf(),
-            glb_bytes_textured(mesh, &metres, &generator, embedded),
+            glb_bytes_textured(mesh, &metres, &generator, embedded, morphs),
         )]
     }
 }
@@ -164,9 +210,9 @@ pub fn write_mesh(
     frame: Frame,
     source: &str,
     out: &Path,
-    texture: Option<&Encoded>,
+    attached: Attached,
 ) -> Result<(), IoError> {
-    let files = mesh_files(mesh, a, units, frame, source, out, texture);
+    let files = mesh_files(mesh, a, units, frame, source, out, attached);
     let files: Vec<(&Path, &[u8])> = files.iter().map(|(p, b)| (p.as_path(), &b[..])).collect();
     write_all_atomic(&files)
 }

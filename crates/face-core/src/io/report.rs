@@ -29,6 +29,8 @@ pub struct Report {
     parts: Vec<Part>,
     #[serde(skip_serializing_if = "Option::is_none")]
     texture: Option<TextureReport>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    expressions: Option<ExpressionsReport>,
     warnings: Vec<String>,
     timings_ms: Timings,
 }
@@ -44,6 +46,16 @@ struct TextureReport {
     shares: crate::texture::Shares,
     /// The gain per channel (linear light) applied to each photo.
     gains: Vec<[f64; 3]>,
+    ms: f64,
+}
+
+/// The expressions written with the head.
+#[derive(Serialize)]
+struct ExpressionsReport {
+    /// Their names, as the GLB's morph targets have them.
+    names: Vec<String>,
+    /// How they were carried onto the person (`copy`, `local`, `gradient`).
+    transfer: &'static str,
     ms: f64,
 }
 
@@ -302,6 +314,7 @@ impl Report {
             }),
             parts,
             texture: None,
+            expressions: None,
             warnings: a.warnings.iter().map(ToString::to_string).collect(),
             timings_ms: Timings {
                 load: load_s * 1e3,
@@ -337,6 +350,27 @@ impl Report {
             photos,
             shares: texture.shares.clone(),
             gains: texture.gains.clone(),
+            ms: seconds * 1e3,
+        });
+        self
+    }
+
+    /// The report with the expressions written with the head, carried
+    /// `how` in `seconds`.
+    pub fn with_expressions(
+        mut self,
+        carried: &crate::expressions::Carried,
+        how: crate::expressions::Transfer,
+        seconds: f64,
+    ) -> Report {
+        use crate::expressions::Transfer;
+        self.expressions = Some(ExpressionsReport {
+            names: carried.names.clone(),
+            transfer: match how {
+                Transfer::Copy => "copy",
+                Transfer::Local => "local",
+                Transfer::Gradient => "gradient",
+            },
             ms: seconds * 1e3,
         });
         self

@@ -1,0 +1,66 @@
+//! The expressions a head is written with (`--expressions`).
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::anyhow;
+use face_core::adapt::Adaptation;
+use face_core::expressions::{Carried, Transfer};
+use face_core::io::definition::LoadedModel;
+use face_core::io::output::{expressions_of, extension};
+use face_core::io::views::Units;
+
+use crate::{AdaptArgs, ExpressionsArg, Failure};
+
+/// Expressions carried onto a head, and how long that took.
+pub(crate) struct Made {
+    pub carried: Carried,
+    pub how: Transfer,
+    pub seconds: f64,
+}
+
+/// The expressions `args` ask of `a`'s head written to `out`: by default
+/// the model's where it has them and `out` is a GLB. Asked of a model
+/// without any: an error; asked of an OBJ: a warning (OBJ has no morph
+/// targets).
+pub(crate) fn make(
+    args: &AdaptArgs,
+    model: &LoadedModel,
+    a: &Adaptation,
+    units: Units,
+    out: &Path,
+) -> Result<(Option<Made>, Vec<String>), Failure> {
+    let asked = args.expressions == Some(ExpressionsArg::Arkit);
+    if args.expressions == Some(ExpressionsArg::None) {
+        return Ok((None, Vec::new()));
+    }
+    if model.model.expressions().is_none() {
+        return match asked {
+            true => Err(Failure::Input(anyhow!(
+                "--expressions arkit: the model has no expressions (its definition names no [expressions] file)"
+            ))),
+            false => Ok((None, Vec::new())),
+        };
+    }
+    if extension(out).as_deref() == Some("obj") {
+        let warning = "OBJ cannot carry the expressions (morph targets): write a .glb for them";
+        return Ok((
+            None,
+            if asked {
+                vec![warning.into()]
+            } else {
+                Vec::new()
+            },
+        ));
+    }
+    let t = Instant::now();
+    let how: Transfer = args.expression_transfer.into();
+    let carried = expressions_of(model, a, units, how);
+    Ok((
+        carried.map(|carried| Made {
+            carried,
+            how,
+            seconds: t.elapsed().as_secs_f64(),
+        }),
+        Vec::new(),
+    ))
+}
