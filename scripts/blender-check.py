@@ -1,6 +1,6 @@
 # Imports a GLB into Blender (headless) and checks that the head comes in at
-# human size, upright and facing the front view, with its texture where the
-# file has one:
+# human size, upright and facing the front view, with its texture and its
+# expressions (shape keys, of the names the file gives) where it has them:
 #   blender -b --python scripts/blender-check.py -- head.glb
 import json
 import struct
@@ -26,7 +26,8 @@ print("blender: " + ("size and orientation as expected" if ok else "WRONG size o
 with open(sys.argv[-1], "rb") as f:
     glb = f.read()
 (length,) = struct.unpack("<I", glb[12:16])
-has_image = bool(json.loads(glb[20:20 + length]).get("images"))
+gltf = json.loads(glb[20:20 + length])
+has_image = bool(gltf.get("images"))
 if has_image:
     images = [n.image for m in mesh.data.materials if m and m.use_nodes
               for n in m.node_tree.nodes if n.type == 'TEX_IMAGE' and n.image]
@@ -36,4 +37,17 @@ if has_image:
     print("blender: texture %d x %d (%d bytes packed) on the base colour, %d UV layer(s)%s"
           % (size[0], size[1], packed, len(mesh.data.uv_layers), "" if textured else ": MISSING"))
     ok = ok and textured
+names = gltf["meshes"][0].get("extras", {}).get("targetNames", [])
+if names:
+    keys = mesh.data.shape_keys.key_blocks if mesh.data.shape_keys else []
+    got = [k.name for k in keys][1:]  # the first is the basis
+    named = got == names
+    moved = 0.0
+    if "jawOpen" in got:
+        basis, jaw = keys[0].data, keys["jawOpen"].data
+        # The largest downward move (Blender: z up), metres.
+        moved = max(basis[i].co.z - jaw[i].co.z for i in range(len(basis)))
+    print("blender: %d shape keys%s; jawOpen at weight 1 lowers the jaw by %.1f mm"
+          % (len(got), "" if named else " (NOT the file's %d names)" % len(names), moved * 1000))
+    ok = ok and named and moved > 0.005
 sys.exit(0 if ok else 1)

@@ -335,3 +335,82 @@ fn a_photo_the_texture_cannot_use_costs_a_warning_not_the_head() {
     ]);
     assert_refused(&o, "--out's texture front.jpg is the front photo");
 }
+
+#[test]
+fn the_head_carries_the_53_named_expressions_as_morph_targets() {
+    let s = Scratch::new("expressions");
+    let v = views_in(&s, "views.json");
+    let o = s.run(&[
+        "adapt", "--views", &v, "--out", "head.glb", "--report", "r.json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let bytes = std::fs::read(s.join("head.glb")).unwrap();
+    // The bound, with the 2048 texture inside.
+    assert!(bytes.len() < 20_000_000, "{} bytes", bytes.len());
+    let glb = gltf::Glb::from_slice(&bytes).unwrap();
+    let json: serde_json::Value = serde_json::from_slice(&glb.json).unwrap();
+    let names: Vec<&str> = json["meshes"][0]["extras"]["targetNames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
+    assert_eq!(names.len(), 53);
+    for name in ["jawOpen", "eyeBlink_L", "mouthSmile_R", "browInnerUp_L"] {
+        assert!(names.contains(&name), "{name}: {names:?}");
+    }
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(s.join("r.json")).unwrap()).unwrap();
+    assert_eq!(r["expressions"]["names"].as_array().unwrap().len(), 53);
+    assert_eq!(r["expressions"]["transfer"], "copy");
+    // jawOpen lowers the lower lip by centimetres (glTF: metres, y up).
+    let (doc, buffers, _) = gltf::import_slice(&bytes).unwrap();
+    let prim = doc.meshes().next().unwrap().primitives().next().unwrap();
+    let reader = prim.reader(|b| Some(&buffers[b.index()]));
+    let positions: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
+    let jaw = names.iter().position(|n| *n == "jawOpen").unwrap();
+    let (offsets, _, _) = reader.read_morph_targets().nth(jaw).unwrap();
+    let offsets: Vec<[f32; 3]> = offsets.unwrap().collect();
+    let lowest = offsets.iter().map(|d| d[1]).fold(0f32, f32::min);
+    assert!(
+        lowest < -0.01,
+        "jawOpen moves nothing down by 1 cm: {lowest}"
+    );
+    // The forehead and the skull barely move with the jaw (under a millimetre).
+    let top = positions.iter().map(|p| p[1]).fold(f32::MIN, f32::max);
+    for (p, d) in positions.iter().zip(&offsets) {
+        if p[1] > top - 0.08 {
+            assert!(d.iter().all(|x| x.abs() < 1e-3), "{p:?} {d:?}");
+        }
+    }
+    // --expressions none: no targets; an OBJ asked for them: a warning.
+    let o = s.run(&[
+        "adapt",
+        "--views",
+        &v,
+        "--out",
+        "n.glb",
+        "--expressions",
+        "none",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let none = gltf::Gltf::from_slice(&std::fs::read(s.join("n.glb")).unwrap()).unwrap();
+    let prim = none.meshes().next().unwrap().primitives().next().unwrap();
+    assert_eq!(prim.morph_targets().count(), 0);
+    let o = s.run(&[
+        "adapt",
+        "--views",
+        &v,
+        "--out",
+        "head.obj",
+        "--no-texture",
+        "--expressions",
+        "arkit",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("OBJ cannot carry the expressions"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -2,6 +2,7 @@
 use std::fmt::Write as _;
 
 use nalgebra::{Point3, Vector3};
+use rayon::prelude::*;
 
 use crate::model::Mesh;
 
@@ -191,12 +192,14 @@ pub fn glb_bytes_textured(
     }
     // Morph targets' data, laid out after the base mesh's; their views and
     // accessors are added below, once the base mesh's are.
-    let targets: Vec<[Delta; 2]> = morphs
+    let deltas: Vec<[Vec<[f32; 3]>; 2]> = morphs
         .iter()
-        .flat_map(|m| m.offsets.iter().map(move |o| (m, o)))
-        .map(|(m, offsets)| {
+        .flat_map(|m| m.offsets)
+        .collect::<Vec<_>>()
+        .par_iter()
+        .map(|offsets| {
             let moved: Vec<Point3<f64>> =
-                positions.iter().zip(offsets).map(|(p, d)| p + d).collect();
+                positions.iter().zip(*offsets).map(|(p, d)| p + d).collect();
             let moved_normals = vertex_normals(&moved, &mesh.triangles);
             let per_corner = |f: &dyn Fn(usize) -> Vector3<f64>| -> Vec<[f32; 3]> {
                 corners
@@ -207,13 +210,16 @@ pub fn glb_bytes_textured(
                     })
                     .collect()
             };
-            let dp = per_corner(&|v| offsets[v]);
-            let dn = per_corner(&|v| moved_normals[v] - normals[v]);
             [
-                Delta::pack(&dp, m.sparse, &mut bin),
-                Delta::pack(&dn, m.sparse, &mut bin),
+                per_corner(&|v| offsets[v]),
+                per_corner(&|v| moved_normals[v] - normals[v]),
             ]
         })
+        .collect();
+    let sparse = morphs.is_some_and(|m| m.sparse);
+    let targets: Vec<[Delta; 2]> = deltas
+        .iter()
+        .map(|d| d.each_ref().map(|d| Delta::pack(d, sparse, &mut bin)))
         .collect();
     let image_offset = bin.len();
     if let Some(t) = &texture {
@@ -232,12 +238,6 @@ pub fn glb_bytes_textured(
         serde_json::json!({"bufferView": 1, "componentType": 5126, "count": n, "type": "VEC3"}),
     ];
     let mut attributes = serde_json::json!({"POSITION": 0, "NORMAL": 1});
-    let mut primitive_targets = Vec::new();
-    for [position, normal] in &targets {
-        let p = position.accessor(&mut views, &mut accessors, true);
-        let q = normal.accessor(&mut views, &mut accessors, false);
-        primitive_targets.push(serde_json::json!({"POSITION": p, "NORMAL": q}));
-    }
     if mesh.uvs.is_some() {
         views.push(serde_json::json!({"buffer": 0, "byteOffset": uv_offset, "byteLength": n * 8, "target": 34962}));
         accessors.push(
@@ -267,6 +267,12 @@ pub fn glb_bytes_textured(
         material["pbrMetallicRoughness"]["baseColorTexture"] = serde_json::json!({"index": 0});
     }
     let indices_accessor = accessors.len() - 1;
+    let mut primitive_targets = Vec::new();
+    for [position, normal] in &targets {
+        let p = position.accessor(&mut views, &mut accessors, true);
+        let q = normal.accessor(&mut views, &mut accessors, false);
+        primitive_targets.push(serde_json::json!({"POSITION": p, "NORMAL": q}));
+    }
     let mut primitive = serde_json::json!({"attributes": attributes, "indices": indices_accessor, "material": 0, "mode": 4});
     let mut head = serde_json::json!({"name": "head"});
     if let Some(m) = morphs.filter(|m| !m.names.is_empty()) {
@@ -308,8 +314,8 @@ pub fn glb_bytes_textured(
     out
 }
 
-/// One morph target attribute's data in the binary chunk: dense, sparse
-/// (the indices and values of the vertices it moves) or all zero.
+/// One morph target attribute's data in the binary chunk: dense, or sparse
+/// (the indices and values of the vertices it moves).
 enum Delta {
     Dense {
         offset: usize,
@@ -325,20 +331,19 @@ enum Delta {
         min: [f32; 3],
         max: [f32; 3],
     },
-    Zero {
-        count: usize,
-    },
 }
 
 impl Delta {
     /// Writes `d` to `bin`, sparse where `sparse` and that is smaller.
     fn pack(d: &[[f32; 3]], sparse: bool, bin: &mut Vec<u8>) -> Delta {
         let count = d.len();
-        let moved: Vec<u32> = (0..count as u32)
+        let mut moved: Vec<u32> = (0..count as u32)
             .filter(|&i| d[i as usize] != [0.0; 3])
             .collect();
         if moved.is_empty() {
-            return Delta::Zero { count };
+            // A sparse accessor lists at least one value (and readers such
+            // as the gltf crate want one where there is no buffer view).
+            moved.push(0);
         }
         let mut min = [f32::MAX; 3];
         let mut max = [f32::MIN; 3];
@@ -395,7 +400,7 @@ impl Delta {
         accessors: &mut Vec<serde_json::Value>,
         bounds: bool,
     ) -> usize {
-        let mut a = match self {
+        let a = match self {
             Delta::Dense {
                 offset,
                 count,
@@ -433,14 +438,7 @@ impl Delta {
                 }
                 a
             }
-            Delta::Zero { count } => {
-                serde_json::json!({"componentType": 5126, "count": count, "type": "VEC3"})
-            }
         };
-        if bounds && matches!(self, Delta::Zero { .. }) {
-            a["min"] = serde_json::json!([0.0, 0.0, 0.0]);
-            a["max"] = serde_json::json!([0.0, 0.0, 0.0]);
-        }
         accessors.push(a);
         accessors.len() - 1
     }
@@ -510,6 +508,53 @@ mod tests {
         assert_eq!(&bin[view.offset()..view.offset() + view.length()], &png);
         let (_, mtl) = obj_text_textured(&mesh, &mesh.positions, "", "head.mtl", Some("head.png"));
         assert!(mtl.contains("map_Kd head.png\n"), "{mtl}");
+    }
+
+    #[test]
+    fn morph_targets_read_back_dense_or_sparse_with_their_names() {
+        let mesh = quad();
+        let names = vec!["lift".to_string(), "still".to_string()];
+        let mut lift = vec![Vector3::zeros(); 4];
+        lift[2] = Vector3::new(0.0, 0.0, 0.5);
+        let offsets = vec![lift, vec![Vector3::zeros(); 4]];
+        let mut sizes = Vec::new();
+        for sparse in [false, true] {
+            let morphs = Morphs {
+                names: &names,
+                offsets: &offsets,
+                sparse,
+            };
+            let bytes = glb_bytes_textured(&mesh, &mesh.positions, "test", None, Some(morphs));
+            let (doc, buffers, _) = gltf::import_slice(&bytes).expect("a valid GLB");
+            let glb = gltf::Glb::from_slice(&bytes).unwrap();
+            sizes.push(glb.bin.as_ref().map_or(0, |b| b.len()));
+            let json: serde_json::Value = serde_json::from_slice(&glb.json).unwrap();
+            assert_eq!(
+                json["meshes"][0]["extras"]["targetNames"],
+                serde_json::json!(names)
+            );
+            assert_eq!(json["meshes"][0]["weights"], serde_json::json!([0.0, 0.0]));
+            let prim = doc.meshes().next().unwrap().primitives().next().unwrap();
+            let reader = prim.reader(|b| Some(&buffers[b.index()]));
+            let positions: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
+            let targets: Vec<_> = reader.read_morph_targets().collect();
+            assert_eq!(targets.len(), 2);
+            let (p, n, _) = &targets[0];
+            let dp: Vec<[f32; 3]> = p.clone().unwrap().collect();
+            // Mesh vertex 2 is the glTF vertex at (1, 1, 0).
+            for (q, d) in positions.iter().zip(&dp) {
+                let want = if *q == [1.0, 1.0, 0.0] { 0.5 } else { 0.0 };
+                assert_eq!(d, &[0.0, 0.0, want], "{q:?} {sparse}");
+            }
+            // The lifted corner tilts the normals of the triangles at it.
+            let dn: Vec<[f32; 3]> = n.clone().unwrap().collect();
+            assert!(dn.iter().any(|d| d[0] != 0.0 || d[1] != 0.0));
+            let still: Vec<[f32; 3]> = targets[1].0.clone().unwrap().collect();
+            assert!(still.iter().all(|d| *d == [0.0; 3]));
+            let accessor = prim.morph_targets().next().unwrap().positions().unwrap();
+            assert_eq!(accessor.sparse().is_some(), sparse);
+        }
+        assert!(sizes[1] < sizes[0], "{sizes:?}");
     }
 
     #[test]
