@@ -31,6 +31,7 @@
 pub mod app;
 pub mod document;
 pub mod edit;
+pub mod expressions;
 pub mod file_prompt;
 pub mod guide;
 pub use face_core::initial_marks;

@@ -712,6 +712,7 @@ pub fn result_ui(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
             out.extend(view_3d_ui(ui, app, gpu));
             ui.separator();
             egui::ScrollArea::both().show(ui, |ui| {
+                out.extend(crate::expressions::expressions_ui(ui, app));
                 residuals_ui(ui, app);
                 ui.separator();
                 parts_ui(ui, app);
@@ -757,7 +758,12 @@ fn view_3d_ui(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
         ui.label(RichText::new("drag: orbit · wheel: zoom").small());
     });
     let w = ui.available_width();
-    let (rect, response) = ui.allocate_exact_size(egui::vec2(w, w * 1.1), Sense::drag());
+    let (rect, mut response) = ui.allocate_exact_size(egui::vec2(w, w * 1.1), Sense::drag());
+    if app.ui.expressions.iter().any(|&w| w != 0.0) {
+        response = response.on_hover_text(
+            "Posed by the expressions below; the dots are the points the head was fitted to, on the neutral face.",
+        );
+    }
     ui.ctx().data_mut(|d| d.insert_temp(view_3d_id(), rect));
     if response.dragged() {
         let d = response.drag_delta();

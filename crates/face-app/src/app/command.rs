@@ -112,6 +112,10 @@ pub enum Command {
     Close(CloseChoice),
     /// Move the 3D view's camera.
     Orbit(Orbit),
+    /// Pose the 3D view's head: a weight per expression of the model, in
+    /// its order (missing ones zero). A view setting: not undone, not
+    /// saved, not exported.
+    Expressions(Vec<f32>),
     /// Open or collapse the side panels.
     Panels(crate::app::PanelsOpen),
 }

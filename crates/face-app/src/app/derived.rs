@@ -1,5 +1,7 @@
 //! What is derived from the document: the cameras, the adaptation, the
-//! residuals and the 3D view's frame.
+//! residuals and the 3D view's frame (posed by the expression weights of
+//! [`super::UiState::expressions`], from the expressions carried onto the
+//! adaptation once).
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
@@ -9,8 +11,10 @@ use face_core::calibrate::{
     CameraGuess, EstimateInput, EstimateOptions, RigEstimate, estimate_rig, reestimate,
 };
 use face_core::camera::{ProfileSide, Rig};
+use face_core::expressions::{Carried, Transfer};
+use face_core::io::output::expressions_of;
 use face_core::io::views::Units;
-use nalgebra::Point2;
+use nalgebra::{Point2, Point3};
 
 use super::FaceApp;
 use crate::document::{EstimateSetup, Mark, VIEWS, slot};
@@ -31,8 +35,15 @@ pub struct Derived {
     pub mark_sd_px: [BTreeMap<String, f64>; 2],
     /// Per view: feature -> the shown mesh's node in the photo.
     pub node_px: [BTreeMap<String, Point2<f64>>; 2],
-    /// The 3D view's mesh.
+    /// The 3D view's mesh, posed by the expression weights `frame_weights`.
     pub frame: Option<Shown3d>,
+    /// The expression weights `frame` shows.
+    frame_weights: Vec<f32>,
+    /// How many adaptations were made: names the one in `result`.
+    adaptations: u64,
+    /// The model's expressions carried onto one adaptation; made for the
+    /// first frame that shows a weight, kept until the adaptation changes.
+    carried: Option<CarriedFor>,
     /// Time of the last adaptation, milliseconds.
     pub adapt_ms: f64,
     /// Features the prior's robust loss distrusts (probably misplaced).
@@ -46,6 +57,14 @@ pub struct Derived {
     estimate_key: Option<EstimateKey>,
     /// Time of the last camera estimate, milliseconds.
     pub estimate_ms: f64,
+}
+
+/// The model's expressions carried onto adaptation number `adaptation`
+/// (`Derived::adaptations`): offsets in its model frame, rig units
+/// (`None`: the model has none).
+struct CarriedFor {
+    adaptation: u64,
+    carried: Option<Carried>,
 }
 
 /// The document version and the stage shown that [`Derived`] was made from.
@@ -85,6 +104,10 @@ impl FaceApp {
             dragging: self.history.dragging(),
         };
         if self.derived.made_from == Some(key) {
+            // New weights: the same mesh posed otherwise.
+            if self.derived.frame_weights != self.ui.expressions {
+                self.pose_frame();
+            }
             return;
         }
         let before = self.derived.made_from;
@@ -132,6 +155,7 @@ impl FaceApp {
                 Err(_) => Default::default(),
             };
             self.derived.result = Some(result);
+            self.derived.adaptations += 1;
             self.derived.adapt_ms = t.elapsed().as_secs_f64() * 1e3;
         }
         self.derived.made_from = Some(key);
@@ -232,7 +256,6 @@ impl FaceApp {
         let rig = self.derived.rig.unwrap_or_else(|| doc.camera.rig());
         let mut residual_px: [BTreeMap<String, f64>; 2] = Default::default();
         let mut node_px: [BTreeMap<String, Point2<f64>>; 2] = Default::default();
-        let mut frame = None;
         if let Some(vertices) = self.shown_vertices() {
             for view in VIEWS {
                 let k = slot(view);
@@ -249,33 +272,97 @@ impl FaceApp {
                     }
                 }
             }
-            frame = self
-                .adaptation()
-                .map(|a| frame_3d(a, vertices, &self.model.model.mesh.triangles));
         }
         self.derived.residual_px = residual_px;
         self.derived.mark_sd_px = VIEWS.map(|v| doc.point_sd(v));
         self.derived.node_px = node_px;
+        self.pose_frame();
+    }
+
+    /// The 3D view's frame: the shown mesh with the expression weights of
+    /// the UI state (the residuals and the wireframes keep the neutral
+    /// mesh: the photos show the face the marks were put on).
+    fn pose_frame(&mut self) {
+        let weights = self.ui.expressions.clone();
+        let posed = weights.iter().any(|&w| w != 0.0);
+        if posed {
+            self.carry_expressions();
+        }
+        let carried = match (&self.derived.carried, posed) {
+            (Some(c), true) => c.carried.as_ref(),
+            _ => None,
+        };
+        let frame = match (self.adaptation(), self.shown_vertices()) {
+            (Some(a), Some(vertices)) => Some(frame_3d(
+                a,
+                vertices,
+                carried.map(|c| (c, weights.as_slice())),
+                &self.model.model.mesh.triangles,
+            )),
+            _ => None,
+        };
         self.derived.frame = frame;
+        self.derived.frame_weights = weights;
+    }
+
+    /// Carries the model's expressions onto the adaptation, unless they
+    /// were for this one. Done once per adaptation, and only once a weight
+    /// is set: the copy of 53 expressions takes milliseconds, which a
+    /// drag of a point with the neutral face shown need not spend. (A
+    /// [`Transfer::Copy`] depends on the units alone, but keying on the
+    /// adaptation holds for the other transfers too.)
+    fn carry_expressions(&mut self) {
+        let n = self.derived.adaptations;
+        if self
+            .derived
+            .carried
+            .as_ref()
+            .is_some_and(|c| c.adaptation == n)
+        {
+            return;
+        }
+        let Some(Ok(a)) = &self.derived.result else {
+            self.derived.carried = None;
+            return;
+        };
+        // As the export carries them (`files::export_mesh`).
+        let units = self.history.doc.camera.units;
+        let carried = expressions_of(&self.model, a, units, Transfer::Copy);
+        self.derived.carried = Some(CarriedFor {
+            adaptation: n,
+            carried,
+        });
     }
 }
 
-/// The 3D view's vertices: the shown mesh in the model frame with normals.
-fn frame_3d(a: &Adaptation, vertices: &[nalgebra::Point3<f64>], triangles: &[[u32; 3]]) -> Shown3d {
-    let positions: Vec<_> = vertices.iter().map(|v| a.to_model_frame(v)).collect();
-    let normals = face_core::io::export::vertex_normals(&positions, triangles);
+/// The 3D view's vertices: the shown mesh in the model frame, posed by
+/// `expressions` (the carried offsets, model frame, and their weights), with
+/// normals. The centre and radius are the neutral mesh's, so that the view
+/// stays put while a weight moves.
+fn frame_3d(
+    a: &Adaptation,
+    vertices: &[Point3<f64>],
+    expressions: Option<(&Carried, &[f32])>,
+    triangles: &[[u32; 3]],
+) -> Shown3d {
+    let neutral: Vec<Point3<f64>> = vertices.iter().map(|v| a.to_model_frame(v)).collect();
     let (mut lo, mut hi) = (glam::Vec3::splat(f32::MAX), glam::Vec3::splat(f32::MIN));
+    for p in &neutral {
+        let q = glam::Vec3::new(p.x as f32, p.y as f32, p.z as f32);
+        lo = lo.min(q);
+        hi = hi.max(q);
+    }
+    let positions = match expressions {
+        Some((carried, weights)) => carried.apply(&neutral, weights),
+        None => neutral,
+    };
+    let normals = face_core::io::export::vertex_normals(&positions, triangles);
     let out = positions
         .iter()
         .zip(&normals)
-        .map(|(p, n)| {
-            let q = glam::Vec3::new(p.x as f32, p.y as f32, p.z as f32);
-            lo = lo.min(q);
-            hi = hi.max(q);
-            viewport::Vertex {
-                position: q.to_array(),
-                normal: [n.x as f32, n.y as f32, n.z as f32],
-            }
+        .map(|(p, n)| viewport::Vertex {
+            position: [p.x as f32, p.y as f32, p.z as f32],
+            normal: [n.x as f32, n.y as f32, n.z as f32],
         })
         .collect();
     let frame = viewport::Frame { vertices: out };

@@ -154,6 +154,13 @@ impl FaceApp {
             }
             Command::Settings(s) => self.settings = s,
             Command::Orbit(o) => self.ui.orbit = o,
+            Command::Expressions(mut weights) => {
+                // All zero is the neutral face, as no weights.
+                if weights.iter().all(|&w| w == 0.0) {
+                    weights.clear();
+                }
+                self.ui.expressions = weights;
+            }
             Command::Panels(p) => self.ui.panels = p,
             Command::Quit => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
             Command::Restore => {

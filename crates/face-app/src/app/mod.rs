@@ -67,6 +67,10 @@ pub struct UiState {
     pub photos: [PhotoState; 2],
     /// The 3D view's camera.
     pub orbit: Orbit,
+    /// The 3D view's expression weights, one per expression of the model
+    /// in its order (missing ones, and an empty list, are zero): the head
+    /// is shown posed; the document, the project and the export are not.
+    pub expressions: Vec<f32>,
     /// The selected point.
     pub selected: Option<(View, String)>,
     /// The close dialog is open.
