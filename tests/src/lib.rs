@@ -21,6 +21,23 @@ pub fn example_views() -> PathBuf {
     root().join("assets/examples/person-1/views.json")
 }
 
+/// A model definition without its `[expressions]` table (the shipped
+/// head's: a header, `file` and `names`).
+pub fn without_expressions(definition: &str) -> String {
+    let mut skip = false;
+    let mut out = String::new();
+    for line in definition.lines() {
+        if line.starts_with('[') {
+            skip = line == "[expressions]";
+        }
+        if !skip {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    out
+}
+
 /// The `face-cli` binary of this build's profile. The end-to-end tests
 /// are face-cli's integration tests (its Cargo.toml names the files in
 /// tests/tests), so cargo has built it, with the tests' features, first.

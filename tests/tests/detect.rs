@@ -145,7 +145,12 @@ fn detect_writes_a_views_file_that_adapt_reads_and_a_report_of_confidences() {
     // Another model: the landmarks, tied to the shipped head, are dropped
     // with a warning.
     let head = root().join("assets/ict-head");
-    for f in ["head.obj", "identity.modes", "head.toml"] {
+    for f in [
+        "head.obj",
+        "identity.modes",
+        "expressions.modes",
+        "head.toml",
+    ] {
         std::fs::copy(head.join(f), s.join(f)).unwrap();
     }
     let o = s.run(&[

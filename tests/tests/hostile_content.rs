@@ -122,7 +122,7 @@ fn broken_gltf_is_an_error_not_a_panic_or_an_abort() {
 /// `edit`, and the example views; returns the run's output.
 fn adapt_with_definition(s: &Scratch, edit: impl Fn(String) -> String) -> std::process::Output {
     let head = root().join("assets/ict-head");
-    for f in ["head.obj", "identity.modes"] {
+    for f in ["head.obj", "identity.modes", "expressions.modes"] {
         std::fs::copy(head.join(f), s.join(f)).unwrap();
     }
     let def = std::fs::read_to_string(head.join("head.toml")).unwrap();
@@ -208,8 +208,9 @@ fn a_huge_vertex_is_refused_before_it_becomes_inf_in_the_glb() {
     let i = obj.find("\nv ").unwrap() + 1;
     let j = i + obj[i..].find('\n').unwrap();
     s.write("head.obj", format!("{}v 1e300 0 0{}", &obj[..i], &obj[j..]));
-    std::fs::copy(head.join("identity.modes"), s.join("identity.modes")).unwrap();
-    std::fs::copy(head.join("head.toml"), s.join("head.toml")).unwrap();
+    for f in ["identity.modes", "expressions.modes", "head.toml"] {
+        std::fs::copy(head.join(f), s.join(f)).unwrap();
+    }
     let views = example_views();
     let o = s.run(&[
         "adapt",
@@ -548,7 +549,10 @@ fn turned_obj(turn: impl Fn([f64; 3]) -> [f64; 3]) -> String {
 fn a_z_up_mesh_says_which_axes_to_declare_and_then_adapts_the_same() {
     let s = Scratch::new("z-up");
     let def = std::fs::read_to_string(root().join("assets/ict-head/head.toml")).unwrap();
-    let no_modes = def.replacen("modes = \"identity.modes\"", "", 1);
+    // Modes and expressions are offsets in the model frame: a turned mesh
+    // has neither.
+    let no_modes =
+        faceadapt_tests::without_expressions(&def.replacen("modes = \"identity.modes\"", "", 1));
     let views = example_views();
     let adapt = |out: &str| {
         s.run(&[

@@ -69,7 +69,9 @@ fn set_up(s: &Scratch, kind: &str) -> (PathBuf, Vec<String>) {
             }
             s.write("head.toml", def);
             std::fs::copy(head.join("head.obj"), s.join("head.obj")).unwrap();
-            std::fs::copy(head.join("identity.modes"), s.join("identity.modes")).unwrap();
+            for f in ["identity.modes", "expressions.modes"] {
+                std::fs::copy(head.join(f), s.join(f)).unwrap();
+            }
             s.write("head.gltf", GLTF);
             args.extend(["--model".into(), "head.toml".into()]);
             target

@@ -57,7 +57,12 @@ fn no_output_replaces_an_input() {
     assert_refused(&o, "--resolved-views r.json is also --report");
     // The model's own mesh.
     let head = root().join("assets/ict-head");
-    for f in ["head.toml", "head.obj", "identity.modes"] {
+    for f in [
+        "head.toml",
+        "head.obj",
+        "identity.modes",
+        "expressions.modes",
+    ] {
         std::fs::copy(head.join(f), s.join(f)).unwrap();
     }
     let mesh = std::fs::read(s.join("head.obj")).unwrap();

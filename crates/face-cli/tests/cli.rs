@@ -493,7 +493,9 @@ fn a_modes_file_that_fits_nothing_is_refused_naming_it() {
 /// The shipped head's definition and mesh in `d`, its modes line replaced by `modes`.
 fn shipped_head_in(d: &Path, modes: &str) -> PathBuf {
     let head = root().join("assets/ict-head");
-    std::fs::copy(head.join("head.obj"), d.join("head.obj")).unwrap();
+    for f in ["head.obj", "expressions.modes"] {
+        std::fs::copy(head.join(f), d.join(f)).unwrap();
+    }
     let toml = std::fs::read_to_string(head.join("head.toml")).unwrap();
     let toml = toml.replace("modes = \"identity.modes\"", modes);
     let path = d.join("head.toml");

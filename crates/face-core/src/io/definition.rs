@@ -441,6 +441,39 @@ mod tests {
     }
 
     #[test]
+    fn a_definition_names_its_expressions() {
+        let offsets = Modes::from_mode_major(2, 4, &[0.25; 24])
+            .unwrap()
+            .to_bytes();
+        let file = |p: &Path| match p.file_name().and_then(|n| n.to_str()) {
+            Some("e.modes") => Ok(offsets.clone()),
+            _ => no_file(p),
+        };
+        let load = |file_name: &str, names: &str| {
+            let text = format!(
+                "format = \"face-model/1\"\nmesh = \"tetra.obj\"\n[expressions]\nfile = \"{file_name}\"\nnames = [{names}]\n[features]\nchin = {{ vertex = 0, side = \"mid\" }}\nnose_tip = {{ vertex = 1, side = \"mid\" }}\nnasion = {{ vertex = 2, side = \"mid\" }}\n"
+            );
+            parse_model(&text, Path::new("m.toml"), &tetra, &file).map(|l| l.model)
+        };
+        let model = load("e.modes", "\"smile\", \"blink\"").unwrap();
+        assert_eq!(model.expressions().unwrap().names(), ["smile", "blink"]);
+        let e = load("e.modes", "\"smile\"").unwrap_err().to_string();
+        assert!(
+            e.starts_with("m.toml: expressions.names: 1 names for 2 expressions"),
+            "{e}"
+        );
+        let e = load("e.modes", "\"smile\", \"smile\"")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("expressions.names: expression name 'smile' is empty or given twice"),
+            "{e}"
+        );
+        let e = load("gone.modes", "\"a\"").unwrap_err().to_string();
+        assert!(e.contains("gone.modes"), "{e}");
+    }
+
+    #[test]
     fn errors_name_the_file_and_key() {
         let check = |text: &str, want: &str| {
             let e = parse_model(text, Path::new("m.toml"), &tetra, &no_file)
