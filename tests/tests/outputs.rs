@@ -77,6 +77,25 @@ fn no_output_replaces_an_input() {
     ]);
     assert_refused(&o, "--out head.obj is the model's mesh");
     assert_eq!(std::fs::read(s.join("head.obj")).unwrap(), mesh);
+    // The model's expressions, in a file named as a mesh.
+    let expressions = std::fs::read(s.join("expressions.modes")).unwrap();
+    std::fs::write(s.join("expr.glb"), &expressions).unwrap();
+    let def = std::fs::read_to_string(s.join("head.toml")).unwrap();
+    s.write(
+        "head.toml",
+        def.replacen("file = \"expressions.modes\"", "file = \"expr.glb\"", 1),
+    );
+    let o = s.run(&[
+        "adapt",
+        "--views",
+        &v,
+        "--model",
+        "head.toml",
+        "--out",
+        "expr.glb",
+    ]);
+    assert_refused(&o, "--out expr.glb is the model's expressions");
+    assert_eq!(std::fs::read(s.join("expr.glb")).unwrap(), expressions);
     assert_eq!(std::fs::read(s.join(&v)).unwrap(), before);
 }
 
@@ -376,10 +395,12 @@ fn the_head_carries_the_53_named_expressions_as_morph_targets() {
     let jaw = names.iter().position(|n| *n == "jawOpen").unwrap();
     let (offsets, _, _) = reader.read_morph_targets().nth(jaw).unwrap();
     let offsets: Vec<[f32; 3]> = offsets.unwrap().collect();
+    // ICT-FaceKit's jawOpen lowers the chin by 3.54 cm; this person is
+    // adapted on the paper's rig, in cm, so the copy is that.
     let lowest = offsets.iter().map(|d| d[1]).fold(0f32, f32::min);
     assert!(
-        lowest < -0.01,
-        "jawOpen moves nothing down by 1 cm: {lowest}"
+        (lowest + 0.0354).abs() < 0.001,
+        "jawOpen's lowest offset {lowest} m"
     );
     // The forehead and the skull barely move with the jaw (under a millimetre).
     let top = positions.iter().map(|p| p[1]).fold(f32::MIN, f32::max);
@@ -418,4 +439,74 @@ fn the_head_carries_the_53_named_expressions_as_morph_targets() {
         "{}",
         stderr(&o)
     );
+}
+
+/// The positions and the morph targets' POSITION offsets of a GLB.
+fn morph_targets(path: &std::path::Path) -> (Vec<[f32; 3]>, Vec<Vec<[f32; 3]>>) {
+    let (doc, buffers, _) = gltf::import(path).unwrap();
+    let prim = doc.meshes().next().unwrap().primitives().next().unwrap();
+    let reader = prim.reader(|b| Some(&buffers[b.index()]));
+    let positions = reader.read_positions().unwrap().collect();
+    let targets = reader
+        .read_morph_targets()
+        .map(|(p, _, _)| p.unwrap().collect())
+        .collect();
+    (positions, targets)
+}
+
+#[test]
+fn expressions_follow_the_views_units_and_the_frame() {
+    let s = Scratch::new("expressions-units");
+    let phone = root().join("assets/examples/phone-1");
+    for f in ["front.jpg", "profile.jpg"] {
+        std::fs::copy(phone.join(f), s.join(f)).unwrap();
+    }
+    let cm = std::fs::read_to_string(phone.join("views.json")).unwrap();
+    s.write("cm.json", &cm);
+    // The same marks, their known length and the head in millimetres.
+    let mm = cm
+        .replacen("\"units\": \"cm\"", "\"units\": \"mm\"", 1)
+        .replacen("\"length\": 8.6", "\"length\": 86.0", 1);
+    assert_ne!(mm, cm);
+    s.write("mm.json", &mm);
+    for (views, out, frame) in [
+        ("cm.json", "cm.glb", "model"),
+        ("mm.json", "mm.glb", "model"),
+        ("cm.json", "world.glb", "world"),
+    ] {
+        let o = s.run(&[
+            "adapt",
+            "--views",
+            views,
+            "--out",
+            out,
+            "--no-texture",
+            "--frame",
+            frame,
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    }
+    let (p_cm, t_cm) = morph_targets(&s.join("cm.glb"));
+    let (p_mm, t_mm) = morph_targets(&s.join("mm.glb"));
+    let (_, t_world) = morph_targets(&s.join("world.glb"));
+    assert_eq!(t_cm.len(), 53);
+    let gap = |a: &[f32; 3], b: &[f32; 3]| {
+        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    };
+    let norm = |a: &[f32; 3]| gap(a, &[0.0; 3]);
+    // Both give the same metric head and offsets (to the estimate's own
+    // rounding), the world frame the same offsets turned.
+    let worst = p_cm
+        .iter()
+        .zip(&p_mm)
+        .map(|(a, b)| gap(a, b))
+        .fold(0f32, f32::max);
+    assert!(worst < 1e-5, "{worst} m");
+    for k in 0..53 {
+        for v in 0..p_cm.len() {
+            let (c, m, w) = (&t_cm[k][v], &t_mm[k][v], &t_world[k][v]);
+            assert!(gap(c, m) < 1e-6, "{k} {v}: {c:?} {m:?}");
+            assert!((norm(c) - norm(w)).abs() < 1e-6, "{k} {v}: {c:?} {w:?}");
+        }
+    }
 }

@@ -36,7 +36,10 @@ pub(crate) fn make(
     if model.model.expressions().is_none() {
         return match asked {
             true => Err(Failure::Input(anyhow!(
-                "--expressions arkit: the model has no expressions (its definition names no [expressions] file)"
+                "--expressions arkit: the model {} has no expressions (its definition has no [expressions] table)",
+                args.model
+                    .as_deref()
+                    .map_or("(the shipped head)".into(), |p| p.display().to_string())
             ))),
             false => Ok((None, Vec::new())),
         };

@@ -273,6 +273,9 @@ pub(crate) fn inputs(
         if let Some(m) = &model.modes_path {
             inputs.push(("the model's modes".into(), m.clone()));
         }
+        if let Some(e) = &model.expressions_path {
+            inputs.push(("the model's expressions".into(), e.clone()));
+        }
     }
     inputs
 }

@@ -47,8 +47,7 @@ fn expressions(c: &mut Criterion) {
     );
     for sparse in [true, false] {
         let morphs = Morphs {
-            names: &carried.names,
-            offsets: &carried.offsets,
+            expressions: &carried,
             sparse,
         };
         let kind = if sparse { "sparse" } else { "dense" };

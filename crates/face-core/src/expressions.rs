@@ -110,6 +110,17 @@ pub enum Transfer {
     Gradient,
 }
 
+impl Transfer {
+    /// Its name in the CLI and the report: `copy`, `local`, `gradient`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Transfer::Copy => "copy",
+            Transfer::Local => "local",
+            Transfer::Gradient => "gradient",
+        }
+    }
+}
+
 /// Expressions carried onto one adapted head.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Carried {
@@ -190,11 +201,44 @@ fn frame(p: &[Point3<f64>], t: &[u32; 3]) -> Matrix3<f64> {
     Matrix3::from_columns(&[e1, e2, n])
 }
 
-/// The gradient taking triangle `t` of `from` to `to` (identity where `from`'s is degenerate).
-fn gradient_of(from: &[Point3<f64>], to: &[Point3<f64>], t: &[u32; 3]) -> Matrix3<f64> {
-    frame(from, t)
-        .try_inverse()
-        .map_or(Matrix3::identity(), |inv| frame(to, t) * inv)
+/// The generic head's triangle frames, inverted once (`None`: degenerate).
+fn inverse_frames(generic: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<Option<Matrix3<f64>>> {
+    triangles
+        .iter()
+        .map(|t| frame(generic, t).try_inverse())
+        .collect()
+}
+
+/// The gradient taking a generic triangle (its frame inverted: `inverse`)
+/// to triangle `t` of `to` (identity where the generic one is degenerate).
+fn gradient_of(inverse: &Option<Matrix3<f64>>, to: &[Point3<f64>], t: &[u32; 3]) -> Matrix3<f64> {
+    inverse.map_or(Matrix3::identity(), |inv| frame(to, t) * inv)
+}
+
+/// Each vertex's local linear map from the generic head to `adapted`: the
+/// mean gradient of its triangles.
+fn local_maps(
+    inverse: &[Option<Matrix3<f64>>],
+    triangles: &[[u32; 3]],
+    adapted: &[Point3<f64>],
+) -> Vec<Matrix3<f64>> {
+    let n = adapted.len();
+    let mut sum = vec![Matrix3::zeros(); n];
+    let mut count = vec![0u32; n];
+    for (t, inv) in triangles.iter().zip(inverse) {
+        let g = gradient_of(inv, adapted, t);
+        for &v in t {
+            sum[v as usize] += g;
+            count[v as usize] += 1;
+        }
+    }
+    sum.iter()
+        .zip(&count)
+        .map(|(s, &c)| match c {
+            0 => Matrix3::identity(),
+            c => s / c as f64,
+        })
+        .collect()
 }
 
 fn local(
@@ -203,27 +247,7 @@ fn local(
     adapted: &[Point3<f64>],
     offsets: &[Vec<Vector3<f64>>],
 ) -> Vec<Vec<Vector3<f64>>> {
-    let n = generic.len();
-    let mut sum = vec![Matrix3::zeros(); n];
-    let mut count = vec![0u32; n];
-    for t in triangles {
-        let g = gradient_of(generic, adapted, t);
-        for &v in t {
-            sum[v as usize] += g;
-            count[v as usize] += 1;
-        }
-    }
-    let map: Vec<Matrix3<f64>> = sum
-        .iter()
-        .zip(&count)
-        .map(|(s, &c)| {
-            if c > 0 {
-                s / c as f64
-            } else {
-                Matrix3::identity()
-            }
-        })
-        .collect();
+    let map = local_maps(&inverse_frames(generic, triangles), triangles, adapted);
     offsets
         .par_iter()
         .map(|e| e.iter().zip(&map).map(|(e, a)| a * e).collect())
@@ -236,91 +260,144 @@ fn gradient(
     adapted: &[Point3<f64>],
     offsets: &[Vec<Vector3<f64>>],
 ) -> Vec<Vec<Vector3<f64>>> {
-    let n = generic.len();
-    // The vertices some expression moves are solved for; the rest hold still.
-    const NO_ROW: usize = usize::MAX;
-    let mut row_of = vec![NO_ROW; n];
-    let mut rows = 0;
-    for v in 0..n {
-        if offsets.iter().any(|e| e[v] != Vector3::zeros()) {
-            row_of[v] = rows;
-            rows += 1;
-        }
-    }
-    let zero = || vec![Vector3::zeros(); n];
-    if rows == 0 {
-        return offsets.iter().map(|_| zero()).collect();
-    }
-    // Each triangle's three edges, each counted once per triangle: the
-    // normal matrix is a graph Laplacian over the free vertices.
-    let edges = |t: &[u32; 3]| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])];
-    let mut diagonal = vec![0.0; rows];
-    let mut triplets = Vec::new();
-    for t in triangles {
-        for (p, q) in edges(t) {
-            let (rp, rq) = (row_of[p as usize], row_of[q as usize]);
-            for r in [rp, rq] {
-                if r != NO_ROW {
-                    diagonal[r] += 1.0;
-                }
+    let inverse = inverse_frames(generic, triangles);
+    let (start, neighbours) = crate::border::adjacency(generic.len(), triangles);
+    let around = |v: usize| &neighbours[start[v] as usize..start[v + 1] as usize];
+    let map = std::sync::OnceLock::new();
+    offsets
+        .par_iter()
+        .map(|e| {
+            let head = Heads {
+                generic,
+                inverse: &inverse,
+                triangles,
+                adapted,
+            };
+            head.transfer(e, &around).unwrap_or_else(|| {
+                // A part of the mesh that the expression moves whole (an
+                // island with no held vertex to stand on) has no gradient
+                // solution: the local map carries it.
+                let map = map.get_or_init(|| local_maps(&inverse, triangles, adapted));
+                e.iter().zip(map).map(|(e, a)| a * e).collect()
+            })
+        })
+        .collect()
+}
+
+/// The two heads a deformation transfer reads.
+struct Heads<'a> {
+    generic: &'a [Point3<f64>],
+    inverse: &'a [Option<Matrix3<f64>>],
+    triangles: &'a [[u32; 3]],
+    adapted: &'a [Point3<f64>],
+}
+
+impl Heads<'_> {
+    /// Deformation transfer of one expression `e`: the vertices it moves
+    /// are solved for, those it does not hold still. `None` where a
+    /// connected set of moved vertices touches no held one (or the solve
+    /// fails).
+    fn transfer<'n>(
+        &self,
+        e: &[Vector3<f64>],
+        around: &impl Fn(usize) -> &'n [u32],
+    ) -> Option<Vec<Vector3<f64>>> {
+        let n = self.generic.len();
+        const HELD: usize = usize::MAX;
+        let mut row_of = vec![HELD; n];
+        let mut rows = 0;
+        for v in 0..n {
+            if e[v] != Vector3::zeros() {
+                row_of[v] = rows;
+                rows += 1;
             }
-            if rp != NO_ROW && rq != NO_ROW {
-                let (hi, lo) = (rp.max(rq), rp.min(rq));
-                triplets.push(faer::sparse::Triplet::new(hi, lo, -1.0));
-            }
         }
-    }
-    triplets.extend(
-        diagonal
-            .iter()
-            .enumerate()
-            .map(|(r, &d)| faer::sparse::Triplet::new(r, r, d)),
-    );
-    let factor =
-        faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(rows, rows, &triplets)
-            .ok()
-            .and_then(|lap| lap.sp_cholesky(faer::Side::Lower).ok());
-    let Some(factor) = factor else {
-        // Only where every free vertex is cut off from the held ones (a mesh
-        // island that every expression moves): carry the offsets as the
-        // local map does.
-        return local(generic, triangles, adapted, offsets);
-    };
-    let targets = |e: &Vec<Vector3<f64>>| {
-        let moved: Vec<Point3<f64>> = generic.iter().zip(e).map(|(p, d)| p + d).collect();
+        let mut out = vec![Vector3::zeros(); n];
+        if rows == 0 {
+            return Some(out);
+        }
+        if !every_island_is_held(&row_of, HELD, around) {
+            return None;
+        }
+        let moved: Vec<Point3<f64>> = self.generic.iter().zip(e).map(|(p, d)| p + d).collect();
+        // Each triangle's three edges, each counted once per triangle: the
+        // normal matrix is a graph Laplacian over the moved vertices.
+        let mut diagonal = vec![0.0; rows];
+        let mut triplets = Vec::new();
         let mut rhs = faer::Mat::<f64>::zeros(rows, 3);
-        for t in triangles {
-            let s = gradient_of(generic, &moved, t) - Matrix3::identity();
-            for (p, q) in edges(t) {
-                let g = s * (adapted[p as usize] - adapted[q as usize]);
-                for (v, sign) in [(p, 1.0), (q, -1.0)] {
-                    let r = row_of[v as usize];
-                    if r != NO_ROW {
+        for (t, inv) in self.triangles.iter().zip(self.inverse) {
+            if t.iter().all(|&v| row_of[v as usize] == HELD) {
+                continue;
+            }
+            let s = gradient_of(inv, &moved, t) - Matrix3::identity();
+            for (p, q) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                let (rp, rq) = (row_of[p as usize], row_of[q as usize]);
+                let g = s * (self.adapted[p as usize] - self.adapted[q as usize]);
+                for (r, sign) in [(rp, 1.0), (rq, -1.0)] {
+                    if r != HELD {
+                        diagonal[r] += 1.0;
                         for a in 0..3 {
                             rhs[(r, a)] += sign * g[a];
                         }
                     }
                 }
-            }
-        }
-        rhs
-    };
-    offsets
-        .par_iter()
-        .map(|e| {
-            let mut rhs = targets(e);
-            use faer::linalg::solvers::Solve;
-            factor.solve_in_place(rhs.as_mut());
-            let mut out = zero();
-            for v in 0..n {
-                let r = row_of[v];
-                if r != NO_ROW {
-                    out[v] = Vector3::new(rhs[(r, 0)], rhs[(r, 1)], rhs[(r, 2)]);
+                if rp != HELD && rq != HELD {
+                    triplets.push(faer::sparse::Triplet::new(rp.max(rq), rp.min(rq), -1.0));
                 }
             }
-            out
-        })
-        .collect()
+        }
+        triplets.extend(
+            diagonal
+                .iter()
+                .enumerate()
+                .map(|(r, &d)| faer::sparse::Triplet::new(r, r, d)),
+        );
+        let lap =
+            faer::sparse::SparseColMat::<usize, f64>::try_new_from_triplets(rows, rows, &triplets)
+                .ok()?;
+        let factor = lap.sp_cholesky(faer::Side::Lower).ok()?;
+        use faer::linalg::solvers::Solve;
+        factor.solve_in_place(rhs.as_mut());
+        for v in 0..n {
+            let r = row_of[v];
+            if r != HELD {
+                out[v] = Vector3::new(rhs[(r, 0)], rhs[(r, 1)], rhs[(r, 2)]);
+            }
+        }
+        Some(out)
+    }
+}
+
+/// Whether every connected set of free vertices (`row_of` not `held`)
+/// has a held neighbour to stand on.
+fn every_island_is_held<'n>(
+    row_of: &[usize],
+    held: usize,
+    around: &impl Fn(usize) -> &'n [u32],
+) -> bool {
+    let mut seen = vec![false; row_of.len()];
+    for v in 0..row_of.len() {
+        if row_of[v] == held || seen[v] {
+            continue;
+        }
+        let (mut stack, mut touches) = (vec![v], false);
+        seen[v] = true;
+        while let Some(u) = stack.pop() {
+            for &w in around(u) {
+                let w = w as usize;
+                if row_of[w] == held {
+                    touches = true;
+                } else if !seen[w] {
+                    seen[w] = true;
+                    stack.push(w);
+                }
+            }
+        }
+        if !touches {
+            return false;
+        }
+    }
+    true
 }
 
 #[cfg(test)]
@@ -406,6 +483,38 @@ mod tests {
         let d = transfer(&mesh, &e, &turned, 1.0, Transfer::Local);
         for (v, want) in e.offset(0).iter().enumerate() {
             assert!((d.offsets[0][v] - turn * (2.0 * want)).norm() < 1e-9, "{v}");
+        }
+    }
+
+    #[test]
+    fn an_island_the_expression_moves_whole_is_carried_by_the_local_map() {
+        // Two grids: the bump on the first, the second (an eyeball, say)
+        // moved whole.
+        let a = grid(9, 9);
+        let b = grid(3, 3);
+        let shift = Vector3::new(20.0, 0.0, 0.0);
+        let mut mesh = a.clone();
+        let base = a.positions.len() as u32;
+        mesh.positions.extend(b.positions.iter().map(|p| p + shift));
+        mesh.triangles
+            .extend(b.triangles.iter().map(|t| t.map(|i| i + base)));
+        let bump = bump(&a.positions);
+        let mut data: Vec<f32> = bump
+            .offset(0)
+            .iter()
+            .flat_map(|d| [d.x as f32, d.y as f32, d.z as f32])
+            .collect();
+        data.extend((0..b.positions.len()).flat_map(|_| [0.0, 0.5, 0.0]));
+        let modes = Modes::from_mode_major(1, mesh.positions.len(), &data).unwrap();
+        let e = Expressions::new(vec!["both".into()], modes).unwrap();
+        let big: Vec<_> = mesh
+            .positions
+            .iter()
+            .map(|q| Point3::from(2.0 * q.coords))
+            .collect();
+        let d = transfer(&mesh, &e, &big, 1.0, Transfer::Gradient);
+        for (v, want) in e.offset(0).iter().enumerate() {
+            assert!((d.offsets[0][v] - 2.0 * want).norm() < 1e-9, "{v}");
         }
     }
 

@@ -180,6 +180,10 @@ fn expressions_act_on_the_adapted_person_as_on_the_generic_head() {
     for (k, name) in expressions.names().iter().enumerate() {
         let [c, l, g] = per_expression[k];
         eprintln!("  {name}: copied {c:.3}, local {l:.3}, gradient {g:.3} mm");
+        assert!(
+            c < g && g < l,
+            "{name}: copied {c}, local {l}, gradient {g}"
+        );
     }
     // The default (the copy) is the best; its error is the pose's.
     let [copy, local, gradient] = all;

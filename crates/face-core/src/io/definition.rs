@@ -25,6 +25,8 @@ pub struct LoadedModel {
     pub mesh_path: PathBuf,
     /// The modes file, if the definition names one.
     pub modes_path: Option<PathBuf>,
+    /// The expressions file, if the definition names one.
+    pub expressions_path: Option<PathBuf>,
 }
 
 impl LoadedModel {
@@ -323,8 +325,10 @@ pub(crate) fn parse_prepared_model(
             .with_modes(modes)
             .map_err(|e| IoError::parse(path, 0, format!("modes: {e}")))?;
     }
+    let mut expressions_path = None;
     if let Some(e) = raw.expressions {
         let file = path.parent().unwrap_or(Path::new(".")).join(&e.file);
+        expressions_path = Some(file.clone());
         let offsets = Modes::from_bytes(&load_bytes(&file)?, model.mesh.positions.len())
             .map_err(|e| IoError::parse(&file, 0, format!("expressions: {e}")))?;
         let expressions = Expressions::new(e.names, offsets)
@@ -338,6 +342,7 @@ pub(crate) fn parse_prepared_model(
         units,
         mesh_path,
         modes_path,
+        expressions_path,
     })
 }
 

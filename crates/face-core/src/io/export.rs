@@ -4,6 +4,7 @@ use std::fmt::Write as _;
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
 
+use crate::expressions::Carried;
 use crate::model::Mesh;
 
 /// Area-weighted vertex normals (unit; zero for an unused vertex).
@@ -23,6 +24,11 @@ pub fn vertex_normals(positions: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<
         }
     }
     n
+}
+
+/// A vertex normal as a GLB has it: an unused vertex's (zero) as `+z`.
+fn written_normal(n: Vector3<f64>) -> Vector3<f64> {
+    if n.norm() > 0.0 { n } else { Vector3::z() }
 }
 
 /// OBJ text of `positions` with the topology and UVs of `mesh`, and the
@@ -111,13 +117,12 @@ pub fn glb_bytes(mesh: &Mesh, positions: &[Point3<f64>], generator: &str) -> Vec
 }
 
 /// Morph targets for a GLB: named offsets per mesh vertex, in the units and
-/// frame of the positions written.
+/// frame of the positions written (a target whose count of offsets is not
+/// the positions' is left out).
 #[derive(Clone, Copy, Debug)]
 pub struct Morphs<'a> {
-    /// One name per target (`mesh.extras.targetNames`).
-    pub names: &'a [String],
-    /// Per target, an offset per mesh vertex.
-    pub offsets: &'a [Vec<Vector3<f64>>],
+    /// The targets: their names (`mesh.extras.targetNames`) and offsets.
+    pub expressions: &'a Carried,
     /// Sparse accessors where they take fewer bytes than dense ones.
     pub sparse: bool,
 }
@@ -173,7 +178,7 @@ pub fn glb_bytes_textured(
     let nrm_offset = bin.len();
     for (p, _) in &corners {
         let n = normals[*p as usize];
-        let n = if n.norm() > 0.0 { n } else { Vector3::z() };
+        let n = written_normal(n);
         for a in 0..3 {
             bin.extend_from_slice(&(n[a] as f32).to_le_bytes());
         }
@@ -192,10 +197,13 @@ pub fn glb_bytes_textured(
     }
     // Morph targets' data, laid out after the base mesh's; their views and
     // accessors are added below, once the base mesh's are.
-    let deltas: Vec<[Vec<[f32; 3]>; 2]> = morphs
+    // The targets that fit the positions, with their names.
+    let (names, offsets): (Vec<&String>, Vec<&Vec<Vector3<f64>>>) = morphs
         .iter()
-        .flat_map(|m| m.offsets)
-        .collect::<Vec<_>>()
+        .flat_map(|m| m.expressions.names.iter().zip(&m.expressions.offsets))
+        .filter(|(_, o)| o.len() == positions.len())
+        .unzip();
+    let deltas: Vec<[Vec<[f32; 3]>; 2]> = offsets
         .par_iter()
         .map(|offsets| {
             let moved: Vec<Point3<f64>> =
@@ -212,7 +220,7 @@ pub fn glb_bytes_textured(
             };
             [
                 per_corner(&|v| offsets[v]),
-                per_corner(&|v| moved_normals[v] - normals[v]),
+                per_corner(&|v| written_normal(moved_normals[v]) - written_normal(normals[v])),
             ]
         })
         .collect();
@@ -275,11 +283,11 @@ pub fn glb_bytes_textured(
     }
     let mut primitive = serde_json::json!({"attributes": attributes, "indices": indices_accessor, "material": 0, "mode": 4});
     let mut head = serde_json::json!({"name": "head"});
-    if let Some(m) = morphs.filter(|m| !m.names.is_empty()) {
+    if !names.is_empty() {
         primitive["targets"] = serde_json::json!(primitive_targets);
-        head["weights"] = serde_json::json!(vec![0.0; m.names.len()]);
+        head["weights"] = serde_json::json!(vec![0.0; names.len()]);
         // The convention three.js and Blender read the targets' names from.
-        head["extras"] = serde_json::json!({"targetNames": m.names});
+        head["extras"] = serde_json::json!({"targetNames": names});
     }
     head["primitives"] = serde_json::json!([primitive]);
     let mut json = serde_json::json!({
@@ -516,12 +524,14 @@ mod tests {
         let names = vec!["lift".to_string(), "still".to_string()];
         let mut lift = vec![Vector3::zeros(); 4];
         lift[2] = Vector3::new(0.0, 0.0, 0.5);
-        let offsets = vec![lift, vec![Vector3::zeros(); 4]];
+        let carried = Carried {
+            names: names.clone(),
+            offsets: vec![lift, vec![Vector3::zeros(); 4]],
+        };
         let mut sizes = Vec::new();
         for sparse in [false, true] {
             let morphs = Morphs {
-                names: &names,
-                offsets: &offsets,
+                expressions: &carried,
                 sparse,
             };
             let bytes = glb_bytes_textured(&mesh, &mesh.positions, "test", None, Some(morphs));

@@ -191,8 +191,7 @@ pub fn mesh_files(
             .expressions
             .map(|e| e.transformed(&rotation, units.metres()));
         let morphs = expressions.as_ref().map(|e| Morphs {
-            names: &e.names,
-            offsets: &e.offsets,
+            expressions: e,
             sparse: true,
         });
         vec![(

@@ -363,14 +363,9 @@ impl Report {
         how: crate::expressions::Transfer,
         seconds: f64,
     ) -> Report {
-        use crate::expressions::Transfer;
         self.expressions = Some(ExpressionsReport {
             names: carried.names.clone(),
-            transfer: match how {
-                Transfer::Copy => "copy",
-                Transfer::Local => "local",
-                Transfer::Gradient => "gradient",
-            },
+            transfer: how.name(),
             ms: seconds * 1e3,
         });
         self
