@@ -734,6 +734,7 @@ pub fn view_3d_rect(ctx: &egui::Context) -> Option<egui::Rect> {
 }
 
 fn view_3d_ui(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
+    let mut out = Vec::new();
     let mut orbit = app.ui.orbit;
     let side = match app.document().camera.side {
         ProfileSide::Right => -std::f32::consts::FRAC_PI_2,
@@ -755,7 +756,12 @@ fn view_3d_ui(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
                 ..orbit
             };
         }
-        ui.label(RichText::new("drag: orbit · wheel: zoom").small());
+        out.extend(texture_toggle_ui(ui, app));
+        // Whole, on the next row where it does not fit beside the buttons.
+        ui.add(
+            egui::Label::new(RichText::new("drag: orbit · wheel: zoom").small())
+                .wrap_mode(egui::TextWrapMode::Extend),
+        );
     });
     let w = ui.available_width();
     let (rect, mut response) = ui.allocate_exact_size(egui::vec2(w, w * 1.1), Sense::drag());
@@ -780,6 +786,7 @@ fn view_3d_ui(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
             let ppp = ui.ctx().pixels_per_point();
             let callback = Callback {
                 frame: frame.clone(),
+                skin: app.view_skin().cloned(),
                 view_proj: orbit.view_proj(*centre, *radius, rect.width() / rect.height()),
                 light: glam::Vec3::new(orbit.yaw.sin() - 0.4, 0.8, orbit.yaw.cos()),
                 size_px: [
@@ -792,6 +799,9 @@ fn view_3d_ui(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
                 .add(egui_wgpu::Callback::new_paint_callback(rect, callback));
             let eye = orbit.eye(*centre, *radius);
             points_3d_ui(ui, app, frame, view_proj, eye, rect);
+            if app.ui.textured {
+                texturing_ui(ui, app, rect);
+            }
         }
         (_, gpu) => {
             ui.painter().rect_filled(rect, 0.0, Color32::from_gray(30));
@@ -811,9 +821,66 @@ fn view_3d_ui(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
     }
     // The orbit is transient view state: set directly, not through the history.
     if orbit != app.ui.orbit {
-        return vec![Command::Orbit(orbit)];
+        out.push(Command::Orbit(orbit));
     }
-    Vec::new()
+    out
+}
+
+/// The "Texture" toggle of the 3D view: the head with the skin from the
+/// photos, or grey; disabled, saying why, where there is nothing to take
+/// a texture from.
+fn texture_toggle_ui(ui: &mut egui::Ui, app: &FaceApp) -> Option<Command> {
+    let unavailable = app.texture_unavailable();
+    let mut on = app.ui.textured;
+    let side = crate::app::VIEW_SIDE;
+    let mut hover = format!(
+        "The head with the skin from the photos, as the export textures it ({side} x {side} texels here; made again once the head settles)."
+    );
+    let skin = app.view_texture_made();
+    if let Some(ms) = skin.made_ms {
+        hover += &format!("\nThe last texture took {:.2} s.", ms / 1e3);
+    }
+    for w in skin.warnings {
+        hover += &format!("\n{w}");
+    }
+    // A check box, as the top bar's Wireframe and Names.
+    let response = ui
+        .add_enabled(
+            unavailable.is_none(),
+            egui::Checkbox::new(&mut on, "Texture"),
+        )
+        .on_hover_text(hover)
+        .on_disabled_hover_text(unavailable.unwrap_or_default());
+    response.changed().then_some(Command::Texture(on))
+}
+
+/// In the 3D view's top left corner: "texturing…" with a spinner while
+/// its texture is made (the last one made stays shown), or why there is
+/// none.
+fn texturing_ui(ui: &egui::Ui, app: &FaceApp, rect: egui::Rect) {
+    let at = rect.left_top() + egui::vec2(8.0, 8.0);
+    let font = egui::FontId::proportional(12.0);
+    if app.texturing() {
+        let spinner = egui::Rect::from_min_size(at, egui::vec2(14.0, 14.0));
+        egui::Spinner::new().size(14.0).paint_at(ui, spinner);
+        ui.painter().text(
+            spinner.right_center() + egui::vec2(6.0, 0.0),
+            egui::Align2::LEFT_CENTER,
+            "texturing…",
+            font,
+            Color32::from_gray(200),
+        );
+    } else if app.view_skin().is_none()
+        && let Some(why) = app.view_texture_made().warnings.last()
+    {
+        let galley = ui.painter().layout(
+            why.clone(),
+            font,
+            Color32::from_rgb(255, 140, 120),
+            rect.width() - 16.0,
+        );
+        ui.painter().galley(at, galley, Color32::PLACEHOLDER);
+    }
 }
 
 /// The 3D points the head was fitted to, over the 3D view, coloured by the

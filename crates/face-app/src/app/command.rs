@@ -116,6 +116,9 @@ pub enum Command {
     /// its order (missing ones zero). A view setting: not undone, not
     /// saved, not exported.
     Expressions(Vec<f32>),
+    /// Show the 3D view's head textured from the photos, or grey. A view
+    /// setting: not undone, not saved.
+    Texture(bool),
     /// Open or collapse the side panels.
     Panels(crate::app::PanelsOpen),
 }

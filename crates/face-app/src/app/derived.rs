@@ -40,7 +40,7 @@ pub struct Derived {
     /// The expression weights `frame` shows.
     frame_weights: Vec<f32>,
     /// How many adaptations were made: names the one in `result`.
-    adaptations: u64,
+    pub(super) adaptations: u64,
     /// The model's expressions carried onto one adaptation; made for the
     /// first frame that shows a weight, kept until the adaptation changes.
     carried: Option<CarriedFor>,
@@ -57,6 +57,8 @@ pub struct Derived {
     estimate_key: Option<EstimateKey>,
     /// Time of the last camera estimate, milliseconds.
     pub estimate_ms: f64,
+    /// The 3D view's texture ("Texture" toggle), made from this adaptation.
+    pub(super) skin: super::skin::ViewSkin,
 }
 
 /// The model's expressions carried onto adaptation number `adaptation`
@@ -96,8 +98,14 @@ pub struct Shown3d {
 }
 
 impl FaceApp {
-    /// Re-adapts when the document or the shown stage changed.
+    /// Re-adapts when the document or the shown stage changed; then the
+    /// 3D view's texture follows, once the head has settled.
     pub fn refresh(&mut self) {
+        self.readapt();
+        self.update_skin();
+    }
+
+    fn readapt(&mut self) {
         let key = MadeFrom {
             version: self.history.version,
             stage: self.settings.stage,

@@ -10,9 +10,10 @@ use face_core::io::output::{
 };
 use face_core::io::report::Report;
 use face_core::io::write::write_atomic;
-use face_core::texture::{Encoded, ImageFormat, Photo as TexturePhoto, mirror_plane, texture};
+use face_core::texture::{Encoded, ImageFormat};
 
 use super::photo_load::{Found, Photo, Purpose};
+use super::skin::TextureInputs;
 use super::{AUTOSAVE_EVERY, Autosaved, Command, Derived, FaceApp, PathPrompt, Pick};
 use crate::document::{Document, VIEWS, default_camera, slot};
 use crate::edit::{Edit, History};
@@ -234,46 +235,15 @@ impl FaceApp {
     }
 
     /// The texture of `a` from the document's photos that have marks, as
-    /// `face-cli adapt` makes it, and why a photo was left out.
+    /// `face-cli adapt` makes it (and the 3D view, smaller), and why a
+    /// photo was left out.
     fn texture_for_export(&self, a: &Adaptation) -> (Option<Encoded>, Vec<String>) {
-        let doc = &self.history.doc;
-        let (Some(rig), Some(_)) = (self.derived.rig, &self.model.model.mesh.uvs) else {
+        let Some(inputs) = TextureInputs::new(self, a, &a.vertices) else {
             return (None, Vec::new());
         };
-        let paths = VIEWS.map(|v| {
-            doc.photos[slot(v)]
-                .as_deref()
-                .filter(|_| !doc.placed(v).is_empty())
-        });
-        let (read, mut warnings) = face_detect::photo::read_for_texture(paths, doc.sizes);
-        let photos: Vec<TexturePhoto> = read
-            .iter()
-            .zip(VIEWS)
-            .filter_map(|(image, v)| {
-                Some(TexturePhoto {
-                    camera: *rig.camera(v),
-                    image: image.as_ref()?,
-                })
-            })
-            .collect();
-        if photos.is_empty() {
-            return (None, warnings);
-        }
-        let mesh = &self.model.model.mesh;
-        match texture(
-            &mesh.triangles,
-            mesh.uvs.as_ref(),
-            &a.vertices,
-            mirror_plane(&self.model.model, a).as_ref(),
-            &photos,
-            TEXTURE_SIZE,
-        ) {
-            Ok(t) => (Some(t.encoded(ImageFormat::Png)), warnings),
-            Err(e) => {
-                warnings.push(format!("no texture: {e}"));
-                (None, warnings)
-            }
-        }
+        let made = inputs.make(TEXTURE_SIZE, None);
+        let encoded = made.texture.map(|t| t.encoded(ImageFormat::Png));
+        (encoded, made.warnings)
     }
 
     pub(super) fn export_report(&mut self, path: &Path) {

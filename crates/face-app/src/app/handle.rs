@@ -162,6 +162,7 @@ impl FaceApp {
                 self.ui.expressions = weights;
             }
             Command::Panels(p) => self.ui.panels = p,
+            Command::Texture(on) => self.ui.textured = on,
             Command::Quit => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
             Command::Restore => {
                 if let Some((path, p)) = self.recovered.take() {

@@ -9,12 +9,14 @@ mod handle;
 mod marks;
 mod photo_load;
 mod recovery;
+mod skin;
 mod ui;
 
 pub use command::{CloseChoice, Command, Pick};
 pub use derived::Derived;
 pub use files::command_for;
 pub use photo_load::Found;
+pub use skin::{TextureMade, VIEW_SIDE};
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
@@ -67,6 +69,8 @@ pub struct UiState {
     pub photos: [PhotoState; 2],
     /// The 3D view's camera.
     pub orbit: Orbit,
+    /// The 3D view shows the head with the texture from the photos.
+    pub textured: bool,
     /// The 3D view's expression weights, one per expression of the model
     /// in its order (missing ones, and an empty list, are zero): the head
     /// is shown posed; the document, the project and the export are not.
@@ -162,6 +166,8 @@ pub struct FaceApp {
     next_group: u64,
     /// Whether a newly opened photo's points are found automatically.
     detect: bool,
+    /// The UI's context: work done off the UI thread wakes it when done.
+    ctx: egui::Context,
 }
 
 /// The last write of the recovery file.
@@ -219,6 +225,7 @@ impl FaceApp {
             gpu,
             next_group: 1,
             detect: options.detect,
+            ctx: cc.egui_ctx.clone(),
         };
         app.offer_recovery();
         for path in options.open {
