@@ -89,7 +89,10 @@ pub struct Texture {
     pub shares: Shares,
     /// Each photo's global gain against the first's (linear light; the
     /// first's is 1): its summed colours against the first's where both
-    /// see the skin. The gain applied varies smoothly about it.
+    /// see the skin. The gain applied varies smoothly about it. 1 where
+    /// the photos' ratios vary too much over that skin to be exposure
+    /// (light that moves with each camera): they are then applied only
+    /// near the skin both see.
     pub gains: Vec<[f64; 3]>,
 }
 
@@ -210,7 +213,7 @@ pub fn texture(
             out
         })
         .collect();
-    let gains = gains(&bands, photos.len());
+    let mut gains = gains(&bands, photos.len());
     // The low band of each layer: its weighted colours blurred on the grid
     // of cells, divided by its blurred weights.
     let radius = (n / 1024).max(1);
@@ -240,7 +243,12 @@ pub fn texture(
             }
             *low_weight = std::mem::take(&mut channels[0]);
         });
-    let gain_grid = gain_fields(&low, &low_weight, &gains, cells);
+    let (gain_grid, shading) = gain_fields(&low, &low_weight, &gains, cells);
+    if shading {
+        // No exposure could be told from the shading: none is applied
+        // beyond the skin both photos see.
+        gains[1] = [1.0; 3];
+    }
 
     // Pass 2: the blended low band plus the best layer's detail.
     let mut colour = vec![[0.0f32; 3]; n * n];
@@ -455,10 +463,10 @@ fn gain_fields(
     weight: &[Vec<f32>],
     gains: &[[f64; 3]],
     cells: usize,
-) -> Vec<Vec<[f32; 3]>> {
+) -> (Vec<Vec<[f32; 3]>>, bool) {
     let mut fields = vec![vec![[1.0f32; 3]; cells * cells]];
     if gains.len() < 2 {
-        return fields;
+        return (fields, false);
     }
     let global = gains[1].map(|g| g as f32);
     let top = weight[0]
@@ -480,6 +488,20 @@ fn gain_fields(
             known[i] = true;
         }
     }
+    // Exposure and white balance scale a photo alike everywhere; light that
+    // moves with the camera (a flash, a lamp beside it) shades the skin
+    // both see differently from place to place. Where the ratios vary
+    // that much, they are shading: they hold near the skin both see (to
+    // hide the seam) and fade out away from it, instead of being carried
+    // over skin that only one photo sees and lights well.
+    // Measured: 0.02 to 0.04 on photos that differ only in exposure and
+    // white balance, 0.37 on the examples' photos, each lit from beside
+    // its camera.
+    let shading = ratio_spread(&field, &known) > SHADING_SPREAD;
+    if shading {
+        fields.push(local_field(field, &known, cells));
+        return (fields, true);
+    }
     if known.iter().any(|&k| k) {
         fill::push_pull(&mut field, &known, cells, cells);
         for c in 0..3 {
@@ -494,7 +516,43 @@ fn gain_fields(
         }
     }
     fields.push(field);
-    fields
+    (fields, false)
+}
+
+/// Above this spread of the log ratios over the shared cells, the ratios
+/// are taken for shading, not exposure (see [`gain_fields`]).
+const SHADING_SPREAD: f64 = 0.15;
+
+/// The standard deviation of the log of the luminance-like mean ratio over
+/// the known cells (0 where fewer than two).
+fn ratio_spread(field: &[[f32; 3]], known: &[bool]) -> f64 {
+    let logs: Vec<f64> = field
+        .iter()
+        .zip(known)
+        .filter(|(_, k)| **k)
+        .map(|(f, _)| (f.iter().map(|&g| g as f64).sum::<f64>() / 3.0).ln())
+        .collect();
+    if logs.len() < 2 {
+        return 0.0;
+    }
+    let mean = logs.iter().sum::<f64>() / logs.len() as f64;
+    (logs.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / logs.len() as f64).sqrt()
+}
+
+/// The gain field where the ratios are shading: the known cells' ratios,
+/// filled around them by push-pull, and faded to 1 over about 8 cells away
+/// from them.
+fn local_field(mut field: Vec<[f32; 3]>, known: &[bool], cells: usize) -> Vec<[f32; 3]> {
+    fill::push_pull(&mut field, known, cells, cells);
+    let mut near: Vec<f32> = known.iter().map(|&k| if k { 1.0 } else { 0.0 }).collect();
+    fill::blur(&mut near, cells, cells, 8);
+    for (f, n) in field.iter_mut().zip(&near) {
+        let keep = (2.0 * n).min(1.0);
+        for g in f.iter_mut() {
+            *g = 1.0 + (*g - 1.0) * keep;
+        }
+    }
+    field
 }
 
 fn shares(source: &[Source], photos: usize) -> Shares {
