@@ -120,7 +120,7 @@ pub(crate) struct AdaptArgs {
     #[arg(long, conflicts_with = "batch")]
     texture_sources: Option<PathBuf>,
     /// The expressions written into a GLB as morph targets (weights zero): `arkit`, the
-    /// model's own (the shipped head's 53 ARKit blendshapes: jawOpen, eyeBlink_L,
+    /// model's own (the shipped head's 53, in ARKit's naming: jawOpen, eyeBlink_L,
     /// mouthSmile_R, ...; the default where the model has them), or `none`. OBJ cannot carry
     /// them.
     #[arg(long, value_enum)]
@@ -182,9 +182,9 @@ impl From<TextureFormatArg> for face_core::texture::ImageFormat {
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub(crate) enum ExpressionsArg {
-    /// None.
+    /// No morph targets.
     None,
-    /// The model's expressions (the shipped head's: ARKit's 53).
+    /// The model's expressions (the shipped head's: ICT-FaceKit's 53, in ARKit's naming).
     Arkit,
 }
 
