@@ -66,15 +66,9 @@ fn no_output_replaces_an_input() {
         std::fs::copy(head.join(f), s.join(f)).unwrap();
     }
     let mesh = std::fs::read(s.join("head.obj")).unwrap();
-    let o = s.run(&[
-        "adapt",
-        "--views",
-        &v,
-        "--model",
-        "head.toml",
-        "--out",
-        "head.obj",
-    ]);
+    let with_model =
+        |out: &str| s.run(&["adapt", "--views", &v, "--model", "head.toml", "--out", out]);
+    let o = with_model("head.obj");
     assert_refused(&o, "--out head.obj is the model's mesh");
     assert_eq!(std::fs::read(s.join("head.obj")).unwrap(), mesh);
     // The model's expressions, in a file named as a mesh.
@@ -85,15 +79,7 @@ fn no_output_replaces_an_input() {
         "head.toml",
         def.replacen("file = \"expressions.modes\"", "file = \"expr.glb\"", 1),
     );
-    let o = s.run(&[
-        "adapt",
-        "--views",
-        &v,
-        "--model",
-        "head.toml",
-        "--out",
-        "expr.glb",
-    ]);
+    let o = with_model("expr.glb");
     assert_refused(&o, "--out expr.glb is the model's expressions");
     assert_eq!(std::fs::read(s.join("expr.glb")).unwrap(), expressions);
     assert_eq!(std::fs::read(s.join(&v)).unwrap(), before);

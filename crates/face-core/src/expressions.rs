@@ -403,26 +403,7 @@ fn every_island_is_held<'n>(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A grid of `w x h` vertices in the xy plane, two triangles a cell.
-    fn grid(w: u32, h: u32) -> Mesh {
-        let positions = (0..h)
-            .flat_map(|y| (0..w).map(move |x| Point3::new(x as f64, y as f64, 0.0)))
-            .collect();
-        let mut t = Vec::new();
-        for y in 0..h - 1 {
-            for x in 0..w - 1 {
-                let i = y * w + x;
-                t.push([i, i + 1, i + w]);
-                t.push([i + 1, i + w + 1, i + w]);
-            }
-        }
-        Mesh {
-            positions,
-            triangles: t,
-            uvs: None,
-        }
-    }
+    use crate::model::tests::grid;
 
     /// A bump in the grid's middle, zero at its edge.
     fn bump(p: &[Point3<f64>]) -> Expressions {
