@@ -18,10 +18,11 @@ pub(crate) struct Atlas {
     /// For each texel (row-major, row 0 at the top), the triangle whose UV
     /// triangle holds its centre, or [`NONE`].
     pub triangle: Vec<u32>,
-    /// For each texel, another triangle whose UVs hold it too, or [`NONE`]
-    /// (a layout whose two halves of the face share their UVs: the caller
-    /// keeps whichever the photos see better).
-    pub other: Vec<u32>,
+    /// The texels (row-major index, ascending) that another triangle's UVs
+    /// hold too, and that triangle (a layout whose two halves of the face
+    /// share their UVs: the caller keeps whichever the photos see better).
+    /// None on the shipped head.
+    pub other: Vec<(u32, u32)>,
 }
 
 impl Atlas {
@@ -142,9 +143,9 @@ pub(crate) fn for_each_pixel(
     }
 }
 
-/// Which triangle covers each texel, and another that covers it too; by
-/// bands of rows, in parallel.
-fn rasterise(uvs: &MeshUvs, size: u32) -> (Vec<u32>, Vec<u32>) {
+/// Which triangle covers each texel, and the texels another covers too;
+/// by bands of rows, in parallel.
+fn rasterise(uvs: &MeshUvs, size: u32) -> (Vec<u32>, Vec<(u32, u32)>) {
     const BAND: usize = 64;
     let n = size as usize;
     let s = size as f64;
@@ -166,14 +167,13 @@ fn rasterise(uvs: &MeshUvs, size: u32) -> (Vec<u32>, Vec<u32>) {
         })
         .collect();
     let mut triangle = vec![NONE; n * n];
-    let mut other = vec![NONE; n * n];
-    triangle
+    let others: Vec<Vec<(u32, u32)>> = triangle
         .par_chunks_mut(n * BAND)
-        .zip(other.par_chunks_mut(n * BAND))
         .enumerate()
-        .for_each(|(band, (triangle, other))| {
+        .map(|(band, triangle)| {
             let top = band * BAND;
             let height = triangle.len() / n;
+            let mut other = Vec::new();
             for (k, c) in corners.iter().enumerate() {
                 let (lo, hi) = rows[k];
                 if hi < top as f64 || lo > (top + height) as f64 {
@@ -184,12 +184,19 @@ fn rasterise(uvs: &MeshUvs, size: u32) -> (Vec<u32>, Vec<u32>) {
                 for_each_pixel(shifted, [n, height], |x, y, _| {
                     let texel = y * n + x;
                     if triangle[texel] != NONE {
-                        other[texel] = triangle[texel];
+                        other.push(((top * n + texel) as u32, triangle[texel]));
                     }
                     triangle[texel] = k as u32;
                 });
             }
-        });
+            // By texel, one each: the last found.
+            other.reverse();
+            other.sort_by_key(|&(texel, _)| texel);
+            other.dedup_by_key(|&mut (texel, _)| texel);
+            other
+        })
+        .collect();
+    let other = others.concat();
     (triangle, other)
 }
 
@@ -224,5 +231,30 @@ mod tests {
             atlas.uvs.texcoords[atlas.uvs.triangles[2][1] as usize],
             [1.0, 0.0]
         );
+    }
+
+    #[test]
+    fn texels_two_triangles_share_name_the_other_once_in_order() {
+        // Two triangles on the same UVs, as mirrored halves of a face are.
+        let uvs = MeshUvs {
+            texcoords: vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
+            triangles: vec![[0, 1, 2], [0, 1, 2], [0, 1, 2]],
+        };
+        let atlas = Atlas::new(&uvs, 200);
+        let covered = atlas.triangle.iter().filter(|&&t| t != NONE).count();
+        assert!(covered > 15_000, "{covered}");
+        assert_eq!(
+            atlas.other.len(),
+            covered,
+            "every covered texel has another"
+        );
+        assert!(
+            atlas.other.windows(2).all(|p| p[0].0 < p[1].0),
+            "ascending, once each"
+        );
+        for &(k, t) in &atlas.other {
+            assert_eq!(atlas.triangle[k as usize], 2, "the last triangle is kept");
+            assert_eq!(t, 1, "the other is the one before it");
+        }
     }
 }

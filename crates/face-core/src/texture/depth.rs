@@ -105,27 +105,28 @@ impl DepthMap {
         }
     }
 
-    /// The map pixel of photo pixel `(x, y)`, `None` outside the photo.
-    fn pixel(&self, x: f64, y: f64) -> Option<usize> {
+    /// The map pixel (column, row) of photo pixel `(x, y)`, `None` outside
+    /// the photo.
+    fn pixel(&self, x: f64, y: f64) -> Option<(usize, usize)> {
         let (mx, my) = (x * self.scale, y * self.scale);
         if !(mx >= 0.0 && my >= 0.0) {
             return None;
         }
         let (mx, my) = (mx as usize, my as usize);
-        (mx < self.w && my < self.h).then_some(my * self.w + mx)
+        (mx < self.w && my < self.h).then_some((mx, my))
     }
 
     /// The weight of a surface point at photo pixel `(x, y)` and depth `z`:
     /// zero where a nearer surface hides it or outside the photo, fading
     /// towards the silhouette and the border.
     pub fn weight(&self, x: f64, y: f64, z: f64) -> f32 {
-        let Some(k) = self.pixel(x, y) else {
+        let Some((cx, cy)) = self.pixel(x, y) else {
             return 0.0;
         };
+        let k = cy * self.w + cx;
         // The nearest surface of the pixel and its right and lower
         // neighbours, so that a point on an occluding edge is not seen
         // through it.
-        let (cx, cy) = (k % self.w, k / self.w);
         let mut nearest = self.depth[k];
         if cx + 1 < self.w {
             nearest = nearest.min(self.depth[k + 1]);

@@ -53,32 +53,32 @@ pub(crate) fn push_pull(colour: &mut [[f32; 3]], known: &[bool], w: usize, h: us
     fill_level(colour, &weight, w, h);
 }
 
-fn fill_level(colour: &mut [[f32; 3]], weight: &[f32], w: usize, h: usize) {
+/// Fills `colour` (`w` x `h`) where its `weight` is short of 1 from ever
+/// coarser levels, keeping that share of its own.
+pub(crate) fn fill_level(colour: &mut [[f32; 3]], weight: &[f32], w: usize, h: usize) {
     if w <= 1 && h <= 1 {
         return;
     }
     let (cw, ch) = (w.div_ceil(2), h.div_ceil(2));
+    // Push: each coarse cell the weighted mean of its (up to) four texels.
     let mut coarse = vec![[0.0f32; 3]; cw * ch];
     let mut coarse_weight = vec![0.0f32; cw * ch];
-    for y in 0..h {
-        for x in 0..w {
-            let k = y * w + x;
-            let c = (y / 2) * cw + x / 2;
-            let wk = weight[k];
-            coarse_weight[c] += wk;
-            for i in 0..3 {
-                coarse[c][i] += wk * colour[k][i];
+    coarse
+        .par_chunks_mut(cw)
+        .zip(coarse_weight.par_chunks_mut(cw))
+        .enumerate()
+        .for_each(|(cy, (coarse, coarse_weight))| {
+            for y in 2 * cy..(2 * cy + 2).min(h) {
+                for x in 0..w {
+                    let (c, wk) = (colour[y * w + x], weight[y * w + x]);
+                    coarse_weight[x / 2] += wk;
+                    for i in 0..3 {
+                        coarse[x / 2][i] += wk * c[i];
+                    }
+                }
             }
-        }
-    }
-    for (c, wc) in coarse.iter_mut().zip(&mut coarse_weight) {
-        if *wc > 0.0 {
-            for v in c.iter_mut() {
-                *v /= *wc;
-            }
-            *wc = wc.min(1.0);
-        }
-    }
+            normalise(coarse, coarse_weight);
+        });
     if coarse_weight.iter().any(|&v| v < 1.0) {
         fill_level(&mut coarse, &coarse_weight, cw, ch);
     }
@@ -89,18 +89,16 @@ fn fill_level(colour: &mut [[f32; 3]], weight: &[f32], w: usize, h: usize) {
         .zip(weight.par_chunks(w))
         .enumerate()
         .for_each(|(y, (colour, weight))| {
+            if weight.iter().all(|&wk| wk >= 1.0) {
+                return;
+            }
+            let row = row_at(&coarse, cw, ch, (y as f32 + 0.5) / 2.0);
             for x in 0..w {
                 let wk = weight[x].min(1.0);
                 if wk >= 1.0 {
                     continue;
                 }
-                let up = bilinear(
-                    &coarse,
-                    cw,
-                    ch,
-                    (x as f32 + 0.5) / 2.0,
-                    (y as f32 + 0.5) / 2.0,
-                );
+                let up = Along::new(cw, (x as f32 + 0.5) / 2.0).of(&row);
                 for i in 0..3 {
                     colour[x][i] = wk * colour[x][i] + (1.0 - wk) * up[i];
                 }
@@ -108,21 +106,57 @@ fn fill_level(colour: &mut [[f32; 3]], weight: &[f32], w: usize, h: usize) {
         });
 }
 
-/// The grid `g` (`w` x `h` cells, values at cell centres) at `(x, y)` in
-/// cell units, clamped at the edges.
-pub(crate) fn bilinear(g: &[[f32; 3]], w: usize, h: usize, x: f32, y: f32) -> [f32; 3] {
-    let fx = (x - 0.5).clamp(0.0, (w - 1) as f32);
-    let fy = (y - 0.5).clamp(0.0, (h - 1) as f32);
-    let (x0, y0) = (fx as usize, fy as usize);
-    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-    let (tx, ty) = (fx - x0 as f32, fy - y0 as f32);
-    let mut out = [0.0; 3];
-    for (i, o) in out.iter_mut().enumerate() {
-        let top = g[y0 * w + x0][i] * (1.0 - tx) + g[y0 * w + x1][i] * tx;
-        let bottom = g[y1 * w + x0][i] * (1.0 - tx) + g[y1 * w + x1][i] * tx;
-        *o = top * (1.0 - ty) + bottom * ty;
+/// Sums of weighted colours and their weights, as the weighted means and
+/// weights of at most 1.
+pub(crate) fn normalise(colour: &mut [[f32; 3]], weight: &mut [f32]) {
+    for (c, w) in colour.iter_mut().zip(weight) {
+        if *w > 0.0 {
+            for v in c.iter_mut() {
+                *v /= *w;
+            }
+            *w = w.min(1.0);
+        }
     }
-    out
+}
+
+/// The grid `g` (`w` x `h` cells) interpolated at row `y` (cell units,
+/// clamped): one value per column, for [`Along`] to interpolate across.
+pub(crate) fn row_at(g: &[[f32; 3]], w: usize, h: usize, y: f32) -> Vec<[f32; 3]> {
+    let fy = (y - 0.5).clamp(0.0, (h - 1) as f32);
+    let y0 = fy as usize;
+    let y1 = (y0 + 1).min(h - 1);
+    let ty = fy - y0 as f32;
+    let (top, bottom) = (&g[y0 * w..(y0 + 1) * w], &g[y1 * w..(y1 + 1) * w]);
+    top.iter()
+        .zip(bottom)
+        .map(|(t, b)| std::array::from_fn(|i| t[i] * (1.0 - ty) + b[i] * ty))
+        .collect()
+}
+
+/// Where `x` (cell units, clamped) falls across a row of `w` cells.
+#[derive(Clone, Copy)]
+pub(crate) struct Along {
+    x0: usize,
+    x1: usize,
+    t: f32,
+}
+
+impl Along {
+    pub(crate) fn new(w: usize, x: f32) -> Along {
+        let fx = (x - 0.5).clamp(0.0, (w - 1) as f32);
+        let x0 = fx as usize;
+        Along {
+            x0,
+            x1: (x0 + 1).min(w - 1),
+            t: fx - x0 as f32,
+        }
+    }
+
+    /// The row's value there.
+    pub(crate) fn of(self, row: &[[f32; 3]]) -> [f32; 3] {
+        let (a, b) = (row[self.x0], row[self.x1]);
+        std::array::from_fn(|i| a[i] * (1.0 - self.t) + b[i] * self.t)
+    }
 }
 
 #[cfg(test)]

@@ -128,6 +128,11 @@ const MIRROR_BELOW: f32 = 0.15;
 /// Texels per cell of the grid the low band is blurred on.
 const CELL: usize = 8;
 
+/// Texels per side of the first coarse level of the fill (push-pull) of
+/// what no photo gave: the 4 x 4 texels that a mipmap two levels down
+/// averages anyway.
+const FILL_BLOCK: usize = 4;
+
 /// Layers: each photo direct, then each photo mirrored.
 const MAX_LAYERS: usize = 4;
 
@@ -173,14 +178,22 @@ pub fn texture(
         .into_par_iter()
         .map(|band| {
             let mut out = Band::new(n, cells, layers);
+            let mut others = atlas.other[atlas
+                .other
+                .partition_point(|&(k, _)| (k as usize) < band * CELL * n)..]
+                .iter()
+                .peekable();
             for y in band * CELL..((band + 1) * CELL).min(n) {
                 for x in 0..n {
                     let k = y * n + x;
                     let t = atlas.triangle[k];
+                    let other = others
+                        .next_if(|&&(o, _)| o as usize == k)
+                        .map_or(atlas::NONE, |&(_, o)| o);
                     // The texel's point on each triangle its UVs give it;
                     // the one the photos see best.
                     let centre = [x as f64 + 0.5, y as f64 + 0.5];
-                    let texel = [t, atlas.other[k]]
+                    let texel = [t, other]
                         .into_iter()
                         .filter(|&t| t != atlas::NONE)
                         .map(|t| {
@@ -250,67 +263,104 @@ pub fn texture(
         gains[1] = [1.0; 3];
     }
 
-    // Pass 2: the blended low band plus the best layer's detail.
-    let mut colour = vec![[0.0f32; 3]; n * n];
-    let mut known = vec![false; n * n];
+    // Pass 2, by FILL_BLOCK rows: the blended low band plus the best
+    // layer's detail, as sRGB bytes, and the first coarse level of the fill
+    // of what no photo gave.
+    let to_srgb = srgb_table();
+    let srgb = |c: [f32; 3]| c.map(|v| to_srgb[(v.clamp(0.0, 1.0) * 4095.0 + 0.5) as usize]);
+    let side = n.div_ceil(FILL_BLOCK);
+    let mut bytes = vec![0u8; 3 * n * n];
     let mut source = vec![Source::Unused; n * n];
+    let mut coarse = vec![[0.0f32; 3]; side * side];
+    let mut coarse_weight = vec![0.0f32; side * side];
     let photo_of = |j: usize| j % photos.len();
-    colour
-        .par_chunks_mut(n)
-        .zip(known.par_chunks_mut(n))
-        .zip(source.par_chunks_mut(n))
+    bytes
+        .par_chunks_mut(3 * FILL_BLOCK * n)
+        .zip(source.par_chunks_mut(FILL_BLOCK * n))
+        .zip(coarse.par_chunks_mut(side))
+        .zip(coarse_weight.par_chunks_mut(side))
         .enumerate()
-        .for_each(|(y, ((colour, known), source))| {
-            // The texel's centre on the grid of cells.
-            let cy = (y as f32 + 0.5) / CELL as f32;
-            for x in 0..n {
-                let s = &bands[y / CELL].texels[(y % CELL) * n + x];
-                let Some(best) = s.best() else {
-                    if s.covered {
-                        source[x] = Source::Filled;
-                    }
-                    continue;
-                };
-                let cx = (x as f32 + 0.5) / CELL as f32;
-                let at = |g: &[[f32; 3]]| fill::bilinear(g, cells, cells, cx, cy);
-                let mut sum = [0.0f32; 3];
-                let mut total = 0.0f32;
-                let mut best_low = [0.0f32; 3];
-                for j in 0..layers {
-                    let w = s.weights[j] as f32;
-                    if w == 0.0 && j != best {
+        .for_each(|(block, (((bytes, source), coarse), coarse_weight))| {
+            for (r, (bytes, source)) in bytes
+                .chunks_mut(3 * n)
+                .zip(source.chunks_mut(n))
+                .enumerate()
+            {
+                let y = FILL_BLOCK * block + r;
+                // The low bands and gains along the texel row, on the grid
+                // of cells (interpolated down the grid once per row).
+                let cy = (y as f32 + 0.5) / CELL as f32;
+                let row = |g: &Vec<[f32; 3]>| fill::row_at(g, cells, cells, cy);
+                let low_rows: Vec<_> = low.iter().map(row).collect();
+                let gain_rows: Vec<_> = gain_grid.iter().map(row).collect();
+                for x in 0..n {
+                    let s = &bands[y / CELL].texels[(y % CELL) * n + x];
+                    let Some(best) = s.best() else {
+                        if s.covered {
+                            source[x] = Source::Filled;
+                        }
                         continue;
+                    };
+                    let at = fill::Along::new(cells, (x as f32 + 0.5) / CELL as f32);
+                    let mut sum = [0.0f32; 3];
+                    let mut total = 0.0f32;
+                    let mut best_low = [0.0f32; 3];
+                    for j in 0..layers {
+                        let w = s.weights[j] as f32;
+                        if w == 0.0 && j != best {
+                            continue;
+                        }
+                        let l = at.of(&low_rows[j]);
+                        let g = at.of(&gain_rows[photo_of(j)]);
+                        if j == best {
+                            best_low = l;
+                        }
+                        for c in 0..3 {
+                            sum[c] += w * g[c] * l[c];
+                        }
+                        total += w;
                     }
-                    let l = at(&low[j]);
-                    let g = at(&gain_grid[photo_of(j)]);
-                    if j == best {
-                        best_low = l;
-                    }
+                    let g = at.of(&gain_rows[photo_of(best)]);
+                    let colour: [f32; 3] = std::array::from_fn(|c| {
+                        let detail = s.colour[c] as f32 / 65535.0 - best_low[c];
+                        (sum[c] / total.max(1e-6) + g[c] * detail).max(0.0)
+                    });
+                    bytes[3 * x..3 * x + 3].copy_from_slice(&srgb(colour));
+                    let cell = &mut coarse[x / FILL_BLOCK];
                     for c in 0..3 {
-                        sum[c] += w * g[c] * l[c];
+                        cell[c] += colour[c];
                     }
-                    total += w;
+                    coarse_weight[x / FILL_BLOCK] += 1.0;
+                    source[x] = if best < photos.len() {
+                        Source::Photo(best as u8)
+                    } else {
+                        Source::Mirrored((best - photos.len()) as u8)
+                    };
                 }
-                let g = at(&gain_grid[photo_of(best)]);
-                for c in 0..3 {
-                    let detail = s.colour[c] as f32 / 65535.0 - best_low[c];
-                    colour[x][c] = (sum[c] / total.max(1e-6) + g[c] * detail).max(0.0);
+            }
+            fill::normalise(coarse, coarse_weight);
+        });
+    // What no photo gave, filled smoothly from around it (push-pull), and
+    // the gutters between UV islands with it.
+    fill::fill_level(&mut coarse, &coarse_weight, side, side);
+    bytes
+        .par_chunks_mut(3 * n)
+        .zip(source.par_chunks(n))
+        .enumerate()
+        .for_each(|(y, (bytes, source))| {
+            let gave = |s: &Source| matches!(s, Source::Photo(_) | Source::Mirrored(_));
+            if source.iter().all(gave) {
+                return;
+            }
+            let block = FILL_BLOCK as f32;
+            let row = fill::row_at(&coarse, side, side, (y as f32 + 0.5) / block);
+            for (x, s) in source.iter().enumerate() {
+                if !gave(s) {
+                    let c = fill::Along::new(side, (x as f32 + 0.5) / block).of(&row);
+                    bytes[3 * x..3 * x + 3].copy_from_slice(&srgb(c));
                 }
-                known[x] = true;
-                source[x] = if best < photos.len() {
-                    Source::Photo(best as u8)
-                } else {
-                    Source::Mirrored((best - photos.len()) as u8)
-                };
             }
         });
-    fill::push_pull(&mut colour, &known, n, n);
-
-    let to_srgb = srgb_table();
-    let bytes: Vec<u8> = colour
-        .par_iter()
-        .flat_map_iter(|c| c.map(|v| to_srgb[(v.clamp(0.0, 1.0) * 4095.0 + 0.5) as usize]))
-        .collect();
     let image = RgbImage::from_raw(size, size, bytes).unwrap_or_default();
     let shares = shares(&source, photos.len());
     Ok(Texture {
