@@ -39,6 +39,7 @@ fn bench(c: &mut Criterion) {
             texture: &skin,
             gain: [1.0; 3],
             background: [40, 90, 160],
+            light: None,
         };
         let img = render_textured(
             camera,

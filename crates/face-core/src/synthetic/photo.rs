@@ -90,11 +90,23 @@ pub struct Skin<'a> {
     pub gain: [f64; 3],
     /// A flat background colour.
     pub background: [u8; 3],
+    /// The light on the skin; `None`: unlit, the texture as it is.
+    pub light: Option<Light>,
+}
+
+/// A light for [`render_textured`], acting on linear light.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Light {
+    /// The direction towards the light, in the camera's frame (x right,
+    /// y down, z forward: a light behind the camera has a negative z).
+    pub towards: Vector3<f64>,
+    /// Light that reaches every surface, as a share of full light.
+    pub ambient: f64,
 }
 
 /// The head `positions` (rig frame) with `triangles`, seen by `camera`,
-/// each pixel the skin's texture there (nearest texel, unlit) times its
-/// gain.
+/// each pixel the skin's texture there (nearest texel) times its gain and,
+/// where it has one, its light.
 pub fn render_textured(
     camera: &Camera,
     positions: &[Point3<f64>],
@@ -107,7 +119,10 @@ pub fn render_textured(
         texture,
         gain,
         background: background_colour,
+        light,
     } = *skin;
+    let normals = vertex_normals(positions, triangles);
+    let rotation = camera.camera_from_rig.rotation;
     let mut img = background(size, Some(background_colour));
     let (tw, th) = (texture.width() as f64, texture.height() as f64);
     rasterise(camera, positions, triangles, &mut img, |k, _, l, facing| {
@@ -121,8 +136,14 @@ pub fn render_textured(
         let y = ((1.0 - v) * th).clamp(0.0, th - 1.0) as u32;
         // The gain acts on light, not on the sRGB bytes.
         let t = texture.get_pixel(x, y).0;
+        let lit = light.map_or(1.0, |light| {
+            let [na, nb, nc] = triangles[k].map(|i| rotation * normals[i as usize]);
+            let n = (na * l[0] + nb * l[1] + nc * l[2]).normalize();
+            let diffuse = n.dot(&light.towards.normalize()).max(0.0);
+            light.ambient + (1.0 - light.ambient) * diffuse
+        });
         std::array::from_fn(|i| {
-            let linear = linear_of_srgb(t[i] as f64 / 255.0) * gain[i];
+            let linear = linear_of_srgb(t[i] as f64 / 255.0) * gain[i] * lit;
             // Rounded: the rasteriser truncates.
             255.0 * srgb_of_linear(linear.min(1.0)) + 0.5
         })

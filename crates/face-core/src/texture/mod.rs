@@ -217,6 +217,12 @@ pub fn texture(
                                 ];
                             }
                         }
+                        if best < photos.len().min(2) {
+                            for (c, &v) in texel.colours[best].iter().enumerate() {
+                                let level = ((v * LEVELS as f32) as usize).min(LEVELS - 1);
+                                out.levels[best][c][level] += 1;
+                            }
+                        }
                         out.texels.push(Stored::of(&texel, best));
                     } else {
                         out.texels.push(Stored::empty(t != atlas::NONE));
@@ -256,7 +262,8 @@ pub fn texture(
             }
             *low_weight = std::mem::take(&mut channels[0]);
         });
-    let (gain_grid, shading) = gain_fields(&low, &low_weight, &gains, cells);
+    let clipped = clipped_share(&bands, &gains);
+    let (gain_grid, shading) = gain_fields(&low, &low_weight, &gains, clipped, cells);
     if shading {
         // No exposure could be told from the shading: none is applied
         // beyond the skin both photos see.
@@ -508,10 +515,13 @@ fn gains(bands: &[Band], photos: usize) -> Vec<[f64; 3]> {
 /// both see the skin well (so that light falling differently on the two
 /// photos leaves no seam), carried smoothly from there over the rest, and
 /// the global `gains` where they share no cell.
+/// `clipped`: the share of the second photo's skin that its global gain
+/// lifts past white.
 fn gain_fields(
     low: &[Vec<[f32; 3]>],
     weight: &[Vec<f32>],
     gains: &[[f64; 3]],
+    clipped: f64,
     cells: usize,
 ) -> (Vec<Vec<[f32; 3]>>, bool) {
     let mut fields = vec![vec![[1.0f32; 3]; cells * cells]];
@@ -547,7 +557,13 @@ fn gain_fields(
     // Measured: 0.02 to 0.04 on photos that differ only in exposure and
     // white balance, 0.37 on the examples' photos, each lit from beside
     // its camera.
-    let shading = ratio_spread(&field, &known) > SHADING_SPREAD;
+    // Nor is a gain that would lift the photo's own skin past white its
+    // exposure: a photo exposed that much darker holds no skin so bright.
+    // (Light from beside each camera can shade the skin both see alike
+    // throughout: about 1.5 times darker in one photo with a spread of
+    // 0.14 on the truth test's lit photos, where that gain lifted 4.5 % of
+    // the profile's skin past white.)
+    let shading = ratio_spread(&field, &known) > SHADING_SPREAD || clipped > CLIPPED_SHARE;
     if shading {
         fields.push(local_field(field, &known, cells));
         return (fields, true);
@@ -572,6 +588,36 @@ fn gain_fields(
 /// Above this spread of the log ratios over the shared cells, the ratios
 /// are taken for shading, not exposure (see [`gain_fields`]).
 const SHADING_SPREAD: f64 = 0.15;
+
+/// Above this share of a photo's skin lifted past white, its gain is taken
+/// for shading, not exposure (see [`gain_fields`]).
+const CLIPPED_SHARE: f64 = 1e-3;
+
+/// The share of the second photo's skin (the texels it gave) that its
+/// global `gains` lift past white in any channel (0 with one photo).
+fn clipped_share(bands: &[Band], gains: &[[f64; 3]]) -> f64 {
+    let Some(g) = gains.get(1) else {
+        return 0.0;
+    };
+    let total: u32 = bands
+        .iter()
+        .map(|b| b.levels[1][0].iter().sum::<u32>())
+        .sum();
+    (0..3)
+        .map(|c| {
+            // Level l holds the linear values from l / LEVELS.
+            let first = ((LEVELS as f64 / g[c]).ceil() as usize).min(LEVELS);
+            let over: u32 = bands
+                .iter()
+                .map(|b| b.levels[1][c][first..].iter().sum::<u32>())
+                .sum();
+            over as f64 / total.max(1) as f64
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Levels of the histograms of each photo's skin, per channel.
+const LEVELS: usize = 256;
 
 /// The standard deviation of the log of the luminance-like mean ratio over
 /// the known cells (0 where fewer than two).
@@ -724,6 +770,9 @@ struct Band {
     /// The weighted colours of the first two photos where both see well.
     overlap: [[f64; 3]; 2],
     overlap_weight: f64,
+    /// Per photo (the first two) and channel, how many of the texels it
+    /// gave have each level of linear colour.
+    levels: [[[u32; LEVELS]; 3]; 2],
 }
 
 impl Band {
@@ -748,6 +797,7 @@ impl Band {
             cells: vec![[0.0; 4]; cells * layers],
             overlap: [[0.0; 3]; 2],
             overlap_weight: 0.0,
+            levels: [[[0; LEVELS]; 3]; 2],
         }
     }
 }
