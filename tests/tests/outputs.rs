@@ -395,7 +395,9 @@ fn the_head_carries_the_53_named_expressions_as_morph_targets() {
             assert!(d.iter().all(|x| x.abs() < 1e-3), "{p:?} {d:?}");
         }
     }
-    // --expressions none: no targets; an OBJ asked for them: a warning.
+    // --expressions none: no targets (and a transfer asked for with it
+    // does nothing, which a warning says); an OBJ asked for them: a
+    // warning.
     let o = s.run(&[
         "adapt",
         "--views",
@@ -404,8 +406,15 @@ fn the_head_carries_the_53_named_expressions_as_morph_targets() {
         "n.glb",
         "--expressions",
         "none",
+        "--expression-transfer",
+        "gradient",
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--expression-transfer has no effect"),
+        "{}",
+        stderr(&o)
+    );
     let none = gltf::Gltf::from_slice(&std::fs::read(s.join("n.glb")).unwrap()).unwrap();
     let prim = none.meshes().next().unwrap().primitives().next().unwrap();
     assert_eq!(prim.morph_targets().count(), 0);

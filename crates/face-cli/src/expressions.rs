@@ -9,7 +9,7 @@ use face_core::io::definition::LoadedModel;
 use face_core::io::output::{expressions_of, extension};
 use face_core::io::views::Units;
 
-use crate::{AdaptArgs, ExpressionsArg, Failure};
+use crate::{AdaptArgs, ExpressionsArg, Failure, TransferArg};
 
 /// Expressions carried onto a head, and how long that took.
 pub(crate) struct Made {
@@ -30,8 +30,13 @@ pub(crate) fn make(
     out: &Path,
 ) -> Result<(Option<Made>, Vec<String>), Failure> {
     let asked = args.expressions == Some(ExpressionsArg::Arkit);
+    // A transfer asked for where no expressions are written does nothing.
+    let unused = || match args.expression_transfer {
+        Some(_) => vec!["--expression-transfer has no effect: no expressions are written".into()],
+        None => Vec::new(),
+    };
     if args.expressions == Some(ExpressionsArg::None) {
-        return Ok((None, Vec::new()));
+        return Ok((None, unused()));
     }
     if model.model.expressions().is_none() {
         return match asked {
@@ -41,7 +46,7 @@ pub(crate) fn make(
                     .as_deref()
                     .map_or("(the shipped head)".into(), |p| p.display().to_string())
             ))),
-            false => Ok((None, Vec::new())),
+            false => Ok((None, unused())),
         };
     }
     if extension(out).as_deref() == Some("obj") {
@@ -51,12 +56,12 @@ pub(crate) fn make(
             if asked {
                 vec![warning.into()]
             } else {
-                Vec::new()
+                unused()
             },
         ));
     }
     let t = Instant::now();
-    let how: Transfer = args.expression_transfer.into();
+    let how: Transfer = args.expression_transfer.unwrap_or(TransferArg::Copy).into();
     let carried = expressions_of(model, a, units, how);
     Ok((
         carried.map(|carried| Made {

@@ -127,9 +127,9 @@ pub(crate) struct AdaptArgs {
     expressions: Option<ExpressionsArg>,
     /// How the expressions are carried onto the person: the model's offsets as they are
     /// (measured best on truth-known people), through the adaptation's local stretch, or by
-    /// deformation transfer.
-    #[arg(long, value_enum, default_value_t = TransferArg::Copy)]
-    expression_transfer: TransferArg,
+    /// deformation transfer. Default: copy.
+    #[arg(long, value_enum)]
+    expression_transfer: Option<TransferArg>,
     /// Output frame: the model's own (upright, facing +z, at the measured size) or the rig's
     /// (eq. 1's, the calibrated pair's, or for `estimate` the frontal camera's).
     #[arg(long, value_enum, default_value_t = FrameArg::Model)]
