@@ -214,7 +214,14 @@ pub fn menu_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
 /// How long a message that is not an error stays in the status bar.
 const MESSAGE_FOR: std::time::Duration = std::time::Duration::from_secs(10);
 
-/// The status line: the adaptation's state and the last message.
+/// How long an error stays there when nothing is said after it (kept for
+/// good, it outlived what it was about: a newcomer's trial found an old
+/// error still shown after a success that says nothing).
+const ERROR_FOR: std::time::Duration = std::time::Duration::from_secs(60);
+
+/// The status line: the adaptation's state and the last message (one
+/// line, so the photos above never move; a message too long for it ends in
+/// "…" and shows whole under the pointer).
 pub fn status_ui(ui: &mut egui::Ui, app: &FaceApp) {
     egui::Panel::bottom("status").show(ui, |ui| {
         ui.horizontal(|ui| {
@@ -268,7 +275,7 @@ pub fn status_ui(ui: &mut egui::Ui, app: &FaceApp) {
             let last = app
                 .messages
                 .last()
-                .filter(|m| m.error || m.at.elapsed() < MESSAGE_FOR);
+                .filter(|m| m.at.elapsed() < if m.error { ERROR_FOR } else { MESSAGE_FOR });
             let hidden_error = last.filter(|m| !m.error).and_then(|_| {
                 let earlier = &app.messages[..app.messages.len() - 1];
                 earlier
@@ -283,7 +290,8 @@ pub fn status_ui(ui: &mut egui::Ui, app: &FaceApp) {
                 } else {
                     ui.visuals().text_color()
                 };
-                ui.label(RichText::new(&m.text).color(colour));
+                ui.add(egui::Label::new(RichText::new(&m.text).color(colour)).truncate())
+                    .on_hover_text(&m.text);
             }
         });
     });

@@ -56,7 +56,7 @@ pub struct Options {
 pub struct Message {
     /// The text.
     pub text: String,
-    /// An error (shown red, kept until the next message).
+    /// An error (shown red, kept until the next message or for a minute).
     pub error: bool,
     /// When it was said (other messages fade from the status bar).
     pub at: Instant,
