@@ -217,18 +217,13 @@ pub fn texture(
                                 ];
                             }
                         }
-                        if best < photos.len().min(2) {
-                            for (c, &v) in texel.colours[best].iter().enumerate() {
-                                let level = ((v * LEVELS as f32) as usize).min(LEVELS - 1);
-                                out.levels[best][c][level] += 1;
-                            }
-                        }
                         out.texels.push(Stored::of(&texel, best));
                     } else {
                         out.texels.push(Stored::empty(t != atlas::NONE));
                     }
                 }
             }
+            out.count_levels(photos.len());
             out
         })
         .collect();
@@ -789,6 +784,18 @@ impl Band {
             }
         }
         self.overlap_weight += m as f64;
+    }
+
+    /// Counts the texels each of the first two of `photos` gave by level of
+    /// linear colour.
+    fn count_levels(&mut self, photos: usize) {
+        for t in &self.texels {
+            if let Some(best) = t.best().filter(|&b| b < photos.min(2)) {
+                for (c, &v) in t.colour.iter().enumerate() {
+                    self.levels[best][c][(v as usize * LEVELS) >> 16] += 1;
+                }
+            }
+        }
     }
 
     fn new(n: usize, cells: usize, layers: usize) -> Band {
