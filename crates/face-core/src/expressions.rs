@@ -16,8 +16,8 @@
 //!   gradient from the neutral generic head to the expression, applied to
 //!   the adapted triangle's edges; the offsets that best give those edges,
 //!   by least squares over every edge of every triangle, with the vertices
-//!   that no expression moves held still. One sparse Cholesky factorisation
-//!   serves all expressions.
+//!   that the expression does not move held still (a sparse Cholesky
+//!   factorisation per expression, over the vertices it moves).
 //!
 //! A triangle's gradient is `T = V' V^-1`, where `V` holds its two edges and
 //! its normal scaled by `1 / sqrt(|normal|)`. On the generic head itself all
@@ -248,10 +248,12 @@ fn local(
     offsets: &[Vec<Vector3<f64>>],
 ) -> Vec<Vec<Vector3<f64>>> {
     let map = local_maps(&inverse_frames(generic, triangles), triangles, adapted);
-    offsets
-        .par_iter()
-        .map(|e| e.iter().zip(&map).map(|(e, a)| a * e).collect())
-        .collect()
+    offsets.par_iter().map(|e| through(&map, e)).collect()
+}
+
+/// The offsets `e`, each through its vertex's local map.
+fn through(map: &[Matrix3<f64>], e: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+    e.iter().zip(map).map(|(e, a)| a * e).collect()
 }
 
 fn gradient(
@@ -277,8 +279,10 @@ fn gradient(
                 // A part of the mesh that the expression moves whole (an
                 // island with no held vertex to stand on) has no gradient
                 // solution: the local map carries it.
-                let map = map.get_or_init(|| local_maps(&inverse, triangles, adapted));
-                e.iter().zip(map).map(|(e, a)| a * e).collect()
+                through(
+                    map.get_or_init(|| local_maps(&inverse, triangles, adapted)),
+                    e,
+                )
             })
         })
         .collect()
