@@ -61,6 +61,18 @@ pub struct Derived {
     pub(super) skin: super::skin::ViewSkin,
 }
 
+impl Derived {
+    /// The model's expressions carried onto the current adaptation, where
+    /// [`FaceApp::carry_expressions`] has carried them since it was made.
+    pub(super) fn carried(&self) -> Option<&Carried> {
+        self.carried
+            .as_ref()
+            .filter(|c| c.adaptation == self.adaptations)?
+            .carried
+            .as_ref()
+    }
+}
+
 /// The model's expressions carried onto adaptation number `adaptation`
 /// (`Derived::adaptations`): offsets in its model frame, rig units
 /// (`None`: the model has none).
@@ -296,10 +308,7 @@ impl FaceApp {
         if posed {
             self.carry_expressions();
         }
-        let carried = match (&self.derived.carried, posed) {
-            (Some(c), true) => c.carried.as_ref(),
-            _ => None,
-        };
+        let carried = self.derived.carried().filter(|_| posed);
         let frame = match (self.adaptation(), self.shown_vertices()) {
             (Some(a), Some(vertices)) => Some(frame_3d(
                 a,
@@ -319,7 +328,7 @@ impl FaceApp {
     /// drag of a point with the neutral face shown need not spend. (A
     /// [`Transfer::Copy`] depends on the units alone, but keying on the
     /// adaptation holds for the other transfers too.)
-    fn carry_expressions(&mut self) {
+    pub(super) fn carry_expressions(&mut self) {
         let n = self.derived.adaptations;
         if self
             .derived
@@ -333,7 +342,7 @@ impl FaceApp {
             self.derived.carried = None;
             return;
         };
-        // As the export carries them (`files::export_mesh`).
+        // The export writes these too (`files::export_mesh`).
         let units = self.history.doc.camera.units;
         let carried = expressions_of(&self.model, a, units, Transfer::Copy);
         self.derived.carried = Some(CarriedFor {

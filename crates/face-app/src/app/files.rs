@@ -4,10 +4,7 @@ use std::time::Instant;
 
 use face_core::adapt::Adaptation;
 use face_core::camera::View;
-use face_core::expressions::Transfer;
-use face_core::io::output::{
-    Attached, Frame, MESH_EXTENSIONS, expressions_of, extension, write_mesh,
-};
+use face_core::io::output::{Attached, Frame, MESH_EXTENSIONS, extension, write_mesh};
 use face_core::io::report::Report;
 use face_core::io::write::write_atomic;
 use face_core::texture::{Encoded, ImageFormat};
@@ -181,6 +178,12 @@ impl FaceApp {
                 true,
             );
         }
+        // As face-cli writes them: the model's expressions into a GLB
+        // (those the 3D view poses the head with).
+        let glb = extension(path).as_deref() == Some("glb");
+        if glb {
+            self.carry_expressions();
+        }
         let Some(a) = self.adaptation() else {
             return self.say(
                 "Not written: there is no adapted head yet (see the status of the marks).",
@@ -193,10 +196,7 @@ impl FaceApp {
             .map_or("the faceadapt app".to_string(), |p| p.display().to_string());
         let units = self.history.doc.camera.units;
         let (texture, warnings) = self.texture_for_export(a);
-        // As face-cli writes them: the model's expressions into a GLB.
-        let expressions = (extension(path).as_deref() == Some("glb"))
-            .then(|| expressions_of(&self.model, a, units, Transfer::Copy))
-            .flatten();
+        let expressions = self.derived.carried().filter(|_| glb);
         match write_mesh(
             &self.model.model.mesh,
             a,
@@ -206,7 +206,7 @@ impl FaceApp {
             path,
             Attached {
                 texture: texture.as_ref(),
-                expressions: expressions.as_ref(),
+                expressions,
             },
         ) {
             Ok(()) => {
@@ -241,7 +241,9 @@ impl FaceApp {
         let Some(inputs) = TextureInputs::new(self, a, &a.vertices) else {
             return (None, Vec::new());
         };
-        let made = inputs.make(TEXTURE_SIZE, None);
+        // The photos as the 3D view's texture last read them, where they
+        // are still the document's (else read now).
+        let made = inputs.make(TEXTURE_SIZE, self.derived.skin.photos.clone());
         let encoded = made.texture.map(|t| t.encoded(ImageFormat::Png));
         (encoded, made.warnings)
     }

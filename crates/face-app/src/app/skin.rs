@@ -166,8 +166,9 @@ pub struct ViewSkin {
     made_for: Option<SkinKey>,
     /// The texture being made.
     job: Option<Job>,
-    /// The photos the last texture was made from.
-    photos: Option<Arc<ReadPhotos>>,
+    /// The photos the last texture was made from (the export's texture
+    /// takes them too, where they are still the document's).
+    pub(super) photos: Option<Arc<ReadPhotos>>,
     /// Why the last texture left a photo out or was not made.
     warnings: Vec<String>,
     /// How long the last texture took to make (reading the photos
