@@ -275,23 +275,30 @@ pub fn status_ui(ui: &mut egui::Ui, app: &FaceApp) {
             let last = app
                 .messages
                 .last()
-                .filter(|m| m.at.elapsed() < if m.error { ERROR_FOR } else { MESSAGE_FOR });
-            let hidden_error = last.filter(|m| !m.error).and_then(|_| {
+                .map(|m| (m, if m.error { ERROR_FOR } else { MESSAGE_FOR }));
+            let hidden_error = last.filter(|(m, _)| !m.error).and_then(|_| {
                 let earlier = &app.messages[..app.messages.len() - 1];
                 earlier
                     .iter()
                     .rev()
-                    .find(|m| m.error && m.at.elapsed() < MESSAGE_FOR)
+                    .find(|m| m.error)
+                    .map(|m| (m, MESSAGE_FOR))
             });
-            for m in hidden_error.into_iter().chain(last) {
+            for (m, shown_for) in hidden_error.into_iter().chain(last) {
+                let Some(left) = shown_for.checked_sub(m.at.elapsed()) else {
+                    continue;
+                };
+                // Gone when its time is up, whether or not the pointer moves.
+                ui.ctx().request_repaint_after(left);
                 ui.separator();
                 let colour = if m.error {
                     Color32::LIGHT_RED
                 } else {
                     ui.visuals().text_color()
                 };
-                ui.add(egui::Label::new(RichText::new(&m.text).color(colour)).truncate())
-                    .on_hover_text(&m.text);
+                // Cut with "…" where too long; egui shows it whole under the
+                // pointer.
+                ui.add(egui::Label::new(RichText::new(&m.text).color(colour)).truncate());
             }
         });
     });
