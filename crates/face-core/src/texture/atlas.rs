@@ -94,18 +94,6 @@ pub(crate) fn pack(uvs: &MeshUvs) -> MeshUvs {
     }
 }
 
-/// The barycentric weights of point `p` in the triangle `[a, b, c]` (2D),
-/// `None` for a degenerate triangle.
-pub(crate) fn barycentric(p: [f64; 2], [a, b, c]: [[f64; 2]; 3]) -> Option<[f64; 3]> {
-    let area = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
-    if area.abs() < 1e-12 {
-        return None;
-    }
-    let wa = ((b[0] - p[0]) * (c[1] - p[1]) - (b[1] - p[1]) * (c[0] - p[0])) / area;
-    let wb = ((c[0] - p[0]) * (a[1] - p[1]) - (c[1] - p[1]) * (a[0] - p[0])) / area;
-    Some([wa, wb, 1.0 - wa - wb])
-}
-
 /// Calls `each(x, y, weights)` for every pixel of a `w` x `h` grid whose
 /// centre lies in the triangle (inclusive edges, so neighbours leave no
 /// crack).

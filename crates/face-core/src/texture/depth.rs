@@ -64,35 +64,10 @@ impl DepthMap {
                 }
             });
         }
-        // The head's outline: the eyes and the mouth are holes in the mesh,
-        // not background; only what the photo's border reaches is.
-        let covered = inside_outline(&depth, w, h);
-        let distance = distance_to(&covered, false, w, h);
-        let area = covered.iter().filter(|&&c| c).count() as f64;
-        let band = (FADE_SHARE * area.sqrt()).max(2.0) as f32;
-        let fade = distance
-            .iter()
-            .map(|&d| {
-                let t = (d / band).clamp(0.0, 1.0);
-                t * t * (3.0 - 2.0 * t)
-            })
-            .collect();
-        // The photo's pixels just outside the head, and well inside it.
-        let outside = distance_to(&covered, true, w, h);
-        let at = |k: usize| {
-            [
-                ((k % w) as f64 + 0.5) / scale,
-                ((k / w) as f64 + 0.5) / scale,
-            ]
+        let (fade, around, within) = match Window::around_cover(&depth, w, h) {
+            Some(window) => window.fade_and_samples(&depth, [w, h], scale),
+            None => (vec![0.0; w * h], Vec::new(), Vec::new()),
         };
-        let around = (0..w * h)
-            .filter(|&k| !covered[k] && outside[k] >= band && outside[k] <= 4.0 * band)
-            .map(at)
-            .collect();
-        let within = (0..w * h)
-            .filter(|&k| covered[k] && distance[k] >= 2.0 * band)
-            .map(at)
-            .collect();
         DepthMap {
             scale,
             w,
@@ -141,6 +116,98 @@ impl DepthMap {
     }
 }
 
+/// The part of a depth map that holds the head, with room around it for
+/// the fade band and the background samples: nothing outside it is
+/// covered or near enough to the head to matter.
+struct Window {
+    x0: usize,
+    y0: usize,
+    w: usize,
+    h: usize,
+}
+
+impl Window {
+    /// The window of the covered pixels of `depth` (`w` x `h`), `None`
+    /// where none is.
+    fn around_cover(depth: &[f32], w: usize, h: usize) -> Option<Window> {
+        let rows: Vec<usize> = (0..h)
+            .filter(|&y| depth[y * w..(y + 1) * w].iter().any(|d| d.is_finite()))
+            .collect();
+        let (&top, &bottom) = (rows.first()?, rows.last()?);
+        let (mut left, mut right) = (w, 0);
+        for y in top..=bottom {
+            let row = &depth[y * w..(y + 1) * w];
+            if let Some(x) = row.iter().position(|d| d.is_finite()) {
+                left = left.min(x);
+            }
+            if let Some(x) = row.iter().rposition(|d| d.is_finite()) {
+                right = right.max(x);
+            }
+        }
+        // The widest fade band the covered pixels can give, four times
+        // over (the background samples' reach), and two pixels more.
+        let area = ((right - left + 1) * (bottom - top + 1)) as f64;
+        let margin = (4.0 * (FADE_SHARE * area.sqrt()).max(2.0)).ceil() as usize + 2;
+        let (x0, y0) = (left.saturating_sub(margin), top.saturating_sub(margin));
+        let (x1, y1) = ((right + margin).min(w - 1), (bottom + margin).min(h - 1));
+        Some(Window {
+            x0,
+            y0,
+            w: x1 - x0 + 1,
+            h: y1 - y0 + 1,
+        })
+    }
+
+    /// For the depth map `depth` of `w` x `h` pixels, `scale` map pixels per
+    /// photo pixel: the fade of each map pixel, and the photo pixels just
+    /// outside the head and well inside it.
+    fn fade_and_samples(
+        &self,
+        depth: &[f32],
+        [w, h]: [usize; 2],
+        scale: f64,
+    ) -> (Vec<f32>, Vec<[f64; 2]>, Vec<[f64; 2]>) {
+        let (ww, wh) = (self.w, self.h);
+        let depth: Vec<f32> = (0..wh)
+            .flat_map(|y| {
+                let k = (self.y0 + y) * w + self.x0;
+                depth[k..k + ww].iter().copied()
+            })
+            .collect();
+        // The head's outline: the eyes and the mouth are holes in the mesh,
+        // not background; only what the photo's border reaches is.
+        let covered = inside_outline(&depth, ww, wh);
+        let distance = distance_to(&covered, false, ww, wh);
+        let area = covered.iter().filter(|&&c| c).count() as f64;
+        let band = (FADE_SHARE * area.sqrt()).max(2.0) as f32;
+        let mut fade = vec![0.0f32; w * h];
+        for (y, row) in distance.chunks(ww).enumerate() {
+            let k = (self.y0 + y) * w + self.x0;
+            for (f, &d) in fade[k..k + ww].iter_mut().zip(row) {
+                let t = (d / band).clamp(0.0, 1.0);
+                *f = t * t * (3.0 - 2.0 * t);
+            }
+        }
+        // The photo's pixels just outside the head, and well inside it.
+        let outside = distance_to(&covered, true, ww, wh);
+        let at = |k: usize| {
+            [
+                ((self.x0 + k % ww) as f64 + 0.5) / scale,
+                ((self.y0 + k / ww) as f64 + 0.5) / scale,
+            ]
+        };
+        let around = (0..ww * wh)
+            .filter(|&k| !covered[k] && outside[k] >= band && outside[k] <= 4.0 * band)
+            .map(at)
+            .collect();
+        let within = (0..ww * wh)
+            .filter(|&k| covered[k] && distance[k] >= 2.0 * band)
+            .map(at)
+            .collect();
+        (fade, around, within)
+    }
+}
+
 /// For each pixel, whether it lies inside the outline of the covered
 /// pixels: covered, or in a hole that the uncovered pixels along the
 /// image's border do not reach.
@@ -179,41 +246,37 @@ fn inside_outline(depth: &[f32], w: usize, h: usize) -> Vec<bool> {
 fn distance_to(covered: &[bool], to: bool, w: usize, h: usize) -> Vec<f32> {
     const STRAIGHT: f32 = 1.0;
     const DIAGONAL: f32 = std::f32::consts::SQRT_2;
-    let mut d: Vec<f32> = covered
-        .iter()
-        .map(|&c| if c == to { 0.0 } else { f32::INFINITY })
-        .collect();
+    // One pixel of padding all round holds what lies past the edge.
     let edge = if to { f32::INFINITY } else { 0.0 };
-    let at = |d: &[f32], x: isize, y: isize| -> f32 {
-        if x < 0 || y < 0 || x >= w as isize || y >= h as isize {
-            edge
-        } else {
-            d[y as usize * w + x as usize]
-        }
-    };
-    for y in 0..h as isize {
-        for x in 0..w as isize {
-            let k = y as usize * w + x as usize;
-            let best = d[k]
-                .min(at(&d, x - 1, y) + STRAIGHT)
-                .min(at(&d, x, y - 1) + STRAIGHT)
-                .min(at(&d, x - 1, y - 1) + DIAGONAL)
-                .min(at(&d, x + 1, y - 1) + DIAGONAL);
-            d[k] = best;
+    let pw = w + 2;
+    let mut d = vec![edge; pw * (h + 2)];
+    for (row, covered) in d[pw..].chunks_mut(pw).zip(covered.chunks(w)) {
+        for (d, &c) in row[1..=w].iter_mut().zip(covered) {
+            *d = if c == to { 0.0 } else { f32::INFINITY };
         }
     }
-    for y in (0..h as isize).rev() {
-        for x in (0..w as isize).rev() {
-            let k = y as usize * w + x as usize;
-            let best = d[k]
-                .min(at(&d, x + 1, y) + STRAIGHT)
-                .min(at(&d, x, y + 1) + STRAIGHT)
-                .min(at(&d, x + 1, y + 1) + DIAGONAL)
-                .min(at(&d, x - 1, y + 1) + DIAGONAL);
-            d[k] = best;
+    for y in 1..=h {
+        for k in y * pw + 1..=y * pw + w {
+            d[k] = d[k]
+                .min(d[k - 1] + STRAIGHT)
+                .min(d[k - pw] + STRAIGHT)
+                .min(d[k - pw - 1] + DIAGONAL)
+                .min(d[k - pw + 1] + DIAGONAL);
         }
     }
-    d
+    for y in (1..=h).rev() {
+        for k in (y * pw + 1..=y * pw + w).rev() {
+            d[k] = d[k]
+                .min(d[k + 1] + STRAIGHT)
+                .min(d[k + pw] + STRAIGHT)
+                .min(d[k + pw + 1] + DIAGONAL)
+                .min(d[k + pw - 1] + DIAGONAL);
+        }
+    }
+    d[pw..pw * (h + 1)]
+        .chunks(pw)
+        .flat_map(|row| row[1..=w].iter().copied())
+        .collect()
 }
 
 #[cfg(test)]

@@ -167,7 +167,7 @@ pub fn texture(
         });
     }
     let atlas = atlas::Atlas::new(uvs, size);
-    let sampler = Sampler::new(triangles, vertices, photos, mirror);
+    let sampler = Sampler::new(triangles, vertices, photos, mirror, &atlas);
     let n = size as usize;
     let layers = 2 * photos.len();
     let cells = n.div_ceil(CELL);
@@ -192,15 +192,11 @@ pub fn texture(
                         .map_or(atlas::NONE, |&(_, o)| o);
                     // The texel's point on each triangle its UVs give it;
                     // the one the photos see best.
-                    let centre = [x as f64 + 0.5, y as f64 + 0.5];
+                    let centre = [x as f32 + 0.5, y as f32 + 0.5];
                     let texel = [t, other]
                         .into_iter()
                         .filter(|&t| t != atlas::NONE)
-                        .map(|t| {
-                            let l = atlas::barycentric(centre, atlas.corners(t as usize))
-                                .unwrap_or([1.0 / 3.0; 3]);
-                            sampler.texel(triangles[t as usize], l)
-                        })
+                        .map(|t| sampler.texel(t as usize, centre))
                         .max_by(|a, b| a.top().total_cmp(&b.top()))
                         .unwrap_or(Texel::EMPTY);
                     out.add_overlap(&texel, photos.len());
@@ -809,17 +805,24 @@ impl Band {
     }
 }
 
-/// How each photo sees the head: per vertex and layer (each photo direct,
-/// then each photo seeing the vertex's mirror image), where it falls in
-/// the photo, its depth there and its weight from the viewing angle and
-/// the pixel density. A texel interpolates these from its triangle's
-/// corners (a triangle spans a few pixels, so the projection is as good as
-/// linear over it), then looks up what only a pixel can tell: whether a
-/// nearer surface hides it, how near the silhouette it is, and its colour.
+/// How each photo sees the head, by layer (each photo direct, then each
+/// photo seeing the mirror image of the point): per triangle, where it
+/// falls in the photo, its depth there and its weight from the viewing
+/// angle and the pixel density, as affine functions of the texel's
+/// position (a triangle spans a few pixels, so the projection is as good
+/// as linear over it). A texel evaluates these, then looks up what only a
+/// pixel can tell: whether a nearer surface hides it, how near the
+/// silhouette it is, and its colour.
 struct Sampler<'a> {
     photos: &'a [Photo<'a>],
-    /// Per layer, per vertex: photo x, y, depth and weight.
-    seen: Vec<Vec<[f32; 4]>>,
+    layers: usize,
+    /// Per triangle, the texel position its planes are taken about (its
+    /// first UV corner).
+    origins: Vec<[f32; 2]>,
+    /// Per triangle and layer (row-major), photo x, y, depth and weight at
+    /// the origin and their steps per texel right and down; `None` where
+    /// the layer gives the triangle no weight.
+    planes: Vec<Option<[[f32; 4]; 3]>>,
     depth: Vec<depth::DepthMap>,
     background: Vec<background::Background>,
     linear: [f32; 256],
@@ -831,6 +834,7 @@ impl<'a> Sampler<'a> {
         vertices: &'a [Point3<f64>],
         photos: &'a [Photo<'a>],
         mirror: Option<&Plane>,
+        atlas: &atlas::Atlas,
     ) -> Self {
         let (lo, hi) = vertices.iter().fold(
             (Vector3::repeat(f64::MAX), Vector3::repeat(f64::MIN)),
@@ -862,7 +866,7 @@ impl<'a> Sampler<'a> {
             .fold(0.0, f64::max);
         let norm = 1.0 / (densest * densest).max(1e-300);
         let normals = vertex_normals(vertices, triangles);
-        let view = |photo: &Photo, p: &Point3<f64>, n: &Vector3<f64>| -> [f32; 4] {
+        let view = |photo: &Photo, p: &Point3<f64>, n: &Vector3<f64>| -> [f64; 4] {
             let cam = photo.camera.point_in_camera(p);
             if cam.z <= 0.0 {
                 return [0.0; 4];
@@ -872,13 +876,14 @@ impl<'a> Sampler<'a> {
             let angle = ((cos - GRAZING_COS) / (1.0 - GRAZING_COS)).max(0.0).powi(2);
             let density = (photo.camera.fx / cam.z).powi(2) * norm;
             [
-                (photo.camera.fx * cam.x / cam.z + photo.camera.cx) as f32,
-                (photo.camera.fy * cam.y / cam.z + photo.camera.cy) as f32,
-                cam.z as f32,
-                (angle * density) as f32,
+                photo.camera.fx * cam.x / cam.z + photo.camera.cx,
+                photo.camera.fy * cam.y / cam.z + photo.camera.cy,
+                cam.z,
+                angle * density,
             ]
         };
-        let mut seen: Vec<Vec<[f32; 4]>> = photos
+        // Per layer, per vertex: photo x, y, depth and weight.
+        let mut seen: Vec<Vec<[f64; 4]>> = photos
             .iter()
             .map(|photo| {
                 vertices
@@ -902,30 +907,50 @@ impl<'a> Sampler<'a> {
                 );
             }
         }
+        let layers = seen.len();
+        let corners: Vec<[[f64; 2]; 3]> = (0..triangles.len()).map(|t| atlas.corners(t)).collect();
+        let planes = triangles
+            .par_iter()
+            .zip(&corners)
+            .flat_map_iter(|(t, corners)| {
+                seen.iter().map(move |seen| {
+                    let values = t.map(|i| seen[i as usize]);
+                    values
+                        .iter()
+                        .any(|v| v[3] > 0.0)
+                        .then(|| affine(*corners, values))
+                })
+            })
+            .collect();
         Sampler {
             photos,
-            seen,
+            layers,
+            origins: corners.iter().map(|c| c[0].map(|v| v as f32)).collect(),
+            planes,
             depth,
             background,
             linear: linear_table(),
         }
     }
 
-    /// The texel at weights `l` of `triangle`: each layer's weight and colour.
-    fn texel(&self, triangle: [u32; 3], l: [f64; 3]) -> Texel {
+    /// The texel at texel position `centre` of triangle `t`: each layer's
+    /// weight and colour.
+    fn texel(&self, t: usize, centre: [f32; 2]) -> Texel {
         let photos = self.photos.len();
-        let l = l.map(|v| v as f32);
+        let o = self.origins[t];
+        let d = [centre[0] - o[0], centre[1] - o[1]];
+        let planes = &self.planes[t * self.layers..(t + 1) * self.layers];
         let mut t = Texel::EMPTY;
         let mut direct = 0.0;
         for k in 0..photos {
-            (t.weights[k], t.colours[k]) = self.sample(k, k, triangle, l, 1.0);
+            (t.weights[k], t.colours[k]) = self.sample(planes[k].as_ref(), k, d, 1.0);
             direct += t.weights[k];
         }
-        if direct < MIRROR_BELOW && self.seen.len() > photos {
+        if direct < MIRROR_BELOW && self.layers > photos {
             let share = 1.0 - direct / MIRROR_BELOW;
             for k in 0..photos {
                 let j = photos + k;
-                (t.weights[j], t.colours[j]) = self.sample(j, k, triangle, l, share);
+                (t.weights[j], t.colours[j]) = self.sample(planes[j].as_ref(), k, d, share);
             }
         }
         let (best, &top) = t.weights[..2 * photos]
@@ -937,25 +962,26 @@ impl<'a> Sampler<'a> {
         t
     }
 
-    /// Layer `j`'s weight (times `share`) for the point at weights `l` of
-    /// `triangle`, and photo `k`'s linear colour there.
+    /// A layer's weight (times `share`) at `d` texels from its triangle's
+    /// origin on `plane`, and photo `k`'s linear colour there.
     fn sample(
         &self,
-        j: usize,
+        plane: Option<&[[f32; 4]; 3]>,
         k: usize,
-        triangle: [u32; 3],
-        l: [f32; 3],
+        d: [f32; 2],
         share: f32,
     ) -> (f32, [f32; 3]) {
-        let [a, b, c] = triangle.map(|i| self.seen[j][i as usize]);
-        if a[3] <= 0.0 && b[3] <= 0.0 && c[3] <= 0.0 {
-            return (0.0, [0.0; 3]);
+        const NOTHING: (f32, [f32; 3]) = (0.0, [0.0; 3]);
+        let Some([at, right, down]) = plane else {
+            return NOTHING;
+        };
+        let [x, y, z, w] = std::array::from_fn(|i| at[i] + right[i] * d[0] + down[i] * d[1]);
+        if w <= 0.0 {
+            return NOTHING;
         }
-        let at = |i: usize| a[i] * l[0] + b[i] * l[1] + c[i] * l[2];
-        let (x, y, z, w) = (at(0) as f64, at(1) as f64, at(2) as f64, at(3));
-        let seen = self.depth[k].weight(x, y, z);
-        if seen <= 0.0 || w <= 0.0 {
-            return (0.0, [0.0; 3]);
+        let seen = self.depth[k].weight(x as f64, y as f64, z as f64);
+        if seen <= 0.0 {
+            return NOTHING;
         }
         let (colour, taps) = self.colour(self.photos[k].image, x, y);
         let keep = taps
@@ -967,24 +993,53 @@ impl<'a> Sampler<'a> {
 
     /// The photo's linear colour at pixel position `(x, y)`, bilinear, and
     /// the four pixels it is interpolated from.
-    fn colour(&self, img: &RgbaImage, x: f64, y: f64) -> ([f32; 3], [[u8; 4]; 4]) {
+    fn colour(&self, img: &RgbaImage, x: f32, y: f32) -> ([f32; 3], [[u8; 4]; 4]) {
         let (w, h) = (img.width() as usize, img.height() as usize);
-        let fx = (x - 0.5).clamp(0.0, (w - 1) as f64);
-        let fy = (y - 0.5).clamp(0.0, (h - 1) as f64);
+        let fx = (x - 0.5).clamp(0.0, (w - 1) as f32);
+        let fy = (y - 0.5).clamp(0.0, (h - 1) as f32);
         let (x0, y0) = (fx as usize, fy as usize);
         let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-        let (tx, ty) = ((fx - x0 as f64) as f32, (fy - y0 as f64) as f32);
+        let (tx, ty) = (fx - x0 as f32, fy - y0 as f32);
         let raw = img.as_raw();
-        let px = |x: usize, y: usize, c: usize| self.linear[raw[(y * w + x) * 4 + c] as usize];
-        let colour = std::array::from_fn(|c| {
-            let top = px(x0, y0, c) * (1.0 - tx) + px(x1, y0, c) * tx;
-            let bottom = px(x0, y1, c) * (1.0 - tx) + px(x1, y1, c) * tx;
-            top * (1.0 - ty) + bottom * ty
-        });
         let tap = |x: usize, y: usize| {
             let k = (y * w + x) * 4;
             [raw[k], raw[k + 1], raw[k + 2], raw[k + 3]]
         };
-        (colour, [tap(x0, y0), tap(x1, y0), tap(x0, y1), tap(x1, y1)])
+        let taps = [tap(x0, y0), tap(x1, y0), tap(x0, y1), tap(x1, y1)];
+        let px = |i: usize, c: usize| self.linear[taps[i][c] as usize];
+        let colour = std::array::from_fn(|c| {
+            let top = px(0, c) * (1.0 - tx) + px(1, c) * tx;
+            let bottom = px(2, c) * (1.0 - tx) + px(3, c) * tx;
+            top * (1.0 - ty) + bottom * ty
+        });
+        (colour, taps)
     }
+}
+
+/// The values at a triangle's `corners` (texel positions) as an affine
+/// function of the position: the value at the first corner and its steps
+/// per texel right and down (flat at the mean on a degenerate triangle).
+fn affine(corners: [[f64; 2]; 3], values: [[f64; 4]; 3]) -> [[f32; 4]; 3] {
+    let [p0, p1, p2] = corners;
+    let e1 = [p1[0] - p0[0], p1[1] - p0[1]];
+    let e2 = [p2[0] - p0[0], p2[1] - p0[1]];
+    let area = e1[0] * e2[1] - e1[1] * e2[0];
+    if area.abs() < 1e-12 {
+        let mean = std::array::from_fn(|i| (values.iter().map(|v| v[i]).sum::<f64>() / 3.0) as f32);
+        return [mean, [0.0; 4], [0.0; 4]];
+    }
+    let [v0, v1, v2] = values;
+    let step = |i: usize| {
+        let (d1, d2) = (v1[i] - v0[i], v2[i] - v0[i]);
+        [
+            (d1 * e2[1] - d2 * e1[1]) / area,
+            (d2 * e1[0] - d1 * e2[0]) / area,
+        ]
+    };
+    let steps: [[f64; 2]; 4] = std::array::from_fn(step);
+    [
+        v0.map(|v| v as f32),
+        steps.map(|s| s[0] as f32),
+        steps.map(|s| s[1] as f32),
+    ]
 }
