@@ -942,8 +942,8 @@ impl<'a> Sampler<'a> {
         let planes = &self.planes[t * self.layers..(t + 1) * self.layers];
         let mut t = Texel::EMPTY;
         let mut direct = 0.0;
-        for k in 0..photos {
-            (t.weights[k], t.colours[k]) = self.sample(planes[k].as_ref(), k, d, 1.0);
+        for (k, plane) in planes[..photos].iter().enumerate() {
+            (t.weights[k], t.colours[k]) = self.sample(plane.as_ref(), k, d, 1.0);
             direct += t.weights[k];
         }
         if direct < MIRROR_BELOW && self.layers > photos {
