@@ -1,51 +1,107 @@
 //! One texture for a UV layout that may span several unit tiles (UDIMs:
 //! the shipped head keeps its face in tile 0 and the back of the head in
 //! tile 1): the tiles side by side in one image, and which triangle covers
-//! each texel.
-use rayon::prelude::*;
-
+//! each texel, a band of rows at a time (so no image-sized index is made).
 use crate::model::MeshUvs;
 
 /// The texel covered by no triangle.
 pub(crate) const NONE: u32 = u32::MAX;
 
-/// The UV layout packed into one image of `size` x `size` texels.
+/// The UV layout packed into one image of `size` x `size` texels, its
+/// triangles sorted into the bands of rows they reach.
 pub(crate) struct Atlas {
     /// The packed UVs (OBJ convention: v up), one per corner as `uvs`.
     pub uvs: MeshUvs,
     /// The image's side, in texels.
     pub size: u32,
-    /// For each texel (row-major, row 0 at the top), the triangle whose UV
-    /// triangle holds its centre, or [`NONE`].
+    /// Rows per band.
+    rows: usize,
+    /// Per triangle, its corners in texel coordinates (x right, y down,
+    /// texel centres at +0.5).
+    corners: Vec<[[f64; 2]; 3]>,
+    /// Per band, the triangles that may cover its texels, ascending.
+    bands: Vec<Vec<u32>>,
+}
+
+/// One band's texels: which triangle covers each.
+pub(crate) struct Band {
+    /// For each texel of the band (row-major from its first row), the
+    /// triangle whose UV triangle holds its centre (the last of them in
+    /// the mesh), or [`NONE`].
     pub triangle: Vec<u32>,
-    /// The texels (row-major index, ascending) that another triangle's UVs
-    /// hold too, and that triangle (a layout whose two halves of the face
-    /// share their UVs: the caller keeps whichever the photos see better).
-    /// None on the shipped head.
+    /// The texels (the band's row-major index, ascending) that another
+    /// triangle's UVs hold too, and that triangle (a layout whose two
+    /// halves of the face share their UVs: the caller keeps whichever the
+    /// photos see better). None on the shipped head.
     pub other: Vec<(u32, u32)>,
 }
 
 impl Atlas {
-    /// Packs `uvs` into one image and rasterises its triangles.
-    pub fn new(uvs: &MeshUvs, size: u32) -> Atlas {
+    /// Packs `uvs` into one image of `size` x `size` texels, in bands of
+    /// `rows` rows.
+    pub fn new(uvs: &MeshUvs, size: u32, rows: usize) -> Atlas {
         let uvs = pack(uvs);
-        let (triangle, other) = rasterise(&uvs, size);
+        let s = size as f64;
+        let corners: Vec<[[f64; 2]; 3]> = uvs
+            .triangles
+            .iter()
+            .map(|t| {
+                t.map(|i| {
+                    let [u, v] = uvs.texcoords[i as usize];
+                    [u as f64 * s, (1.0 - v as f64) * s]
+                })
+            })
+            .collect();
+        let mut bands = vec![Vec::new(); (size as usize).div_ceil(rows)];
+        let last_band = bands.len() - 1;
+        for (k, c) in corners.iter().enumerate() {
+            let ys = c.map(|p| p[1]);
+            let (lo, hi) = (ys[0].min(ys[1]).min(ys[2]), ys[0].max(ys[1]).max(ys[2]));
+            if !(hi >= 0.0 && lo < s) {
+                continue;
+            }
+            let band_of = |y: f64| (y.clamp(0.0, s - 1.0) as usize / rows).min(last_band);
+            for band in &mut bands[band_of(lo)..=band_of(hi)] {
+                band.push(k as u32);
+            }
+        }
         Atlas {
             uvs,
             size,
-            triangle,
-            other,
+            rows,
+            corners,
+            bands,
         }
     }
 
-    /// The texel coordinates (x right, y down, texel centres at +0.5) of
-    /// triangle `t`'s corners.
+    /// The texel coordinates of triangle `t`'s corners.
     pub fn corners(&self, t: usize) -> [[f64; 2]; 3] {
-        let s = self.size as f64;
-        self.uvs.triangles[t].map(|i| {
-            let [u, v] = self.uvs.texcoords[i as usize];
-            [u as f64 * s, (1.0 - v as f64) * s]
-        })
+        self.corners[t]
+    }
+
+    /// Which triangle covers each texel of band `band`.
+    pub fn band(&self, band: usize) -> Band {
+        let n = self.size as usize;
+        let top = band * self.rows;
+        let height = self.rows.min(n.saturating_sub(top));
+        let mut triangle = vec![NONE; n * height];
+        let mut other = Vec::new();
+        for &k in &self.bands[band] {
+            // The triangle moved into the band's own rows.
+            let shifted = self.corners[k as usize].map(|p| [p[0], p[1] - top as f64]);
+            for_each_pixel(shifted, [n, height], |x, y, _| {
+                let texel = y * n + x;
+                if triangle[texel] != NONE {
+                    other.push((texel as u32, triangle[texel]));
+                }
+                triangle[texel] = k;
+            });
+        }
+        // By texel, one each: the last found.
+        other.reverse();
+        other.sort_by_key(|&(texel, _)| texel);
+        other.dedup_by_key(|&mut (texel, _)| texel);
+        Band { triangle, other }
     }
 }
 
@@ -131,66 +187,25 @@ pub(crate) fn for_each_pixel(
     }
 }
 
-/// Which triangle covers each texel, and the texels another covers too;
-/// by bands of rows, in parallel.
-fn rasterise(uvs: &MeshUvs, size: u32) -> (Vec<u32>, Vec<(u32, u32)>) {
-    const BAND: usize = 64;
-    let n = size as usize;
-    let s = size as f64;
-    let corners: Vec<[[f64; 2]; 3]> = uvs
-        .triangles
-        .iter()
-        .map(|t| {
-            t.map(|i| {
-                let [u, v] = uvs.texcoords[i as usize];
-                [u as f64 * s, (1.0 - v as f64) * s]
-            })
-        })
-        .collect();
-    let rows: Vec<(f64, f64)> = corners
-        .iter()
-        .map(|c| {
-            let ys = c.map(|p| p[1]);
-            (ys[0].min(ys[1]).min(ys[2]), ys[0].max(ys[1]).max(ys[2]))
-        })
-        .collect();
-    let mut triangle = vec![NONE; n * n];
-    let others: Vec<Vec<(u32, u32)>> = triangle
-        .par_chunks_mut(n * BAND)
-        .enumerate()
-        .map(|(band, triangle)| {
-            let top = band * BAND;
-            let height = triangle.len() / n;
-            let mut other = Vec::new();
-            for (k, c) in corners.iter().enumerate() {
-                let (lo, hi) = rows[k];
-                if hi < top as f64 || lo > (top + height) as f64 {
-                    continue;
-                }
-                // The triangle moved into the band's own rows.
-                let shifted = c.map(|p| [p[0], p[1] - top as f64]);
-                for_each_pixel(shifted, [n, height], |x, y, _| {
-                    let texel = y * n + x;
-                    if triangle[texel] != NONE {
-                        other.push(((top * n + texel) as u32, triangle[texel]));
-                    }
-                    triangle[texel] = k as u32;
-                });
-            }
-            // By texel, one each: the last found.
-            other.reverse();
-            other.sort_by_key(|&(texel, _)| texel);
-            other.dedup_by_key(|&mut (texel, _)| texel);
-            other
-        })
-        .collect();
-    let other = others.concat();
-    (triangle, other)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    impl Atlas {
+        /// The bands' triangles and others for the whole image.
+        fn whole(&self) -> (Vec<u32>, Vec<(u32, u32)>) {
+            let n = self.size as usize;
+            let mut triangle = Vec::new();
+            let mut other = Vec::new();
+            for band in 0..self.bands.len() {
+                let b = self.band(band);
+                let start = (band * self.rows * n) as u32;
+                other.extend(b.other.iter().map(|&(k, t)| (k + start, t)));
+                triangle.extend(b.triangle);
+            }
+            (triangle, other)
+        }
+    }
 
     #[test]
     fn two_tiles_go_side_by_side_and_every_texel_has_its_triangle() {
@@ -208,11 +223,12 @@ mod tests {
             ],
             triangles: vec![[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]],
         };
-        let atlas = Atlas::new(&uvs, 64);
-        assert!(atlas.triangle.iter().all(|&t| t != NONE), "no gaps");
+        let atlas = Atlas::new(&uvs, 64, 8);
+        let (triangle, _) = atlas.whole();
+        assert!(triangle.iter().all(|&t| t != NONE), "no gaps");
         // The left half is tile 0's, the right half tile 1's.
-        assert!(atlas.triangle[10 * 64 + 5] < 2);
-        assert!(atlas.triangle[10 * 64 + 40] >= 2);
+        assert!(triangle[10 * 64 + 5] < 2);
+        assert!(triangle[10 * 64 + 40] >= 2);
         let u: Vec<f32> = atlas.uvs.texcoords.iter().map(|t| t[0]).collect();
         assert!(u.iter().all(|&u| (0.0..=1.0).contains(&u)));
         assert_eq!(
@@ -228,20 +244,22 @@ mod tests {
             texcoords: vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
             triangles: vec![[0, 1, 2], [0, 1, 2], [0, 1, 2]],
         };
-        let atlas = Atlas::new(&uvs, 200);
-        let covered = atlas.triangle.iter().filter(|&&t| t != NONE).count();
+        // In bands of 7 rows, so that the last band is shorter.
+        let atlas = Atlas::new(&uvs, 200, 7);
+        let (triangle, other) = atlas.whole();
+        let covered = triangle.iter().filter(|&&t| t != NONE).count();
         assert!(covered > 15_000, "{covered}");
         assert_eq!(
-            atlas.other.len(),
+            other.len(),
             covered,
             "every covered texel has another"
         );
         assert!(
-            atlas.other.windows(2).all(|p| p[0].0 < p[1].0),
+            other.windows(2).all(|p| p[0].0 < p[1].0),
             "ascending, once each"
         );
-        for &(k, t) in &atlas.other {
-            assert_eq!(atlas.triangle[k as usize], 2, "the last triangle is kept");
+        for &(k, t) in &other {
+            assert_eq!(triangle[k as usize], 2, "the last triangle is kept");
             assert_eq!(t, 1, "the other is the one before it");
         }
     }

@@ -166,7 +166,7 @@ pub fn texture(
             mesh: used,
         });
     }
-    let atlas = atlas::Atlas::new(uvs, size);
+    let atlas = atlas::Atlas::new(uvs, size, CELL);
     let sampler = Sampler::new(triangles, vertices, photos, mirror, &atlas);
     let n = size as usize;
     let layers = 2 * photos.len();
@@ -178,15 +178,12 @@ pub fn texture(
         .into_par_iter()
         .map(|band| {
             let mut out = Band::new(n, cells, layers);
-            let mut others = atlas.other[atlas
-                .other
-                .partition_point(|&(k, _)| (k as usize) < band * CELL * n)..]
-                .iter()
-                .peekable();
+            let covers = atlas.band(band);
+            let mut others = covers.other.iter().peekable();
             for y in band * CELL..((band + 1) * CELL).min(n) {
                 for x in 0..n {
-                    let k = y * n + x;
-                    let t = atlas.triangle[k];
+                    let k = (y - band * CELL) * n + x;
+                    let t = covers.triangle[k];
                     let other = others
                         .next_if(|&&(o, _)| o as usize == k)
                         .map_or(atlas::NONE, |&(_, o)| o);
