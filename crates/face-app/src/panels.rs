@@ -5,7 +5,7 @@ use face_core::adapt::PartOutcome;
 use face_core::camera::{ProfileSide, View};
 use face_core::io::views::Units;
 
-use crate::app::{CloseChoice, Command, FaceApp, Pick};
+use crate::app::{CloseChoice, Command, FaceApp, Leaving, Pick};
 use crate::document::{CameraMode, EstimateSetup, Mark, VIEWS, slot};
 use crate::initial_marks::expected;
 use crate::photo_view::{SUSPECT, residual_colour};
@@ -1085,11 +1085,19 @@ pub fn replace_dialog(ctx: &egui::Context, app: &FaceApp) -> Vec<Command> {
     out
 }
 
-/// "Save changes before closing?"
-pub fn close_dialog(ctx: &egui::Context) -> Vec<Command> {
+/// "Save changes before closing?", or before opening another file.
+pub fn close_dialog(ctx: &egui::Context, leaving: &Leaving) -> Vec<Command> {
     let mut out = Vec::new();
     egui::Modal::new(egui::Id::unique("close")).show(ctx, |ui| {
-        ui.heading("Save changes before closing?");
+        ui.heading(match leaving {
+            Leaving::Close => "Save changes before closing?".to_string(),
+            Leaving::Open(path) => format!(
+                "Save changes before opening {}?",
+                path.file_name()
+                    .unwrap_or(path.as_os_str())
+                    .to_string_lossy()
+            ),
+        });
         ui.label("Your marks have changes that are not in the project file.");
         ui.horizontal(|ui| {
             if ui.button("Save").clicked() {

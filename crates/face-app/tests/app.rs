@@ -8,6 +8,7 @@ mod common;
 use common::*;
 use egui::vec2;
 use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
 use face_app::FaceApp;
 use face_app::app::Command;
 use face_app::document::{CameraMode, Mark};
@@ -207,7 +208,7 @@ fn a_saved_project_opens_as_it_was_and_closing_unsaved_asks_first() {
         .events
         .push(egui::ViewportEvent::Close);
     h.run_steps(2);
-    assert!(h.state().ui.confirm_close);
+    assert_eq!(h.state().ui.leaving, Some(face_app::app::Leaving::Close));
 }
 
 #[test]
@@ -424,6 +425,59 @@ fn closing_after_discard_closes_and_forgets_the_recovery_file() {
         !recovery.exists(),
         "a deliberate close leaves no recovery file"
     );
+}
+
+#[test]
+fn opening_another_file_over_unsaved_work_asks_first_and_saves_where_told() {
+    use face_app::app::{CloseChoice, Leaving};
+    let dir = scratch("open-over");
+    let mut h = app(Some(example()), &dir);
+    let at = h.state().mark_on_screen(View::Front, "chin").unwrap();
+    drag(&mut h, at, vec2(5.0, 5.0));
+    let moved = h.state().document().clone();
+    let ctx = h.ctx.clone();
+    let other = example();
+    h.state_mut().run(&ctx, Command::Open(other.clone()));
+    assert_eq!(h.state().ui.leaving, Some(Leaving::Open(other.clone())));
+    assert_eq!(h.state().document(), &moved, "nothing opened yet");
+    h.run_steps(2);
+    h.get_by_label("Save changes before opening views.json?");
+    // Cancel: the work stays, undo still has the drag.
+    h.state_mut().run(&ctx, Command::Close(CloseChoice::Cancel));
+    assert_eq!(h.state().ui.leaving, None);
+    assert_eq!(h.state().document(), &moved);
+    assert!(h.state().dirty() && !h.state().ui.close_ok);
+    // Save: no project yet, so the prompt asks where; the file opens once saved.
+    h.state_mut().run(&ctx, Command::Open(other.clone()));
+    h.state_mut().run(&ctx, Command::Close(CloseChoice::Save));
+    assert!(h.state().ui.prompt.is_some());
+    let project = dir.join("kept.faceproj.json");
+    h.state_mut()
+        .run(&ctx, Command::PromptAnswer(project.clone()));
+    assert!(project.exists(), "{:?}", h.state().messages);
+    assert_eq!(read_project_marks(&project), moved.marks);
+    assert_ne!(
+        h.state().document().marks,
+        moved.marks,
+        "the other file is open"
+    );
+    assert!(
+        !h.state().dirty() && !h.state().ui.close_ok,
+        "opened, not closed"
+    );
+    // Don't save: the other file opens at once.
+    settle(&mut h);
+    let at = h.state().mark_on_screen(View::Front, "chin").unwrap();
+    drag(&mut h, at, vec2(5.0, 5.0));
+    h.state_mut().run(&ctx, Command::Open(other));
+    h.state_mut()
+        .run(&ctx, Command::Close(CloseChoice::Discard));
+    assert!(!h.state().dirty());
+    assert_ne!(h.state().document().marks, moved.marks);
+}
+
+fn read_project_marks(path: &std::path::Path) -> [std::collections::BTreeMap<String, Mark>; 2] {
+    face_app::project::read_project(path).unwrap().doc.marks
 }
 
 #[test]

@@ -108,7 +108,8 @@ pub enum Command {
     DiscardRecovery,
     /// Close the window (asks first where there are unsaved changes).
     Quit,
-    /// Answer to "save changes before closing?".
+    /// Answer to "save changes before closing?" (or before opening
+    /// another file, where that was asked).
     Close(CloseChoice),
     /// Move the 3D view's camera.
     Orbit(Orbit),
@@ -138,6 +139,16 @@ pub enum Pick {
     ExportReport,
     /// A views file to export.
     ExportViews,
+}
+
+/// What unsaved changes are left for: the unsaved-changes dialog asks
+/// first.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Leaving {
+    /// Closing the window.
+    Close,
+    /// Opening this project or views file in their place.
+    Open(PathBuf),
 }
 
 /// The answer to closing with unsaved changes.

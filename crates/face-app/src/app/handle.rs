@@ -1,8 +1,8 @@
 //! The one place where commands change the app.
 
-use super::files::command_for;
+use super::files::{command_for, is_photo};
 use super::photo_load::Purpose;
-use super::{CloseChoice, Command, FaceApp, Pick};
+use super::{CloseChoice, Command, FaceApp, Leaving, Pick};
 use crate::document::{Mark, slot};
 use crate::edit::{Edit, Group};
 
@@ -98,13 +98,17 @@ impl FaceApp {
                 }
                 self.forget_unplaced_selection();
             }
+            // Opening a project or views file over unsaved work asks first.
+            Command::Open(path) if self.dirty() && !is_photo(&path) => {
+                self.ui.leaving = Some(Leaving::Open(path));
+            }
             Command::Open(path) => self.open(ctx, &path),
             Command::OpenPhoto(view, path) => self.open_photo(ctx, view, &path),
             Command::Pick(pick) => self.pick(ctx, pick),
             Command::Prompt(pick) => self.prompt(pick, None),
             Command::ClosePrompt => {
                 self.ui.prompt = None;
-                self.ui.close_after_save = false;
+                self.ui.after_save = None;
             }
             Command::PromptText(text) => {
                 if let Some(p) = &mut self.ui.prompt {
@@ -127,10 +131,11 @@ impl FaceApp {
                     load.prompt = Some(prompt);
                     return;
                 }
-                // Saved as the close dialog asked: now close.
-                if self.ui.close_after_save && !self.dirty() {
-                    self.ui.close_after_save = false;
-                    return self.run(ctx, Command::Close(CloseChoice::Discard));
+                // Saved as the unsaved-changes dialog asked: now go on.
+                if !self.dirty()
+                    && let Some(leaving) = self.ui.after_save.take()
+                {
+                    return self.leave(ctx, leaving);
                 }
                 // Failed: the prompt stays, saying why.
                 if self.messages.len() > said
@@ -187,21 +192,21 @@ impl FaceApp {
                 }
             }
             Command::Close(choice) => {
-                self.ui.confirm_close = false;
-                let close = match choice {
+                let leaving = self.ui.leaving.take().unwrap_or(Leaving::Close);
+                let go = match choice {
                     CloseChoice::Save => {
                         self.run(ctx, Command::Save);
-                        // Asked where by the typed-path prompt: closes once saved.
-                        self.ui.close_after_save = self.dirty() && self.ui.prompt.is_some();
+                        // Asked where by the typed-path prompt: goes on once saved.
+                        if self.dirty() && self.ui.prompt.is_some() {
+                            self.ui.after_save = Some(leaving.clone());
+                        }
                         !self.dirty()
                     }
                     CloseChoice::Discard => true,
                     CloseChoice::Cancel => false,
                 };
-                if close {
-                    self.ui.close_ok = true;
-                    let _ = std::fs::remove_file(&self.recovery.own);
-                    ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+                if go {
+                    self.leave(ctx, leaving);
                 }
             }
         }
@@ -209,6 +214,19 @@ impl FaceApp {
 }
 
 impl FaceApp {
+    /// Closes the window, or opens the file, that the unsaved changes were
+    /// kept or given up for.
+    fn leave(&mut self, ctx: &egui::Context, leaving: Leaving) {
+        match leaving {
+            Leaving::Close => {
+                self.ui.close_ok = true;
+                let _ = std::fs::remove_file(&self.recovery.own);
+                ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            }
+            Leaving::Open(path) => self.open(ctx, &path),
+        }
+    }
+
     /// An undo or redo may take the selected point away: then nothing is selected.
     fn forget_unplaced_selection(&mut self) {
         if let Some((view, name)) = &self.ui.selected

@@ -12,7 +12,7 @@ mod recovery;
 mod skin;
 mod ui;
 
-pub use command::{CloseChoice, Command, Pick};
+pub use command::{CloseChoice, Command, Leaving, Pick};
 pub use derived::Derived;
 pub use files::command_for;
 pub use photo_load::Found;
@@ -77,8 +77,8 @@ pub struct UiState {
     pub expressions: Vec<f32>,
     /// The selected point.
     pub selected: Option<(View, String)>,
-    /// The close dialog is open.
-    pub confirm_close: bool,
+    /// The unsaved-changes dialog is open, asked before this.
+    pub leaving: Option<Leaving>,
     /// Closing was confirmed.
     pub close_ok: bool,
     /// The window title last sent.
@@ -93,8 +93,9 @@ pub struct UiState {
     pub panels: PanelsOpen,
     /// Where the head was last exported.
     pub exported: Option<PathBuf>,
-    /// Close once the save asked for by the close dialog is done.
-    pub close_after_save: bool,
+    /// Done once the save the unsaved-changes dialog asked for is (where
+    /// the typed-path prompt asks where to save).
+    pub after_save: Option<Leaving>,
     /// The points each view's last detection placed, with how sure it was
     /// of each (a point the user has moved since no longer matches).
     pub found: [BTreeMap<String, face_detect::Found>; 2],

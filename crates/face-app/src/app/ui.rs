@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use egui::Color32;
 
 use super::files::is_photo;
-use super::{Command, FaceApp};
+use super::{Command, FaceApp, Leaving};
 use crate::document::{VIEWS, slot};
 use crate::photo_view::{Overlay, photo_ui};
 use crate::project::Shown;
@@ -35,7 +35,7 @@ impl eframe::App for FaceApp {
         // Closing with unsaved changes asks first.
         if ctx.input(|i| i.viewport().close_requested()) && self.dirty() && !self.ui.close_ok {
             ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
-            self.ui.confirm_close = true;
+            self.ui.leaving = Some(Leaving::Close);
         }
         self.refresh();
         self.autosave();
@@ -60,8 +60,8 @@ impl eframe::App for FaceApp {
             commands.extend(crate::file_prompt::prompt_ui(ui.ctx(), prompt));
         }
         commands.extend(crate::panels::replace_dialog(ui.ctx(), self));
-        if self.ui.confirm_close {
-            commands.extend(crate::panels::close_dialog(ui.ctx()));
+        if let Some(leaving) = &self.ui.leaving {
+            commands.extend(crate::panels::close_dialog(ui.ctx(), leaving));
         }
         let ctx = ui.ctx().clone();
         for c in commands {

@@ -249,11 +249,7 @@ mod tests {
         let (triangle, other) = atlas.whole();
         let covered = triangle.iter().filter(|&&t| t != NONE).count();
         assert!(covered > 15_000, "{covered}");
-        assert_eq!(
-            other.len(),
-            covered,
-            "every covered texel has another"
-        );
+        assert_eq!(other.len(), covered, "every covered texel has another");
         assert!(
             other.windows(2).all(|p| p[0].0 < p[1].0),
             "ascending, once each"
