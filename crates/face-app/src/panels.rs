@@ -1058,7 +1058,12 @@ fn find_points_button(ui: &mut egui::Ui, app: &FaceApp, view: View) -> Option<Co
 /// "Replace your points with those found?"
 pub fn replace_dialog(ctx: &egui::Context, app: &FaceApp) -> Vec<Command> {
     let mut out = Vec::new();
-    let Some((view, found)) = &app.ui.replace else {
+    let Some(crate::app::Offer {
+        view,
+        found,
+        new_photo,
+    }) = &app.ui.replace
+    else {
         return out;
     };
     let modal = egui::Modal::new(egui::Id::unique("replace found points")).show(ctx, |ui| {
@@ -1069,6 +1074,12 @@ pub fn replace_dialog(ctx: &egui::Context, app: &FaceApp) -> Vec<Command> {
             found.points.len(),
             app.own_marks(*view)
         ));
+        if *new_photo {
+            ui.label(
+                "The photo is new: with Replace, your points that were not found go too \
+                 (they were placed on the photo before it).",
+            );
+        }
         ui.horizontal(|ui| {
             if ui.button("Replace").clicked() {
                 out.push(Command::ReplaceFound(true));

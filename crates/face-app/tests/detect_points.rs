@@ -10,6 +10,7 @@ use egui::vec2;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use face_app::FaceApp;
+use face_app::app::Command;
 use face_core::camera::{ProfileSide, View};
 
 fn app_detecting(open: Vec<PathBuf>, dir: &Path) -> Harness<'static, FaceApp> {
@@ -173,4 +174,43 @@ fn finding_points_again_asks_before_replacing_the_users_own() {
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     h.run_steps(2);
     assert_eq!(front(&h), theirs.points[0]);
+}
+
+#[test]
+fn a_new_photo_s_points_replace_the_found_ones_and_ask_before_the_users_own() {
+    let dir = scratch("detect-new-photo");
+    let photos = root().join("assets/examples/phone-1");
+    // Found points follow a new photo of the view, in one undo step.
+    let mut h = app_detecting(vec![photos.join("front.jpg")], &dir);
+    let first = h.state().history.doc.marks[0].clone();
+    assert!(first.len() >= 28 && h.state().own_marks(View::Front) == 0);
+    let flipped = dir.join("front-flipped.png");
+    image::open(photos.join("front.jpg"))
+        .unwrap()
+        .fliph()
+        .save(&flipped)
+        .unwrap();
+    let ctx = h.ctx.clone();
+    h.state_mut()
+        .run(&ctx, Command::OpenPhoto(View::Front, flipped.clone()));
+    settle(&mut h);
+    let second = h.state().history.doc.marks[0].clone();
+    assert!(h.state().ui.replace.is_none(), "asked over found points");
+    assert_ne!(second, first, "the old photo's points stayed");
+    assert_eq!(h.state().own_marks(View::Front), 0);
+    // A view of hand-placed points: asked first, and kept where the user says so.
+    let views = root().join("assets/examples/person-1/views.json");
+    let mut h = app_detecting(vec![views], &dir);
+    let theirs = h.state().history.doc.marks[0].clone();
+    let ctx = h.ctx.clone();
+    h.state_mut().run(
+        &ctx,
+        Command::OpenPhoto(View::Front, photos.join("front.jpg")),
+    );
+    settle(&mut h);
+    assert!(h.state().ui.replace.is_some(), "no question asked");
+    assert_eq!(h.state().history.doc.marks[0], theirs);
+    h.state_mut().run(&ctx, Command::ReplaceFound(true));
+    assert_ne!(h.state().history.doc.marks[0], theirs);
+    assert_eq!(h.state().own_marks(View::Front), 0);
 }

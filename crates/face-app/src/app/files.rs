@@ -11,7 +11,7 @@ use face_core::texture::{Encoded, ImageFormat};
 
 use super::photo_load::{Found, Photo, Purpose};
 use super::skin::TextureInputs;
-use super::{AUTOSAVE_EVERY, Autosaved, Command, Derived, FaceApp, PathPrompt, Pick};
+use super::{AUTOSAVE_EVERY, Autosaved, Command, Derived, FaceApp, Offer, PathPrompt, Pick};
 use crate::document::{Document, VIEWS, default_camera, slot};
 use crate::edit::{Edit, History};
 use crate::photo_view::PhotoState;
@@ -89,8 +89,8 @@ impl FaceApp {
 
     /// Makes the loaded `photo` `view`'s: one undo step with the cameras
     /// fitted to it, where its EXIF data gives one its focal length, and
-    /// the points `found` in it where the view has none yet (the user's
-    /// own are never replaced unasked).
+    /// the points `found` in it (the user's own are never replaced
+    /// unasked).
     pub(super) fn install_photo(
         &mut self,
         view: View,
@@ -124,10 +124,26 @@ impl FaceApp {
             self.history
                 .apply(Edit::Estimate(setup), Some(group.clone()));
         }
-        let found = found.filter(|_| self.history.doc.marks[k].is_empty());
+        // The points found in the new photo replace those the last
+        // detection placed; the user's own only if they say so.
         let told = match found {
             Some(Ok(found)) if found.points.is_empty() => None,
-            Some(Ok(found)) => Some(self.place_found(view, found, group, false)),
+            Some(Ok(found)) if self.history.doc.marks[k].is_empty() => {
+                Some(self.place_found(view, found, group, false))
+            }
+            Some(Ok(found)) => {
+                let offer = Offer {
+                    view,
+                    found,
+                    new_photo: true,
+                };
+                if self.own_marks(view) == 0 {
+                    Some(self.take_offer(offer, group))
+                } else {
+                    self.ui.replace = Some(offer);
+                    None
+                }
+            }
             Some(Err(e)) => Some(format!(
                 "No {view} points found automatically ({e}): click the anchors instead."
             )),

@@ -8,6 +8,17 @@ use super::photo_load::{Found, Purpose};
 use crate::document::{Mark, slot};
 use crate::edit::{Edit, Group};
 
+/// Points found in a photo, offered in place of the user's own.
+pub struct Offer {
+    /// The photo's view.
+    pub view: View,
+    /// What was found.
+    pub found: Found,
+    /// Found in a photo new to the view: the view's points that were not
+    /// found belong to the photo before it, and go too.
+    pub new_photo: bool,
+}
+
 impl FaceApp {
     /// Finds `view`'s points in its photo again, off the UI thread.
     pub(super) fn find_points(&mut self, ctx: &egui::Context, view: View) {
@@ -29,32 +40,61 @@ impl FaceApp {
             Some(Err(e)) => return self.say(format!("No {view} points found: {e}."), true),
             _ => return self.say(format!("No {view} points found."), true),
         };
+        let offer = Offer {
+            view,
+            found,
+            new_photo: false,
+        };
         if self.own_marks(view) == 0 {
-            self.replace_with(view, found);
+            self.replace_with(offer);
         } else {
-            self.ui.replace = Some((view, found));
+            self.ui.replace = Some(offer);
         }
     }
 
     /// The answer to "replace your points?".
     pub(super) fn answer_replace(&mut self, replace: bool) {
-        let Some((view, found)) = self.ui.replace.take() else {
+        let Some(offer) = self.ui.replace.take() else {
             return;
         };
         if replace {
-            self.replace_with(view, found);
+            self.replace_with(offer);
         } else {
-            self.say(format!("Kept your {view} points."), false);
+            self.say(format!("Kept your {} points.", offer.view), false);
         }
     }
 
-    /// Puts the points `found` over `view`'s marks, one undo step, and
+    /// Puts the points offered over their view's marks, one undo step, and
     /// says so.
-    fn replace_with(&mut self, view: View, found: Found) {
+    fn replace_with(&mut self, offer: Offer) {
         let group = self.action();
-        let told = self.place_found(view, found, group, true);
+        let told = self.take_offer(offer, group);
         self.history.end_group();
         self.say(told, false);
+    }
+
+    /// Puts the points offered over their view's marks in the undo step
+    /// `group`; those of a new photo's view that were not found are
+    /// forgotten. Returns what to say.
+    pub(super) fn take_offer(&mut self, offer: Offer, group: Group) -> String {
+        let Offer {
+            view,
+            found,
+            new_photo,
+        } = offer;
+        let told = self.place_found(view, found, group.clone(), true);
+        if new_photo {
+            let k = slot(view);
+            let stale: Vec<String> = (self.history.doc.marks[k].keys())
+                .filter(|name| !self.ui.found[k].contains_key(*name))
+                .cloned()
+                .collect();
+            for name in stale {
+                self.history
+                    .apply(Edit::Remove { view, name }, Some(group.clone()));
+            }
+        }
+        told
     }
 
     /// How many of `view`'s marks are the user's: placed by hand, moved,

@@ -15,6 +15,7 @@ mod ui;
 pub use command::{CloseChoice, Command, Leaving, Pick};
 pub use derived::Derived;
 pub use files::command_for;
+pub use found::Offer;
 pub use photo_load::Found;
 pub use skin::{TextureMade, VIEW_SIDE};
 
@@ -99,9 +100,9 @@ pub struct UiState {
     /// The points each view's last detection placed, with how sure it was
     /// of each (a point the user has moved since no longer matches).
     pub found: [BTreeMap<String, face_detect::Found>; 2],
-    /// Points found again in a view that has points of the user's: they
-    /// wait for "replace?" to be answered.
-    pub replace: Option<(View, Found)>,
+    /// Points found in a view that has points of the user's: they wait
+    /// for "replace?" to be answered.
+    pub replace: Option<Offer>,
 }
 
 /// Which side panels are open (each can be collapsed to give the photos room).
