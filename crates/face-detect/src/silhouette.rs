@@ -2,8 +2,6 @@
 //! the photo's border through small colour steps (a wall, a gradient, a
 //! sky), the person the largest region left; and its front edge, row by
 //! row, the curve whose bumps and hollows are the nose, lips and chin.
-use std::collections::VecDeque;
-
 use image::RgbImage;
 
 /// A pixel this far (RGB distance, 0..255 a channel) from the background's
@@ -37,38 +35,48 @@ impl Silhouette {
         };
         let background = Background::fit(w, h, &colour);
         let threshold = MIN_CONTRAST.max(4.0 * background.spread);
-        let foreground: Vec<bool> = (0..w * h)
-            .map(|i| {
-                let (x, y) = (i % w, i / w);
-                let (c, b) = (colour(x, y), background.at(x, y, w, h));
-                (0..3).map(|k| (c[k] - b[k]).powi(2)).sum::<f64>().sqrt() > threshold
-            })
-            .collect();
-        let background: Vec<bool> = foreground.iter().map(|f| !f).collect();
-        let mut queue = VecDeque::new();
+        let mut foreground = vec![false; w * h];
+        for (y, (row, out)) in img
+            .as_raw()
+            .chunks_exact(3 * w)
+            .zip(foreground.chunks_exact_mut(w))
+            .enumerate()
+        {
+            let along = background.along_row(y, h);
+            for (x, (c, f)) in row.chunks_exact(3).zip(out).enumerate() {
+                let u = x as f64 / w as f64;
+                let miss: f64 = (0..3)
+                    .map(|k| {
+                        let [a, b, q] = along[k];
+                        (f64::from(c[k]) - (a + u * (b + u * q))).powi(2)
+                    })
+                    .sum();
+                *f = miss > threshold * threshold;
+            }
+        }
         // The largest region that is not background.
         let mut label = vec![u32::MAX; w * h];
+        let mut stack = Vec::new();
         let (mut best, mut best_size) = (u32::MAX, 0usize);
         let mut next = 0u32;
         for start in 0..w * h {
-            if background[start] || label[start] != u32::MAX {
+            if !foreground[start] || label[start] != u32::MAX {
                 continue;
             }
             let mut size = 0;
-            queue.push_back(start);
+            stack.push((start, start % w));
             label[start] = next;
-            while let Some(i) = queue.pop_front() {
+            while let Some((i, x)) = stack.pop() {
                 size += 1;
-                let (x, y) = (i % w, i / w);
-                for (ok, j) in [
-                    (x > 0, i.wrapping_sub(1)),
-                    (x + 1 < w, i + 1),
-                    (y > 0, i.wrapping_sub(w)),
-                    (y + 1 < h, i + w),
+                for (ok, j, xj) in [
+                    (x > 0, i.wrapping_sub(1), x.wrapping_sub(1)),
+                    (x + 1 < w, i + 1, x + 1),
+                    (i >= w, i.wrapping_sub(w), x),
+                    (i + w < w * h, i + w, x),
                 ] {
-                    if ok && !background[j] && label[j] == u32::MAX {
+                    if ok && foreground[j] && label[j] == u32::MAX {
                         label[j] = next;
-                        queue.push_back(j);
+                        stack.push((j, xj));
                     }
                 }
             }
@@ -175,6 +183,14 @@ impl Background {
             }
         }
         fit
+    }
+
+    /// Along row `y` of `h`, per channel, the colour as a quadratic in the
+    /// column (scaled to 0..1): its constant, linear and square terms.
+    fn along_row(&self, y: usize, h: usize) -> [[f64; 3]; 3] {
+        let v = y as f64 / h as f64;
+        self.coefficients
+            .map(|[c, cu, cv, cuu, cuv, cvv]| [c + v * (cv + v * cvv), cu + v * cuv, cuu])
     }
 
     fn at(&self, x: usize, y: usize, w: usize, h: usize) -> [f64; 3] {
