@@ -95,7 +95,12 @@ fn bilinear(img: &RgbImage, x: f64, y: f64) -> [f32; 3] {
         [raw[i], raw[i + 1], raw[i + 2]].map(f32::from)
     };
     let (ix, iy) = (x0 as i64, y0 as i64);
-    let [a, b, c, d] = [at(ix, iy), at(ix + 1, iy), at(ix, iy + 1), at(ix + 1, iy + 1)];
+    let [a, b, c, d] = [
+        at(ix, iy),
+        at(ix + 1, iy),
+        at(ix, iy + 1),
+        at(ix + 1, iy + 1),
+    ];
     std::array::from_fn(|k| {
         (a[k] * (1.0 - fx) + b[k] * fx) * (1.0 - fy) + (c[k] * (1.0 - fx) + d[k] * fx) * fy
     })
