@@ -22,6 +22,7 @@ pub fn shortcuts(ctx: &egui::Context, selected: bool) -> Vec<Command> {
     let undo = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
     let save = KeyboardShortcut::new(Modifiers::COMMAND, Key::S);
     let open = KeyboardShortcut::new(Modifiers::COMMAND, Key::O);
+    let new = KeyboardShortcut::new(Modifiers::COMMAND, Key::N);
     let export_as = KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::E);
     let export = KeyboardShortcut::new(Modifiers::COMMAND, Key::E);
     let typing = ctx.memory(|m| m.focused().is_some());
@@ -37,6 +38,9 @@ pub fn shortcuts(ctx: &egui::Context, selected: bool) -> Vec<Command> {
         }
         if i.consume_shortcut(&open) {
             out.push(Command::Pick(Pick::Open));
+        }
+        if i.consume_shortcut(&new) {
+            out.push(Command::New);
         }
         if i.consume_shortcut(&export_as) {
             out.push(Command::Pick(Pick::ExportMesh));
@@ -87,6 +91,7 @@ pub fn menu_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
                     }
                 };
                 let mut wants = vec![
+                    item(ui, "New person  (Ctrl+N)", Command::New, true),
                     item(
                         ui,
                         "Open project, views or photo…  (Ctrl+O)",
@@ -1108,6 +1113,7 @@ pub fn close_dialog(ctx: &egui::Context, leaving: &Leaving) -> Vec<Command> {
                     .unwrap_or(path.as_os_str())
                     .to_string_lossy()
             ),
+            Leaving::New => "Save changes before starting a new person?".to_string(),
         });
         ui.label("Your marks have changes that are not in the project file.");
         ui.horizontal(|ui| {

@@ -428,7 +428,7 @@ fn closing_after_discard_closes_and_forgets_the_recovery_file() {
 }
 
 #[test]
-fn opening_another_file_over_unsaved_work_asks_first_and_saves_where_told() {
+fn opening_another_file_or_a_new_person_over_unsaved_work_asks_first_and_saves_where_told() {
     use face_app::app::{CloseChoice, Leaving};
     let dir = scratch("open-over");
     let mut h = app(Some(example()), &dir);
@@ -474,6 +474,19 @@ fn opening_another_file_over_unsaved_work_asks_first_and_saves_where_told() {
         .run(&ctx, Command::Close(CloseChoice::Discard));
     assert!(!h.state().dirty());
     assert_ne!(h.state().document().marks, moved.marks);
+    // A new person (Ctrl+N) over unsaved work asks too, then starts empty.
+    settle(&mut h);
+    let at = h.state().mark_on_screen(View::Front, "chin").unwrap();
+    drag(&mut h, at, vec2(5.0, 5.0));
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::N);
+    h.run_steps(2);
+    assert_eq!(h.state().ui.leaving, Some(Leaving::New));
+    h.get_by_label("Save changes before starting a new person?");
+    h.state_mut()
+        .run(&ctx, Command::Close(CloseChoice::Discard));
+    let doc = h.state().document();
+    assert!(doc.photos.iter().all(Option::is_none) && doc.marks.iter().all(|m| m.is_empty()));
+    assert!(!h.state().dirty() && h.state().project_path().is_none());
 }
 
 fn read_project_marks(path: &std::path::Path) -> [std::collections::BTreeMap<String, Mark>; 2] {

@@ -108,6 +108,9 @@ pub enum Command {
     DiscardRecovery,
     /// Close the window (asks first where there are unsaved changes).
     Quit,
+    /// Start a new person: no photos, no points (asks first where there
+    /// are unsaved changes).
+    New,
     /// Answer to "save changes before closing?" (or before opening
     /// another file, where that was asked).
     Close(CloseChoice),
@@ -149,6 +152,8 @@ pub enum Leaving {
     Close,
     /// Opening this project or views file in their place.
     Open(PathBuf),
+    /// Starting a new person.
+    New,
 }
 
 /// The answer to closing with unsaved changes.

@@ -3,7 +3,7 @@
 use super::files::{command_for, is_photo};
 use super::photo_load::Purpose;
 use super::{CloseChoice, Command, FaceApp, Leaving, Pick};
-use crate::document::{Mark, slot};
+use crate::document::{Document, Mark, slot};
 use crate::edit::{Edit, Group};
 
 impl FaceApp {
@@ -103,6 +103,8 @@ impl FaceApp {
                 self.ui.leaving = Some(Leaving::Open(path));
             }
             Command::Open(path) => self.open(ctx, &path),
+            Command::New if self.dirty() => self.ui.leaving = Some(Leaving::New),
+            Command::New => self.start_new(),
             Command::OpenPhoto(view, path) => self.open_photo(ctx, view, &path),
             Command::Pick(pick) => self.pick(ctx, pick),
             Command::Prompt(pick) => self.prompt(pick, None),
@@ -224,7 +226,20 @@ impl FaceApp {
                 ctx.send_viewport_cmd(egui::ViewportCommand::Close);
             }
             Leaving::Open(path) => self.open(ctx, &path),
+            Leaving::New => self.start_new(),
         }
+    }
+
+    /// A new person: no photos, no points, no project file, the default
+    /// settings.
+    fn start_new(&mut self) {
+        self.reset(Document::default(), false);
+        self.settings = Default::default();
+        self.project = None;
+        self.opened = None;
+        self.ui.selected = None;
+        self.ui.photos = Default::default();
+        self.say("A new person: open their front and profile photos.", false);
     }
 
     /// An undo or redo may take the selected point away: then nothing is selected.
