@@ -184,18 +184,20 @@ pub fn texture(
                 for x in 0..n {
                     let k = (y - band * CELL) * n + x;
                     let t = covers.triangle[k];
-                    let other = others
-                        .next_if(|&&(o, _)| o as usize == k)
-                        .map_or(atlas::NONE, |&(_, o)| o);
+                    if t == atlas::NONE {
+                        out.texels.push(Stored::empty(false));
+                        continue;
+                    }
                     // The texel's point on each triangle its UVs give it;
-                    // the one the photos see best.
+                    // the one the photos see best (the other on a tie).
                     let centre = [x as f32 + 0.5, y as f32 + 0.5];
-                    let texel = [t, other]
-                        .into_iter()
-                        .filter(|&t| t != atlas::NONE)
-                        .map(|t| sampler.texel(t as usize, centre))
-                        .max_by(|a, b| a.top().total_cmp(&b.top()))
-                        .unwrap_or(Texel::EMPTY);
+                    let mut texel = sampler.texel(t as usize, centre);
+                    if let Some(&(_, other)) = others.next_if(|&&(o, _)| o as usize == k) {
+                        let second = sampler.texel(other as usize, centre);
+                        if second.top() >= texel.top() {
+                            texel = second;
+                        }
+                    }
                     out.add_overlap(&texel, photos.len());
                     if let Some(best) = texel.best {
                         for (j, &w) in texel.weights[..layers].iter().enumerate() {
@@ -212,7 +214,7 @@ pub fn texture(
                         }
                         out.texels.push(Stored::of(&texel, best));
                     } else {
-                        out.texels.push(Stored::empty(t != atlas::NONE));
+                        out.texels.push(Stored::empty(true));
                     }
                 }
             }
