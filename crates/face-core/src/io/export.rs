@@ -333,6 +333,9 @@ enum Delta {
     },
     Sparse {
         indices: usize,
+        /// Whether the indices are 16-bit (a mesh of at most 65,536
+        /// vertices), else 32-bit.
+        short: bool,
         values: usize,
         moved: usize,
         count: usize,
@@ -367,18 +370,27 @@ impl Delta {
                 bin.extend_from_slice(&x.to_le_bytes());
             }
         };
-        // 16 bytes a moved vertex (index and value) against 12 a vertex.
-        if sparse && moved.len() * 16 < count * 12 {
+        // 14 or 16 bytes a moved vertex (index and value) against 12 a vertex.
+        let short = count <= 1 << 16;
+        let index_bytes = if short { 2 } else { 4 };
+        if sparse && moved.len() * (12 + index_bytes) < count * 12 {
             let indices = bin.len();
-            for i in &moved {
-                bin.extend_from_slice(&i.to_le_bytes());
+            for &i in &moved {
+                match short {
+                    // At most 65,535: `count` is at most 65,536.
+                    true => bin.extend_from_slice(&(i as u16).to_le_bytes()),
+                    false => bin.extend_from_slice(&i.to_le_bytes()),
+                }
             }
+            // The values (floats) start on a multiple of 4 bytes.
+            bin.resize(bin.len().next_multiple_of(4), 0);
             let values = bin.len();
             for &i in &moved {
                 put(bin, &d[i as usize]);
             }
             Delta::Sparse {
                 indices,
+                short,
                 values,
                 moved: moved.len(),
                 count,
@@ -425,17 +437,19 @@ impl Delta {
             }
             Delta::Sparse {
                 indices,
+                short,
                 values,
                 moved,
                 count,
                 min,
                 max,
             } => {
-                views.push(serde_json::json!({"buffer": 0, "byteOffset": indices, "byteLength": moved * 4}));
+                let (size, kind) = if *short { (2, 5123) } else { (4, 5125) };
+                views.push(serde_json::json!({"buffer": 0, "byteOffset": indices, "byteLength": moved * size}));
                 views.push(serde_json::json!({"buffer": 0, "byteOffset": values, "byteLength": moved * 12}));
                 let mut a = serde_json::json!({"componentType": 5126, "count": count, "type": "VEC3", "sparse": {
                     "count": moved,
-                    "indices": {"bufferView": views.len() - 2, "componentType": 5125},
+                    "indices": {"bufferView": views.len() - 2, "componentType": kind},
                     "values": {"bufferView": views.len() - 1},
                 }});
                 if bounds {
@@ -563,6 +577,15 @@ mod tests {
             assert!(still.iter().all(|d| *d == [0.0; 3]));
             let accessor = prim.morph_targets().next().unwrap().positions().unwrap();
             assert_eq!(accessor.sparse().is_some(), sparse);
+            if let Some(s) = accessor.sparse() {
+                // Four vertices: 16-bit indices, and the values after them
+                // on a multiple of four bytes.
+                assert!(matches!(
+                    s.indices().index_type(),
+                    gltf::accessor::sparse::IndexType::U16
+                ));
+                assert_eq!(s.values().view().offset() % 4, 0);
+            }
         }
         assert!(sizes[1] < sizes[0], "{sizes:?}");
     }
