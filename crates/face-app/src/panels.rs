@@ -1081,8 +1081,10 @@ pub fn replace_dialog(ctx: &egui::Context, app: &FaceApp) -> Vec<Command> {
         ));
         if *new_photo {
             ui.label(
-                "The photo is new: with Replace, your points that were not found go too \
-                 (they were placed on the photo before it).",
+                "The photo is new: Keep mine keeps only your own points and takes the \
+                 rest from the new photo; Replace takes all that were found, and your \
+                 points that were not found go too (they were placed on the photo \
+                 before it).",
             );
         }
         ui.horizontal(|ui| {
@@ -1104,7 +1106,7 @@ pub fn replace_dialog(ctx: &egui::Context, app: &FaceApp) -> Vec<Command> {
 /// "Save changes before closing?", or before opening another file.
 pub fn close_dialog(ctx: &egui::Context, leaving: &Leaving) -> Vec<Command> {
     let mut out = Vec::new();
-    egui::Modal::new(egui::Id::unique("close")).show(ctx, |ui| {
+    let modal = egui::Modal::new(egui::Id::unique("close")).show(ctx, |ui| {
         ui.heading(match leaving {
             Leaving::Close => "Save changes before closing?".to_string(),
             Leaving::Open(path) => format!(
@@ -1128,5 +1130,9 @@ pub fn close_dialog(ctx: &egui::Context, leaving: &Leaving) -> Vec<Command> {
             }
         });
     });
+    // Escape or a click beside it stays.
+    if modal.should_close() && out.is_empty() {
+        out.push(Command::Close(CloseChoice::Cancel));
+    }
     out
 }

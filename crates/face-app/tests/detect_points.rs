@@ -198,6 +198,37 @@ fn a_new_photo_s_points_replace_the_found_ones_and_ask_before_the_users_own() {
     assert!(h.state().ui.replace.is_none(), "asked over found points");
     assert_ne!(second, first, "the old photo's points stayed");
     assert_eq!(h.state().own_marks(View::Front), 0);
+    // One point of the user's: asked; Keep mine keeps it, and the rest come
+    // from the new photo.
+    let at = h.state().mark_on_screen(View::Front, "chin").unwrap();
+    drag(&mut h, at, vec2(0.0, 12.0));
+    let chin = h.state().history.doc.marks[0]["chin"];
+    h.state_mut().run(
+        &ctx,
+        Command::OpenPhoto(View::Front, photos.join("front.jpg")),
+    );
+    settle(&mut h);
+    assert!(h.state().ui.replace.is_some(), "no question asked");
+    h.state_mut().run(&ctx, Command::ReplaceFound(false));
+    let third = &h.state().history.doc.marks[0];
+    assert_eq!(third["chin"], chin, "the user's point moved");
+    assert_eq!(
+        third["nose_tip"], first["nose_tip"],
+        "the rest stayed the old photo's"
+    );
+    assert_eq!(h.state().own_marks(View::Front), 1);
+    // A photo opened before, opened again after a new person: its points
+    // are found again (its picture was kept, not its points).
+    h.state_mut().run(&ctx, Command::New);
+    h.state_mut()
+        .run(&ctx, Command::Close(face_app::app::CloseChoice::Discard));
+    assert!(h.state().history.doc.marks[0].is_empty());
+    h.state_mut().run(
+        &ctx,
+        Command::OpenPhoto(View::Front, photos.join("front.jpg")),
+    );
+    settle(&mut h);
+    assert_eq!(h.state().history.doc.marks[0].len(), first.len());
     // A view of hand-placed points: asked first, and kept where the user says so.
     let views = root().join("assets/examples/person-1/views.json");
     let mut h = app_detecting(vec![views], &dir);

@@ -71,14 +71,16 @@ impl FaceApp {
         self.loads = Default::default();
         self.ui.found = Default::default();
         self.ui.replace = None;
+        self.ui.exported = None;
         // Work not in a project file is written at the next autosave.
         self.autosaved = Autosaved::new(if dirty { u64::MAX } else { 0 });
     }
 
     /// Opens the photo `path` for `view`: at once where its texture is
-    /// there, else once read off the UI thread.
+    /// there and no points are to be found in it, else once read (and its
+    /// points found) off the UI thread.
     pub(super) fn open_photo(&mut self, ctx: &egui::Context, view: View, path: &Path) {
-        match self.textures.get(path).cloned() {
+        match self.textures.get(path).cloned().filter(|_| !self.detect) {
             Some(photo) => {
                 self.loads[slot(view)] = None;
                 self.install_photo(view, path, &photo, None);
@@ -138,7 +140,7 @@ impl FaceApp {
                     new_photo: true,
                 };
                 if self.own_marks(view) == 0 {
-                    Some(self.take_offer(offer, group))
+                    Some(self.take_offer(offer, group, false))
                 } else {
                     self.ui.replace = Some(offer);
                     None

@@ -59,6 +59,14 @@ impl FaceApp {
         };
         if replace {
             self.replace_with(offer);
+        } else if offer.new_photo {
+            // The points the last detection placed were the old photo's:
+            // the new one's take their place beside the user's own.
+            let view = offer.view;
+            let group = self.action();
+            let told = self.take_offer(offer, group, true);
+            self.history.end_group();
+            self.say(format!("Kept your {view} points. {told}"), false);
         } else {
             self.say(format!("Kept your {} points.", offer.view), false);
         }
@@ -68,25 +76,31 @@ impl FaceApp {
     /// says so.
     fn replace_with(&mut self, offer: Offer) {
         let group = self.action();
-        let told = self.take_offer(offer, group);
+        let told = self.take_offer(offer, group, false);
         self.history.end_group();
         self.say(told, false);
     }
 
     /// Puts the points offered over their view's marks in the undo step
-    /// `group`; those of a new photo's view that were not found are
-    /// forgotten. Returns what to say.
-    pub(super) fn take_offer(&mut self, offer: Offer, group: Group) -> String {
+    /// `group` (`keep_own`: not over the user's own); those of a new
+    /// photo's view that were not found are forgotten (but the user's own
+    /// where kept). Returns what to say.
+    pub(super) fn take_offer(&mut self, offer: Offer, group: Group, keep_own: bool) -> String {
         let Offer {
             view,
-            found,
+            mut found,
             new_photo,
         } = offer;
+        let k = slot(view);
+        let own: Vec<String> = match keep_own {
+            true => self.own_mark_names(view),
+            false => Vec::new(),
+        };
+        found.points.retain(|name, _| !own.contains(name));
         let told = self.place_found(view, found, group.clone(), true);
         if new_photo {
-            let k = slot(view);
             let stale: Vec<String> = (self.history.doc.marks[k].keys())
-                .filter(|name| !self.ui.found[k].contains_key(*name))
+                .filter(|name| !self.ui.found[k].contains_key(*name) && !own.contains(name))
                 .cloned()
                 .collect();
             for name in stale {
@@ -100,6 +114,11 @@ impl FaceApp {
     /// How many of `view`'s marks are the user's: placed by hand, moved,
     /// or hidden (not where the last detection put them).
     pub fn own_marks(&self, view: View) -> usize {
+        self.own_mark_names(view).len()
+    }
+
+    /// The names of `view`'s marks that are the user's.
+    fn own_mark_names(&self, view: View) -> Vec<String> {
         let k = slot(view);
         let found = &self.ui.found[k];
         self.history.doc.marks[k]
@@ -108,7 +127,8 @@ impl FaceApp {
                 (Mark::At(p), Some(f)) => *p != f.at,
                 _ => true,
             })
-            .count()
+            .map(|(name, _)| name.clone())
+            .collect()
     }
 
     /// Places the points `found` in `view`'s photo in the undo step

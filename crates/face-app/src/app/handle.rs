@@ -230,11 +230,10 @@ impl FaceApp {
         }
     }
 
-    /// A new person: no photos, no points, no project file, the default
-    /// settings.
+    /// A new person: no photos, no points, no project file (the view's
+    /// settings stay).
     fn start_new(&mut self) {
         self.reset(Document::default(), false);
-        self.settings = Default::default();
         self.project = None;
         self.opened = None;
         self.ui.selected = None;
