@@ -57,6 +57,17 @@ pub struct Measured {
     pub median: f64,
     /// 95th-percentile error on the held-out photos.
     pub p95: f64,
+    /// What is added to where the profile's outline puts the feature: the
+    /// median of the true point less the found one on the photos that
+    /// choose, in eye spans, x towards the face's front and y down (zero
+    /// where it did not make those photos' median error smaller, and for
+    /// the features only laid out). Profile features only.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub offset: [f64; 2],
+}
+
+fn is_zero(offset: &[f64; 2]) -> bool {
+    *offset == [0.0; 2]
 }
 
 /// One feature: a landmark and an offset, both in eye spans (the distance

@@ -9,7 +9,7 @@ use std::collections::BTreeMap;
 use face_core::camera::{ProfileSide, View};
 use face_core::initial_marks::{Photo, laid_out};
 use face_core::model::Model;
-use nalgebra::{Point2, Point3};
+use nalgebra::{Point2, Point3, Vector2};
 
 use crate::features::{Found, confidence, mapping};
 use crate::sampling::Pyramid;
@@ -46,6 +46,10 @@ pub struct ProfilePoints {
     pub points: BTreeMap<String, Found>,
     /// The features placed on the outline (the rest are laid out).
     pub on_outline: Vec<String>,
+    /// The eye span in the photo's pixels that the outline's head depth
+    /// gives (through the generic head's proportions): the unit of the
+    /// measured errors and offsets.
+    pub eye_span_px: f64,
 }
 
 /// The profile points of `model`'s generic head `head` in `pyramid`'s
@@ -128,6 +132,12 @@ pub fn profile_points(
             all.push((name.to_string(), photo_px(outline.point(*y))));
         }
     }
+    let span = ratios.eye_span_per_depth * depth / scale;
+    // Towards the face's front in the photo.
+    let forward = match outline.side {
+        ProfileSide::Right => 1.0,
+        ProfileSide::Left => -1.0,
+    };
     for (name, at) in all {
         let snapped = midline
             .iter()
@@ -136,19 +146,15 @@ pub fn profile_points(
         if snapped.is_some() {
             on_outline.push(name.clone());
         }
-        let at = snapped.unwrap_or(at);
-        let p95 = mapping()
-            .profile
-            .iter()
-            .find(|f| f.name == name)
-            .map_or(0.1, |f| f.p95);
-
-        let median = mapping()
-            .profile
-            .iter()
-            .find(|f| f.name == name)
-            .map_or(0.05, |f| f.median);
-        let span = ratios.eye_span_per_depth * depth / scale;
+        let measured = mapping().profile.iter().find(|f| f.name == name);
+        let (median, p95, offset) =
+            measured.map_or((0.05, 0.1, [0.0; 2]), |f| (f.median, f.p95, f.offset));
+        // Where the outline places the feature, its measured offset from
+        // there (the outline's extremes and hollows are not quite the
+        // vocabulary's points); the layout's points stand as laid out.
+        let at = snapped.map_or(at, |p| {
+            p + Vector2::new(forward * offset[0], offset[1]) * span
+        });
         points.insert(
             name,
             Found {
@@ -162,6 +168,7 @@ pub fn profile_points(
         side: outline.side,
         points,
         on_outline,
+        eye_span_px: span,
     })
 }
 

@@ -26,11 +26,33 @@ struct Sample {
     /// landmark in the detected face's frame, eye spans; and the true eye
     /// span over the detected one.
     front: Option<(Vec<Vec<[f64; 2]>>, f64)>,
-    /// Per profile feature: its error in true eye spans.
-    profile: Vec<(String, f64)>,
+    /// Per profile feature: where it is, as found before its measured
+    /// offset.
+    profile: Vec<ProfileSample>,
     /// The 468 landmarks and the face's vertices ([`FACE`]) as the frontal
     /// photo shows them, in the detected face's frame (eye spans).
     dense: Option<[Vec<[f64; 2]>; 2]>,
+}
+
+/// A profile feature as the outline and layout place it.
+struct ProfileSample {
+    name: String,
+    /// The true point less the found one (before the feature's offset), in
+    /// the eye spans the outline gives, x towards the face's front.
+    residual: [f64; 2],
+    /// That eye span over the true one.
+    span_ratio: f64,
+    /// Placed on the outline (else laid out: it takes no offset).
+    on_outline: bool,
+}
+
+impl ProfileSample {
+    /// The error, true eye spans, with `offset` added to the found point
+    /// where it is on the outline.
+    fn error(&self, offset: [f64; 2]) -> f64 {
+        let offset = if self.on_outline { offset } else { [0.0; 2] };
+        dist(self.residual, offset) * self.span_ratio
+    }
 }
 
 /// The face's vertices (the ICT face area), which landmarks are tied to.
@@ -119,7 +141,7 @@ pub fn run() -> Result<(), String> {
             (Some(a), Some(b)) => profile_cam.fx * (b - a).norm() / depth,
             _ => 1.0,
         };
-        let profile: Vec<(String, f64)> = face_detect::profile::profile_points(
+        let profile: Vec<ProfileSample> = face_detect::profile::profile_points(
             &Pyramid::new(person.profile_photo.clone()),
             model,
             &model.mesh.positions,
@@ -151,13 +173,31 @@ pub fn run() -> Result<(), String> {
                 std::fs::create_dir_all(&dir).ok();
                 img.save(dir.join("profile-found.png")).ok();
             }
+            let forward = match found.side {
+                ProfileSide::Right => 1.0,
+                ProfileSide::Left => -1.0,
+            };
+            let span = found.eye_span_px;
             found
                 .points
                 .iter()
                 .filter_map(|(name, p)| {
                     let f = model.features.iter().find(|f| &f.name == name)?;
                     let t = profile_cam.project(&scene.truth_in_rig[f.vertex as usize])?;
-                    Some((name.clone(), (p.at - t).norm() / eye_span_px))
+                    // The offset the build's mapping added, taken back off.
+                    let on_outline = found.on_outline.contains(name);
+                    let applied = if on_outline {
+                        profile_offset(name)
+                    } else {
+                        [0.0; 2]
+                    };
+                    let d = (t - p.at) / span;
+                    Some(ProfileSample {
+                        name: name.clone(),
+                        residual: [forward * d.x + applied[0], d.y + applied[1]],
+                        span_ratio: span / eye_span_px,
+                        on_outline,
+                    })
                 })
                 .collect()
         })
@@ -191,6 +231,7 @@ pub fn run() -> Result<(), String> {
     )
     .ok();
     let mut profile = Vec::new();
+    let offsets = profile_offsets(choose);
     for (j, &i) in front_features.iter().enumerate() {
         let name = &model.features[i].name;
         let picks: Vec<&Vec<[f64; 2]>> = choose
@@ -233,10 +274,10 @@ pub fn run() -> Result<(), String> {
             100.0 * median(truth.clone()),
             100.0 * p95(truth)
         );
-        let prof: Vec<f64> = measure
+        let prof = offsets
             .iter()
-            .flat_map(|s| s.profile.iter().filter(|(n, _)| n == name).map(|(_, e)| *e))
-            .collect();
+            .find(|m| &m.name == name)
+            .map_or(Vec::new(), |m| profile_errors(measure, name, m.offset));
         if prof.is_empty() {
             let _ = writeln!(table, " | |");
         } else {
@@ -249,24 +290,8 @@ pub fn run() -> Result<(), String> {
         }
     }
     // Profile-only features.
-    let mut names: Vec<String> = samples
-        .iter()
-        .flat_map(|s| s.profile.iter().map(|p| p.0.clone()))
-        .collect();
-    names.sort();
-    names.dedup();
-    for name in names {
-        let errs = |set: &[Sample]| -> Vec<f64> {
-            set.iter()
-                .flat_map(|s| {
-                    s.profile
-                        .iter()
-                        .filter(|(n, _)| *n == name)
-                        .map(|(_, e)| *e)
-                })
-                .collect()
-        };
-        let held = errs(measure);
+    for m in &offsets {
+        let (name, held) = (&m.name, profile_errors(measure, &m.name, m.offset));
         if held.is_empty() {
             continue;
         }
@@ -274,8 +299,9 @@ pub fn run() -> Result<(), String> {
             name: name.clone(),
             median: round(median(held.clone())),
             p95: round(p95(held.clone())),
+            offset: m.offset,
         });
-        if !features.iter().any(|f| f.name == name) {
+        if !features.iter().any(|f| &f.name == name) {
             let _ = writeln!(
                 table,
                 "| {name} | | | | {:.1} % | {:.1} % |",
@@ -312,6 +338,59 @@ pub fn run() -> Result<(), String> {
     .map_err(|e| e.to_string())?;
     println!("{table}\nfrontal faces missed: {missed} of {PEOPLE}");
     Ok(())
+}
+
+/// Per profile feature found on some photo (by name), the offset the
+/// people of `choose` give it where the outline placed it: the
+/// componentwise median of those residuals, or zero where that does not
+/// make their median error smaller. `median` and `p95` are left zero.
+fn profile_offsets(choose: &[Sample]) -> Vec<Measured> {
+    let mut names: Vec<&str> = choose
+        .iter()
+        .flat_map(|s| s.profile.iter().map(|p| p.name.as_str()))
+        .collect();
+    names.sort();
+    names.dedup();
+    names
+        .into_iter()
+        .map(|name| {
+            let found: Vec<&ProfileSample> = choose
+                .iter()
+                .flat_map(|s| s.profile.iter().filter(|p| p.name == name && p.on_outline))
+                .collect();
+            let offset = [0, 1].map(|c| median(found.iter().map(|p| p.residual[c]).collect()));
+            let error = |o: [f64; 2]| median(found.iter().map(|p| p.error(o)).collect());
+            let offset = if !found.is_empty() && error(offset) < error([0.0; 2]) {
+                offset.map(|o| (o * 1e4).round() / 1e4)
+            } else {
+                [0.0; 2]
+            };
+            Measured {
+                name: name.to_string(),
+                median: 0.0,
+                p95: 0.0,
+                offset,
+            }
+        })
+        .collect()
+}
+
+/// The errors of profile feature `name` on the people of `set`, in true
+/// eye spans, with `offset` added.
+fn profile_errors(set: &[Sample], name: &str, offset: [f64; 2]) -> Vec<f64> {
+    set.iter()
+        .flat_map(|s| s.profile.iter().filter(|p| p.name == name))
+        .map(|p| p.error(offset))
+        .collect()
+}
+
+/// The offset this build's mapping adds to profile feature `name`.
+fn profile_offset(name: &str) -> [f64; 2] {
+    face_detect::features::mapping()
+        .profile
+        .iter()
+        .find(|m| m.name == name)
+        .map_or([0.0; 2], |m| m.offset)
 }
 
 /// Each landmark tied to the face's vertex it lands nearest to on the
