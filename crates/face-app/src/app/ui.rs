@@ -64,6 +64,12 @@ impl eframe::App for FaceApp {
             commands.extend(crate::panels::close_dialog(ui.ctx(), leaving));
         }
         let ctx = ui.ctx().clone();
+        // What a command changes shows in the next frame, even with no input
+        // to wake it (a prompt closed by a slow export stayed on screen until
+        // the mouse moved).
+        if !commands.is_empty() {
+            ctx.request_repaint();
+        }
         for c in commands {
             self.run(&ctx, c);
         }
