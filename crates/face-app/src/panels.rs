@@ -314,12 +314,13 @@ pub fn marks_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
     let mut out = Vec::new();
     // Resizable, not growing with its content (that would move the photos
     // under the pointer); by default the photos keep at least 300 px each.
-    let (left, _) = panel_sizes(ui.ctx().content_rect().width());
+    let window = ui.ctx().content_rect().width();
+    let (left, _) = panel_sizes(window);
     let mut open = app.ui.panels;
     egui::Panel::left("features")
         .resizable(true)
         .default_size(left)
-        .size_range(160.0..=520.0)
+        .size_range(160.0..=panel_limits(window).0)
         .show_collapsible(ui, &mut open.left, |ui| {
             // Text wraps at the panel's width; only what cannot wrap (the
             // camera's number fields) scrolls sideways in a narrow panel.
@@ -450,6 +451,16 @@ fn panel_sizes(window: f32) -> (f32, f32) {
     let spare = (window - 2.0 * 300.0 - 40.0).max(0.0);
     let left = (0.55 * spare).clamp(160.0, 300.0);
     (left, (spare - left).clamp(140.0, 360.0))
+}
+
+/// The widest the left and right panels may be in a window this wide, so
+/// that a window made narrower keeps each photo at least 160 px wide (down
+/// to the panels' own least widths): the left up to 45 % of what is left
+/// beside the photos (at most 520 px), the right the rest (at most 700 px).
+fn panel_limits(window: f32) -> (f32, f32) {
+    let beside = window - 2.0 * 160.0 - 20.0;
+    let left = (0.45 * beside).clamp(160.0, 520.0);
+    (left, (beside - left).clamp(140.0, 700.0))
 }
 
 fn camera_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
@@ -722,12 +733,13 @@ fn estimate_ui(ui: &mut egui::Ui, app: &FaceApp, setup: &mut EstimateSetup) -> b
 /// The 3D view, the residual table and the parts.
 pub fn result_ui(ui: &mut egui::Ui, app: &FaceApp, gpu: bool) -> Vec<Command> {
     let mut out = Vec::new();
-    let (_, right) = panel_sizes(ui.ctx().content_rect().width());
+    let window = ui.ctx().content_rect().width();
+    let (_, right) = panel_sizes(window);
     let mut open = app.ui.panels;
     egui::Panel::right("result")
         .resizable(true)
         .default_size(right)
-        .size_range(140.0..=700.0)
+        .size_range(140.0..=panel_limits(window).1)
         .show_collapsible(ui, &mut open.right, |ui| {
             out.extend(view_3d_ui(ui, app, gpu));
             ui.separator();

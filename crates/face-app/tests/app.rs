@@ -806,3 +806,20 @@ fn two_photos_on_the_command_line_open_as_front_and_profile() {
         face_app::guide::Step::Anchors
     );
 }
+
+#[test]
+fn a_window_made_narrow_keeps_both_photos_in_sight() {
+    let dir = scratch("narrow");
+    let mut h = app(Some(example()), &dir);
+    for width in [900.0, 640.0] {
+        h.set_size(vec2(width, 480.0));
+        h.run_steps(3);
+        for k in 0..2 {
+            let w = h.state().ui.photos[k].rect.width();
+            assert!(
+                w >= 150.0,
+                "photo {k} is {w} px wide in a {width} px window"
+            );
+        }
+    }
+}
