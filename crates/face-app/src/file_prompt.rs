@@ -58,8 +58,10 @@ pub fn prompt_ui(ctx: &egui::Context, prompt: &PathPrompt) -> Vec<Command> {
                 }
             });
         });
-    if text != prompt.text && out.is_empty() {
-        out.push(Command::PromptText(text));
+    // The text first: typed in the same frame as Enter, it is what the
+    // prompt shows again if the answer fails.
+    if text != prompt.text {
+        out.insert(0, Command::PromptText(text));
     }
     out
 }

@@ -441,3 +441,38 @@ fn a_second_photo_being_anchored_keeps_the_one_photo_head() {
     assert_eq!(e.seen, [true, true]);
     assert!(h.state().adaptation().is_some());
 }
+
+#[test]
+fn a_path_typed_and_answered_in_one_frame_stays_whole_in_the_prompt() {
+    let dir = scratch("prompt-fast");
+    let mut h = app(Some(example()), &dir);
+    let ctx = h.ctx.clone();
+    h.state_mut().run(&ctx, Command::Prompt(Pick::Open));
+    h.state_mut().run(&ctx, Command::PromptText(String::new()));
+    h.run_steps(2);
+    h.get_by_role(egui::accesskit::Role::TextInput).focus();
+    h.run_steps(1);
+    // The last characters and Enter reach the same frame.
+    let missing = dir.join("zzzz-missing.jpg").display().to_string();
+    let events = &mut h.input_mut().events;
+    events.push(egui::Event::Text(missing.clone()));
+    for pressed in [true, false] {
+        events.push(egui::Event::Key {
+            key: egui::Key::Enter,
+            physical_key: None,
+            pressed,
+            repeat: false,
+            modifiers: egui::Modifiers::NONE,
+        });
+    }
+    h.step();
+    h.run_steps(2);
+    let prompt = h
+        .state()
+        .ui
+        .prompt
+        .clone()
+        .expect("the prompt stays on a failure");
+    assert!(prompt.note.is_some(), "no error shown");
+    assert_eq!(prompt.text, missing, "the field lost what was typed last");
+}
