@@ -130,20 +130,16 @@ impl Window {
     /// The window of the covered pixels of `depth` (`w` x `h`), `None`
     /// where none is.
     fn around_cover(depth: &[f32], w: usize, h: usize) -> Option<Window> {
-        let rows: Vec<usize> = (0..h)
-            .filter(|&y| depth[y * w..(y + 1) * w].iter().any(|d| d.is_finite()))
-            .collect();
-        let (&top, &bottom) = (rows.first()?, rows.last()?);
-        let (mut left, mut right) = (w, 0);
-        for y in top..=bottom {
-            let row = &depth[y * w..(y + 1) * w];
+        let (mut top, mut bottom, mut left, mut right) = (None, 0, w, 0);
+        for (y, row) in depth.chunks_exact(w).take(h).enumerate() {
             if let Some(x) = row.iter().position(|d| d.is_finite()) {
+                top.get_or_insert(y);
+                bottom = y;
                 left = left.min(x);
-            }
-            if let Some(x) = row.iter().rposition(|d| d.is_finite()) {
-                right = right.max(x);
+                right = right.max(row.iter().rposition(|d| d.is_finite()).unwrap_or(x));
             }
         }
+        let top = top?;
         // The widest fade band the covered pixels can give, four times
         // over (the background samples' reach), and two pixels more.
         let area = ((right - left + 1) * (bottom - top + 1)) as f64;
