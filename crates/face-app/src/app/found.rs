@@ -46,7 +46,8 @@ impl FaceApp {
             new_photo: false,
         };
         if self.own_marks(view) == 0 {
-            self.replace_with(offer);
+            let told = self.replace_with(offer, false);
+            self.say(told, false);
         } else {
             self.ui.replace = Some(offer);
         }
@@ -58,27 +59,26 @@ impl FaceApp {
             return;
         };
         if replace {
-            self.replace_with(offer);
+            let told = self.replace_with(offer, false);
+            self.say(told, false);
         } else if offer.new_photo {
             // The points the last detection placed were the old photo's:
             // the new one's take their place beside the user's own.
             let view = offer.view;
-            let group = self.action();
-            let told = self.take_offer(offer, group, true);
-            self.history.end_group();
+            let told = self.replace_with(offer, true);
             self.say(format!("Kept your {view} points. {told}"), false);
         } else {
             self.say(format!("Kept your {} points.", offer.view), false);
         }
     }
 
-    /// Puts the points offered over their view's marks, one undo step, and
-    /// says so.
-    fn replace_with(&mut self, offer: Offer) {
+    /// Puts the points offered over their view's marks (`keep_own`: not
+    /// over the user's own), one undo step. Returns what to say.
+    fn replace_with(&mut self, offer: Offer, keep_own: bool) -> String {
         let group = self.action();
-        let told = self.take_offer(offer, group, false);
+        let told = self.take_offer(offer, group, keep_own);
         self.history.end_group();
-        self.say(told, false);
+        told
     }
 
     /// Puts the points offered over their view's marks in the undo step
