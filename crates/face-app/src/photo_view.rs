@@ -3,6 +3,7 @@
 //! the pointer, click to select, to place the selected unplaced point or
 //! the next anchor. Draws the wireframe and the residuals.
 use std::collections::BTreeMap;
+use std::path::PathBuf;
 
 use egui::{Color32, Pos2, Rect, Sense, Shape, Stroke, Vec2, epaint::Mesh as EguiMesh};
 use face_core::camera::View;
@@ -14,6 +15,9 @@ use crate::document::Mark;
 /// Zoom and pan of one photo (transient UI state).
 #[derive(Clone, Debug)]
 pub struct PhotoState {
+    /// The photo (its file and size) they are of: another photo in the
+    /// view (opened, or brought back by an undo) starts afresh, framed.
+    pub of: Option<(Option<PathBuf>, [u32; 2])>,
     /// 1 = the whole image fits.
     pub zoom: f32,
     /// The image pixel shown at the middle of the view.
@@ -29,6 +33,7 @@ pub struct PhotoState {
 impl Default for PhotoState {
     fn default() -> Self {
         PhotoState {
+            of: None,
             zoom: 1.0,
             centre: None,
             mapping: None,
@@ -39,6 +44,16 @@ impl Default for PhotoState {
 }
 
 impl PhotoState {
+    /// Starts afresh where `photo` is not the one this state is of.
+    pub fn show(&mut self, photo: (Option<PathBuf>, [u32; 2])) {
+        if self.of.as_ref() != Some(&photo) {
+            *self = PhotoState {
+                of: Some(photo),
+                ..PhotoState::default()
+            };
+        }
+    }
+
     /// Image pixel -> screen, as last drawn.
     pub fn to_screen(&self, p: Point2<f64>) -> Option<Pos2> {
         let (o, s) = self.mapping?;

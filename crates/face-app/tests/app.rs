@@ -551,6 +551,38 @@ fn shift_drag_moves_and_shift_wheel_scales_all_points_of_a_photo() {
 }
 
 #[test]
+fn a_photo_brought_back_by_undo_is_framed_not_shown_at_the_other_photo_s_zoom() {
+    let dir = scratch("zoom-undo");
+    let mut h = app(Some(example()), &dir);
+    let framed = |h: &Harness<'_, FaceApp>| {
+        let s = &h.state().ui.photos[0];
+        (s.zoom, s.centre)
+    };
+    let first = framed(&h);
+    let ctx = h.ctx.clone();
+    let other = root().join("assets/examples/phone-1/front.jpg");
+    h.state_mut()
+        .run(&ctx, Command::OpenPhoto(View::Front, other.clone()));
+    settle(&mut h);
+    assert_eq!(h.state().history.doc.photos[0].as_ref(), Some(&other));
+    // Zoom well into the other photo, then undo its opening.
+    h.hover_at(h.state().ui.photos[0].rect.center());
+    h.step();
+    h.event(egui::Event::MouseWheel {
+        unit: egui::MouseWheelUnit::Point,
+        delta: vec2(0.0, 300.0),
+        phase: egui::TouchPhase::Move,
+        source: egui::MouseWheelSource::Unknown,
+        modifiers: egui::Modifiers::NONE,
+    });
+    h.run_steps(5);
+    assert_ne!(framed(&h), first, "the wheel did not zoom");
+    h.state_mut().run(&ctx, Command::Undo);
+    h.run_steps(2);
+    assert_eq!(framed(&h), first);
+}
+
+#[test]
 fn the_rigid_stage_shows_the_rigid_mesh_and_its_larger_residuals() {
     let dir = scratch("stage");
     let mut h = app(Some(example()), &dir);

@@ -94,6 +94,7 @@ impl FaceApp {
                 let anchoring = self.next_anchor(view);
                 ui.allocate_ui(egui::vec2(width, height), |ui| {
                     let state = &mut self.ui.photos[k];
+                    state.show((self.history.doc.photos[k].clone(), size));
                     // The mapping of this frame, for the wireframe.
                     let rect =
                         egui::Rect::from_min_size(ui.cursor().min, egui::vec2(width, height));
