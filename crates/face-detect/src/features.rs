@@ -1,12 +1,13 @@
 //! faceadapt's feature points from MediaPipe's landmarks: each feature is a
-//! landmark moved by a fixed offset in the face's own frame, by the table
+//! weighted mean of a few landmarks moved by a fixed offset in the face's
+//! own frame, by the table
 //! `mapping.json`, which `cargo run -p xtask -- landmarks` measures on
 //! rendered synthetic people whose feature pixels are known. The table also
 //! holds each feature's measured error, which becomes its confidence.
 use std::collections::BTreeMap;
 use std::sync::OnceLock;
 
-use nalgebra::Point2;
+use nalgebra::{Point2, Vector2};
 use serde::{Deserialize, Serialize};
 
 use face_core::adapt::VertexMark;
@@ -17,7 +18,7 @@ use crate::face::Face;
 #[derive(Clone, Debug, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Mapping {
-    /// `faceadapt-landmarks/1`.
+    /// `faceadapt-landmarks/2`.
     pub format: String,
     /// How it was measured (people, photos, command).
     pub measured_on: String,
@@ -70,17 +71,18 @@ fn is_zero(offset: &[f64; 2]) -> bool {
     *offset == [0.0; 2]
 }
 
-/// One feature: a landmark and an offset, both in eye spans (the distance
-/// between the outer eye corners) along the face's axes (x from the
-/// image-left eye to the image-right eye, y down the face).
+/// One feature: a weighted mean of landmarks and an offset in eye spans
+/// (the distance between the outer eye corners) along the face's axes (x
+/// from the image-left eye to the image-right eye, y down the face).
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FeatureMap {
     /// The vocabulary's name.
     pub name: String,
-    /// The landmark (index into MediaPipe's 468).
-    pub landmark: usize,
-    /// The offset from the landmark, eye spans.
+    /// The landmarks (indices into MediaPipe's 468) and their weights:
+    /// positive and summing to 1, so the feature lies among them.
+    pub blend: Vec<(usize, f64)>,
+    /// The offset from the landmarks' weighted mean, eye spans.
     pub offset: [f64; 2],
     /// Median error on the held-out photos, eye spans.
     pub median: f64,
@@ -140,9 +142,13 @@ pub fn front_points(face: &Face, mapping: &Mapping) -> BTreeMap<String, Found> {
     mapping
         .features
         .iter()
-        .filter(|f| f.landmark < face.landmarks.len() && f.p95 <= MAX_P95)
+        .filter(|f| f.p95 <= MAX_P95 && f.blend.iter().all(|&(k, _)| k < face.landmarks.len()))
         .map(|f| {
-            let at = face.at(f.landmark) + (x * f.offset[0] + y * f.offset[1]) * span;
+            let mean = f
+                .blend
+                .iter()
+                .fold(Vector2::zeros(), |s, &(k, w)| s + face.at(k).coords * w);
+            let at = Point2::from(mean) + (x * f.offset[0] + y * f.offset[1]) * span;
             let found = Found {
                 at,
                 expected_error_px: f.median * span,
@@ -180,15 +186,24 @@ mod tests {
     #[test]
     fn the_shipped_table_reads_and_names_distinct_features() {
         let m: Mapping = serde_json::from_str(include_str!("mapping.json")).unwrap();
-        assert_eq!(m.format, "faceadapt-landmarks/1");
+        assert_eq!(m.format, "faceadapt-landmarks/2");
         let mut names: Vec<_> = m.features.iter().map(|f| &f.name).collect();
         names.sort();
         names.dedup();
         assert_eq!(names.len(), m.features.len());
-        assert!(
-            m.features
-                .iter()
-                .all(|f| f.landmark < 468 && f.p95 >= f.median)
-        );
+        for f in &m.features {
+            assert!(f.p95 >= f.median, "{}", f.name);
+            assert!(
+                f.blend.iter().all(|&(k, w)| k < 468 && w > 0.0),
+                "{}",
+                f.name
+            );
+            let total: f64 = f.blend.iter().map(|b| b.1).sum();
+            assert!(
+                (total - 1.0).abs() < 1e-9,
+                "{}: weights sum to {total}",
+                f.name
+            );
+        }
     }
 }

@@ -27,6 +27,10 @@ use crate::people::{FIRST_SEED, Person, person};
 type Marks = BTreeMap<String, Point2<f64>>;
 type Sds = BTreeMap<String, f64>;
 
+/// People measured: the first of those the landmarks' table was measured
+/// on, not chosen on.
+const HEADS: u64 = 24;
+
 /// The table's rows.
 const ROWS: usize = 4;
 
@@ -35,10 +39,12 @@ pub fn run() -> Result<(), String> {
     let data = IctData::load(&dir).map_err(|e| e.to_string())?;
     let head = shipped_head().map_err(|e| e.to_string())?;
     let model = &head.model;
-    let people = std::env::var("FACEADAPT_PEOPLE")
+    let heads = std::env::var("FACEADAPT_PEOPLE")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(PEOPLE);
+        .unwrap_or(HEADS);
+    // The first of the people who measure the landmarks (chose nothing).
+    let first = PEOPLE / 2;
     // Rows: found points, the same with the landmarks, exact marks of the
     // same points, exact marks of every point; columns: EXIF focal guesses
     // (the truth within 3 %), none.
@@ -48,7 +54,7 @@ pub fn run() -> Result<(), String> {
     let mut failed = Vec::new();
     let mut counts = Vec::new();
     let mut guess_rng = Rng::new(77);
-    for k in people / 2..people {
+    for k in first..first + heads {
         let p = person(&data, k);
         let index = SurfaceIndex::new(&p.scene.truth_in_model, &data.neutral.triangles);
         let truth = p.cameras().map(|c| c.fx);
@@ -136,9 +142,9 @@ pub fn run() -> Result<(), String> {
         |v: usize| counts.iter().map(|c| c[v] as f64).sum::<f64>() / counts.len().max(1) as f64;
     println!(
         "\npeople: {} (seeds {}..{}); points found per person: {:.1} frontal, {:.1} profile, {:.1} landmarks; failures: {}",
-        people - people / 2,
-        FIRST_SEED + people / 2,
-        FIRST_SEED + people - 1,
+        heads,
+        FIRST_SEED + first,
+        FIRST_SEED + first + heads - 1,
         mean(0),
         mean(1),
         mean(2),

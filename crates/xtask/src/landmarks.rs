@@ -1,6 +1,6 @@
-//! `cargo run --release -p xtask -- landmarks`: measures which of
-//! MediaPipe's 468 landmarks, moved by which offset, gives each frontal
-//! feature of the vocabulary, and how well the profile's outline places its
+//! `cargo run --release -p xtask -- landmarks`: measures which weighted
+//! mean of MediaPipe's 468 landmarks, moved by which offset, gives each
+//! frontal feature of the vocabulary, and how well the profile's outline places its
 //! points, on rendered synthetic people whose feature pixels are known.
 //! Half of the people choose the landmarks and offsets; the other half
 //! measure the errors. Writes `crates/face-detect/src/mapping.json` and
@@ -19,7 +19,7 @@ use nalgebra::{Point2, Point3, Vector3};
 use crate::people::{FIRST_SEED, person};
 
 /// People measured; the first half choose, the second half measure.
-pub const PEOPLE: u64 = 48;
+pub const PEOPLE: u64 = 144;
 /// One person's measurements.
 struct Sample {
     /// Per frontal feature (the model's order): the residual of every
@@ -238,15 +238,7 @@ pub fn run() -> Result<(), String> {
             .iter()
             .filter_map(|s| s.front.as_ref().map(|f| &f.0[j]))
             .collect();
-        let Some((landmark, offset)) = (0..468)
-            .map(|k| {
-                let offset = [0, 1].map(|c| median(picks.iter().map(|r| r[k][c]).collect()));
-                let err = median(picks.iter().map(|r| dist(r[k], offset)).collect());
-                (k, offset, err)
-            })
-            .min_by(|a, b| a.2.total_cmp(&b.2))
-            .map(|(k, o, _)| (k, o))
-        else {
+        let Some((blend, offset)) = blend(&picks) else {
             continue;
         };
         // Errors on the held-out people, in detected eye spans (for the
@@ -255,7 +247,7 @@ pub fn run() -> Result<(), String> {
             .iter()
             .filter_map(|s| s.front.as_ref())
             .map(|(r, true_over_detected)| {
-                let e = dist(r[j][landmark], offset);
+                let e = dist(mixed(&r[j], &blend), offset);
                 (e, e / true_over_detected)
             })
             .collect();
@@ -263,14 +255,21 @@ pub fn run() -> Result<(), String> {
         let truth: Vec<f64> = held.iter().map(|h| h.1).collect();
         features.push(FeatureMap {
             name: name.clone(),
-            landmark,
-            offset: offset.map(|o| (o * 1e4).round() / 1e4),
+            blend: blend.clone(),
+            offset,
             median: round(median(detected.clone())),
             p95: round(p95(detected)),
         });
+        // The heaviest three (`blend` is sorted by weight).
+        let main: Vec<String> = blend
+            .iter()
+            .take(3)
+            .map(|(k, w)| format!("{k} ({w:.2})"))
+            .collect();
         let _ = write!(
             table,
-            "| {name} | {landmark} | {:.1} % | {:.1} % |",
+            "| {name} | {} | {:.1} % | {:.1} % |",
+            main.join(", "),
             100.0 * median(truth.clone()),
             100.0 * p95(truth)
         );
@@ -320,7 +319,7 @@ pub fn run() -> Result<(), String> {
         100.0 * p95(ties.iter().map(|t| t.median).collect()),
     );
     let mapping = Mapping {
-        format: "faceadapt-landmarks/1".into(),
+        format: "faceadapt-landmarks/2".into(),
         measured_on: format!(
             "{PEOPLE} synthetic phone-photographed people (seeds {FIRST_SEED}..{}), rendered by face_core::synthetic::photo with varied skin, light, background, size and a head turned up to 15 degrees; landmarks and offsets chosen on the first half, errors (eye spans) measured on the second; `cargo run --release -p xtask -- landmarks`",
             FIRST_SEED + PEOPLE - 1
@@ -338,6 +337,113 @@ pub fn run() -> Result<(), String> {
     .map_err(|e| e.to_string())?;
     println!("{table}\nfrontal faces missed: {missed} of {PEOPLE}");
     Ok(())
+}
+
+/// Landmarks a feature may be blended from: of those within [`NEAR`] of
+/// it, those whose own offset leaves the smallest median errors on the
+/// people that choose.
+const CANDIDATES: usize = 40;
+
+/// How near a landmark must lie to a feature to be blended into it, eye
+/// spans (the median over the people that choose): a landmark far off
+/// moves with other parts of the face (an open mouth, a raised brow).
+/// Held out, 0.2 gives within 0.03 points of no bound at all.
+const NEAR: f64 = 0.2;
+
+/// A feature's landmarks and weights, and its offset (eye spans), from
+/// `picks`: per person that chooses, the feature's residual from every
+/// landmark (the true point less the landmark, in the detected face's
+/// frame). The weights are positive and sum to 1, so the feature lies
+/// among its landmarks and a landmark's own noise is never amplified; they
+/// are those that make the blended residual vary least from person to
+/// person (the least squares on the simplex of [`CANDIDATES`] landmarks),
+/// and the offset is its mean.
+fn blend(picks: &[&Vec<[f64; 2]>]) -> Option<(Vec<(usize, f64)>, [f64; 2])> {
+    let first = picks.first()?;
+    // Per landmark: its median residual (where the feature lies from it)
+    // and the median error that leaves.
+    let single = |k: usize| {
+        let offset = [0, 1].map(|c| median(picks.iter().map(|r| r[k][c]).collect()));
+        let error = median(picks.iter().map(|r| dist(r[k], offset)).collect());
+        (k, dist(offset, [0.0; 2]), error)
+    };
+    let all: Vec<(usize, f64, f64)> = (0..first.len()).map(single).collect();
+    let mut order: Vec<(usize, f64, f64)> = all.iter().copied().filter(|a| a.1 < NEAR).collect();
+    if order.len() < 3 {
+        order = all;
+        order.sort_by(|a, b| a.1.total_cmp(&b.1));
+        order.truncate(3);
+    }
+    order.sort_by(|a, b| a.2.total_cmp(&b.2));
+    let ks: Vec<usize> = order.iter().take(CANDIDATES).map(|o| o.0).collect();
+    // The residuals' covariance over the people, summed over both axes:
+    // the blended residual's variance is w' C w.
+    let n = picks.len() as f64;
+    let mean: Vec<[f64; 2]> = ks
+        .iter()
+        .map(|&k| [0, 1].map(|c| picks.iter().map(|r| r[k][c]).sum::<f64>() / n))
+        .collect();
+    let c = nalgebra::DMatrix::from_fn(ks.len(), ks.len(), |a, b| {
+        picks
+            .iter()
+            .map(|r| {
+                (0..2)
+                    .map(|i| (r[ks[a]][i] - mean[a][i]) * (r[ks[b]][i] - mean[b][i]))
+                    .sum::<f64>()
+            })
+            .sum::<f64>()
+            / n
+    });
+    let mut w = nalgebra::DVector::zeros(ks.len());
+    w[0] = 1.0;
+    // Projected gradient descent, its step from the largest eigenvalue.
+    let top = c.symmetric_eigenvalues().max().max(1e-12);
+    for _ in 0..20_000 {
+        let step = &w - &c * &w / top;
+        w = on_simplex(step);
+    }
+    let mut blend: Vec<(usize, f64)> = ks
+        .iter()
+        .zip(w.iter())
+        .filter(|(_, w)| **w >= 1e-3)
+        .map(|(&k, &w)| (k, w))
+        .collect();
+    let total: f64 = blend.iter().map(|b| b.1).sum();
+    for b in &mut blend {
+        b.1 = round(b.1 / total);
+    }
+    // Rounded, the largest takes what makes them sum to 1.
+    blend.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let rest: f64 = blend[1..].iter().map(|b| b.1).sum();
+    blend[0].1 = 1.0 - rest;
+    let blended: Vec<[f64; 2]> = picks.iter().map(|r| mixed(r, &blend)).collect();
+    let offset = [0, 1].map(|c| round(blended.iter().map(|r| r[c]).sum::<f64>() / n));
+    Some((blend, offset))
+}
+
+/// A feature's residual from the weighted mean of `blend`'s landmarks,
+/// given its `residuals` from every landmark.
+fn mixed(residuals: &[[f64; 2]], blend: &[(usize, f64)]) -> [f64; 2] {
+    blend.iter().fold([0.0; 2], |s, &(k, w)| {
+        [s[0] + w * residuals[k][0], s[1] + w * residuals[k][1]]
+    })
+}
+
+/// The point of the simplex (positive, summing to 1) nearest to `v`
+/// (Duchi, Shalev-Shwartz, Singer and Chandra 2008).
+fn on_simplex(v: nalgebra::DVector<f64>) -> nalgebra::DVector<f64> {
+    let mut sorted: Vec<f64> = v.iter().copied().collect();
+    sorted.sort_by(|a, b| b.total_cmp(a));
+    let mut sum = 0.0;
+    let mut theta = 0.0;
+    for (i, &s) in sorted.iter().enumerate() {
+        sum += s;
+        let t = (sum - 1.0) / (i + 1) as f64;
+        if s - t > 0.0 {
+            theta = t;
+        }
+    }
+    v.map(|x| (x - theta).max(0.0))
 }
 
 /// Per profile feature found on some photo (by name), the offset the
