@@ -565,6 +565,7 @@ fn a_photo_brought_back_by_undo_is_framed_not_shown_at_the_other_photo_s_zoom() 
         .run(&ctx, Command::OpenPhoto(View::Front, other.clone()));
     settle(&mut h);
     assert_eq!(h.state().history.doc.photos[0].as_ref(), Some(&other));
+    let opened = framed(&h);
     // Zoom well into the other photo, then undo its opening.
     h.hover_at(h.state().ui.photos[0].rect.center());
     h.step();
@@ -576,7 +577,7 @@ fn a_photo_brought_back_by_undo_is_framed_not_shown_at_the_other_photo_s_zoom() 
         modifiers: egui::Modifiers::NONE,
     });
     h.run_steps(5);
-    assert_ne!(framed(&h), first, "the wheel did not zoom");
+    assert_ne!(framed(&h), opened, "the wheel did not zoom");
     h.state_mut().run(&ctx, Command::Undo);
     h.run_steps(2);
     assert_eq!(framed(&h), first);

@@ -1,6 +1,6 @@
-//! faceadapt's feature points from MediaPipe's landmarks: each feature is a
-//! weighted mean of a few landmarks moved by a fixed offset in the face's
-//! own frame, by the table
+//! faceadapt's feature points from MediaPipe's landmarks: each feature is
+//! a weighted mean of a few landmarks moved by a fixed offset in the
+//! face's own frame, by the table
 //! `mapping.json`, which `cargo run -p xtask -- landmarks` measures on
 //! rendered synthetic people whose feature pixels are known. The table also
 //! holds each feature's measured error, which becomes its confidence.
@@ -79,9 +79,10 @@ fn is_zero(offset: &[f64; 2]) -> bool {
 pub struct FeatureMap {
     /// The vocabulary's name.
     pub name: String,
-    /// The landmarks (indices into MediaPipe's 468) and their weights:
-    /// positive and summing to 1, so the feature lies among them.
-    pub blend: Vec<(usize, f64)>,
+    /// The landmarks (indices into MediaPipe's 468) and their weights,
+    /// heaviest first: positive and summing to 1, so their blend lies
+    /// among them.
+    pub blend: Blend,
     /// The offset from the landmarks' weighted mean, eye spans.
     pub offset: [f64; 2],
     /// Median error on the held-out photos, eye spans.
@@ -89,6 +90,9 @@ pub struct FeatureMap {
     /// 95th-percentile error on the held-out photos, eye spans.
     pub p95: f64,
 }
+
+/// Landmarks (indices into MediaPipe's 468) and their weights.
+pub type Blend = Vec<(usize, f64)>;
 
 /// The shipped table.
 pub fn mapping() -> &'static Mapping {
@@ -142,7 +146,11 @@ pub fn front_points(face: &Face, mapping: &Mapping) -> BTreeMap<String, Found> {
     mapping
         .features
         .iter()
-        .filter(|f| f.p95 <= MAX_P95 && f.blend.iter().all(|&(k, _)| k < face.landmarks.len()))
+        .filter(|f| {
+            f.p95 <= MAX_P95
+                && !f.blend.is_empty()
+                && f.blend.iter().all(|&(k, _)| k < face.landmarks.len())
+        })
         .map(|f| {
             let mean = f
                 .blend

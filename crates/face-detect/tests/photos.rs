@@ -146,9 +146,9 @@ fn synthetic_people_get_their_points_within_the_measured_errors() {
                     >= front.points.len()
         );
     }
-    // The measured medians (docs/accuracy.md) are 1.3 to 4.8 % frontal and
-    // 2.0 to 4.8 % for the profile's nose tip, subnasale and chin.
-    // The landmarks' measured median is 2.4 %.
+    // The measured medians (docs/accuracy.md) are 1.5 to 4.4 % frontal and
+    // 1.4 to 3.2 % for the profile's nose tip, subnasale and chin.
+    // The landmarks' measured median is 2.1 %.
     let (f, p, l) = (median(front_err), median(profile_err), median(landmark_err));
     assert!(
         f < 0.04 && p < 0.05 && l < 0.04,

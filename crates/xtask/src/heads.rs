@@ -39,7 +39,7 @@ pub fn run() -> Result<(), String> {
     let data = IctData::load(&dir).map_err(|e| e.to_string())?;
     let head = shipped_head().map_err(|e| e.to_string())?;
     let model = &head.model;
-    let heads = std::env::var("FACEADAPT_PEOPLE")
+    let heads = std::env::var("FACEADAPT_HEADS")
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(HEADS);

@@ -1,7 +1,8 @@
 //! `cargo run --release -p xtask -- landmarks`: measures which weighted
 //! mean of MediaPipe's 468 landmarks, moved by which offset, gives each
-//! frontal feature of the vocabulary, and how well the profile's outline places its
-//! points, on rendered synthetic people whose feature pixels are known.
+//! frontal feature of the vocabulary, and how well the profile's outline
+//! places its points, on rendered synthetic people whose feature pixels
+//! are known.
 //! Half of the people choose the landmarks and offsets; the other half
 //! measure the errors. Writes `crates/face-detect/src/mapping.json` and
 //! prints the table for `docs/accuracy.md`.
@@ -12,7 +13,7 @@ use face_core::camera::{ProfileSide, View};
 use face_core::io::ict::{IctData, locate};
 use face_core::io::output::shipped_head;
 use face_core::io::write::write_atomic;
-use face_detect::features::{FeatureMap, MAX_P95, Mapping, Measured, Tie};
+use face_detect::features::{Blend, FeatureMap, MAX_P95, Mapping, Measured, Tie};
 use face_detect::sampling::Pyramid;
 use nalgebra::{Point2, Point3, Vector3};
 
@@ -227,7 +228,7 @@ pub fn run() -> Result<(), String> {
     let missed = samples.iter().filter(|s| s.front.is_none()).count();
     writeln!(
         table,
-        "| feature | landmark | frontal median | frontal p95 | profile median | profile p95 |\n|---|---|---|---|---|---|"
+        "| feature | landmarks (weight) | frontal median | frontal p95 | profile median | profile p95 |\n|---|---|---|---|---|---|"
     )
     .ok();
     let mut profile = Vec::new();
@@ -347,18 +348,19 @@ const CANDIDATES: usize = 40;
 /// How near a landmark must lie to a feature to be blended into it, eye
 /// spans (the median over the people that choose): a landmark far off
 /// moves with other parts of the face (an open mouth, a raised brow).
-/// Held out, 0.2 gives within 0.03 points of no bound at all.
+/// Held out, 0.2 gives within 0.04 points of no bound at all. Where
+/// fewer than three lie so near (the head's top), the three nearest.
 const NEAR: f64 = 0.2;
 
 /// A feature's landmarks and weights, and its offset (eye spans), from
 /// `picks`: per person that chooses, the feature's residual from every
 /// landmark (the true point less the landmark, in the detected face's
-/// frame). The weights are positive and sum to 1, so the feature lies
-/// among its landmarks and a landmark's own noise is never amplified; they
+/// frame). The weights are positive and sum to 1, so the blend lies among
+/// its landmarks and a landmark's own noise is never amplified; they
 /// are those that make the blended residual vary least from person to
 /// person (the least squares on the simplex of [`CANDIDATES`] landmarks),
 /// and the offset is its mean.
-fn blend(picks: &[&Vec<[f64; 2]>]) -> Option<(Vec<(usize, f64)>, [f64; 2])> {
+fn blend(picks: &[&Vec<[f64; 2]>]) -> Option<(Blend, [f64; 2])> {
     let first = picks.first()?;
     // Per landmark: its median residual (where the feature lies from it)
     // and the median error that leaves.
@@ -402,12 +404,18 @@ fn blend(picks: &[&Vec<[f64; 2]>]) -> Option<(Vec<(usize, f64)>, [f64; 2])> {
         let step = &w - &c * &w / top;
         w = on_simplex(step);
     }
-    let mut blend: Vec<(usize, f64)> = ks
+    if ks.is_empty() {
+        return None;
+    }
+    let mut blend: Blend = ks
         .iter()
         .zip(w.iter())
         .filter(|(_, w)| **w >= 1e-3)
         .map(|(&k, &w)| (k, w))
         .collect();
+    if blend.is_empty() {
+        return None;
+    }
     let total: f64 = blend.iter().map(|b| b.1).sum();
     for b in &mut blend {
         b.1 = round(b.1 / total);

@@ -237,6 +237,7 @@ impl FaceApp {
         self.project = None;
         self.opened = None;
         self.ui.selected = None;
+        self.ui.photos = Default::default();
         self.say("A new person: open their front and profile photos.", false);
     }
 

@@ -94,7 +94,8 @@ impl FaceApp {
                 let anchoring = self.next_anchor(view);
                 ui.allocate_ui(egui::vec2(width, height), |ui| {
                     let state = &mut self.ui.photos[k];
-                    state.show((self.history.doc.photos[k].clone(), size));
+                    let doc = &self.history.doc;
+                    state.show((doc.photos[k].clone(), doc.sizes[k]));
                     // The mapping of this frame, for the wireframe.
                     let rect =
                         egui::Rect::from_min_size(ui.cursor().min, egui::vec2(width, height));
