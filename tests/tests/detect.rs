@@ -51,10 +51,10 @@ fn two_photos_without_marks_make_a_head() {
 
 /// People rendered by two phone cameras, made into heads by `face-cli adapt
 /// --front --profile` with nothing else given: shape (mm, after the best
-/// similarity) and size against their true heads. Measured on 24 people
-/// (docs/accuracy.md, `xtask heads`): shape median 2.1-2.2 mm, 95th
-/// percentile 4.2 mm; size 2.8 %, from the identity prior alone. These two:
-/// 1.84 and 1.86 mm, 4.5 and 7.9 %.
+/// similarity) and size against their true heads. Measured on 72 people
+/// (docs/accuracy.md, `xtask heads`): shape median 2.0 mm, 95th percentile
+/// 2.8 to 3.0 mm; size 2.6 %, from the identity prior alone. These two:
+/// 1.76 and 2.14 mm, 4.0 and 6.4 %.
 #[test]
 fn heads_from_rendered_photos_are_within_the_measured_error_of_the_true_heads() {
     let Some(dir) = locate() else {
