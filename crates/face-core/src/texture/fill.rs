@@ -129,7 +129,7 @@ pub(crate) fn row_at(g: &[[f32; 3]], w: usize, h: usize, y: f32) -> Vec<[f32; 3]
     let (top, bottom) = (&g[y0 * w..(y0 + 1) * w], &g[y1 * w..(y1 + 1) * w]);
     top.iter()
         .zip(bottom)
-        .map(|(t, b)| std::array::from_fn(|i| t[i] * (1.0 - ty) + b[i] * ty))
+        .map(|(&t, &b)| lerp(t, b, ty))
         .collect()
 }
 
@@ -154,9 +154,20 @@ impl Along {
 
     /// The row's value there.
     pub(crate) fn of(self, row: &[[f32; 3]]) -> [f32; 3] {
-        let (a, b) = (row[self.x0], row[self.x1]);
-        std::array::from_fn(|i| a[i] * (1.0 - self.t) + b[i] * self.t)
+        lerp(row[self.x0], row[self.x1], self.t)
     }
+}
+
+/// `a` to `b` by `t`, per channel (written out: an array's `map` or
+/// `from_fn` closure is not always inlined in the texture's loops, and a
+/// call per texel costs a tenth of the texture's time).
+#[inline]
+pub(crate) fn lerp(a: [f32; 3], b: [f32; 3], t: f32) -> [f32; 3] {
+    [
+        a[0] * (1.0 - t) + b[0] * t,
+        a[1] * (1.0 - t) + b[1] * t,
+        a[2] * (1.0 - t) + b[2] * t,
+    ]
 }
 
 #[cfg(test)]

@@ -264,7 +264,8 @@ pub fn texture(
     // layer's detail, as sRGB bytes, and the first coarse level of the fill
     // of what no photo gave.
     let to_srgb = srgb_table();
-    let srgb = |c: [f32; 3]| c.map(|v| to_srgb[(v.clamp(0.0, 1.0) * 4095.0 + 0.5) as usize]);
+    let byte = |v: f32| to_srgb[(v.clamp(0.0, 1.0) * 4095.0 + 0.5) as usize];
+    let srgb = |c: [f32; 3]| [byte(c[0]), byte(c[1]), byte(c[2])];
     let side = n.div_ceil(FILL_BLOCK);
     let mut bytes = vec![0u8; 3 * n * n];
     let mut source = vec![Source::Unused; n * n];
@@ -318,10 +319,11 @@ pub fn texture(
                         total += w;
                     }
                     let g = at.of(&gain_rows[photo_of(best)]);
-                    let colour: [f32; 3] = std::array::from_fn(|c| {
+                    let channel = |c: usize| {
                         let detail = s.colour[c] as f32 / 65535.0 - best_low[c];
                         (sum[c] / total.max(1e-6) + g[c] * detail).max(0.0)
-                    });
+                    };
+                    let colour = [channel(0), channel(1), channel(2)];
                     bytes[3 * x..3 * x + 3].copy_from_slice(&srgb(colour));
                     let cell = &mut coarse[x / FILL_BLOCK];
                     for c in 0..3 {
@@ -730,10 +732,16 @@ impl Stored {
     fn of(t: &Texel, best: usize) -> Stored {
         let top = t.weights[best].max(1e-12);
         Stored {
-            weights: t.weights.map(|w| (w / top * 255.0 + 0.5) as u8),
+            weights: {
+                let w = |i: usize| (t.weights[i] / top * 255.0 + 0.5) as u8;
+                [w(0), w(1), w(2), w(3)]
+            },
             best: best as u8,
             covered: true,
-            colour: t.colours[best].map(|c| (c.clamp(0.0, 1.0) * 65535.0 + 0.5) as u16),
+            colour: {
+                let c = |i: usize| (t.colours[best][i].clamp(0.0, 1.0) * 65535.0 + 0.5) as u16;
+                [c(0), c(1), c(2)]
+            },
         }
     }
 
@@ -974,7 +982,8 @@ impl<'a> Sampler<'a> {
         let Some([at, right, down]) = plane else {
             return NOTHING;
         };
-        let [x, y, z, w] = std::array::from_fn(|i| at[i] + right[i] * d[0] + down[i] * d[1]);
+        let along = |i: usize| at[i] + right[i] * d[0] + down[i] * d[1];
+        let [x, y, z, w] = [along(0), along(1), along(2), along(3)];
         if w <= 0.0 {
             return NOTHING;
         }
@@ -1005,13 +1014,18 @@ impl<'a> Sampler<'a> {
             [raw[k], raw[k + 1], raw[k + 2], raw[k + 3]]
         };
         let taps = [tap(x0, y0), tap(x1, y0), tap(x0, y1), tap(x1, y1)];
-        let px = |i: usize, c: usize| self.linear[taps[i][c] as usize];
-        let colour = std::array::from_fn(|c| {
-            let top = px(0, c) * (1.0 - tx) + px(1, c) * tx;
-            let bottom = px(2, c) * (1.0 - tx) + px(3, c) * tx;
-            top * (1.0 - ty) + bottom * ty
-        });
-        (colour, taps)
+        // Written out, as in `fill::lerp`.
+        let l = |i: usize| {
+            let t = taps[i];
+            [
+                self.linear[t[0] as usize],
+                self.linear[t[1] as usize],
+                self.linear[t[2] as usize],
+            ]
+        };
+        let top = fill::lerp(l(0), l(1), tx);
+        let bottom = fill::lerp(l(2), l(3), tx);
+        (fill::lerp(top, bottom, ty), taps)
     }
 }
 
