@@ -478,6 +478,14 @@ fn opening_another_file_or_a_new_person_over_unsaved_work_asks_first_and_saves_w
     settle(&mut h);
     let at = h.state().mark_on_screen(View::Front, "chin").unwrap();
     drag(&mut h, at, vec2(5.0, 5.0));
+    // The 3D view zoomed in on this person, as a user looks at a head.
+    h.state_mut().run(
+        &ctx,
+        Command::Orbit(face_app::viewport::Orbit {
+            distance: 1.5,
+            ..Default::default()
+        }),
+    );
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::N);
     h.run_steps(2);
     assert_eq!(h.state().ui.leaving, Some(Leaving::New));
@@ -487,6 +495,11 @@ fn opening_another_file_or_a_new_person_over_unsaved_work_asks_first_and_saves_w
     let doc = h.state().document();
     assert!(doc.photos.iter().all(Option::is_none) && doc.marks.iter().all(|m| m.is_empty()));
     assert!(!h.state().dirty() && h.state().project_path().is_none());
+    assert_eq!(
+        h.state().ui.orbit,
+        Default::default(),
+        "the 3D view kept the last head's zoom"
+    );
 }
 
 fn read_project_marks(path: &std::path::Path) -> [std::collections::BTreeMap<String, Mark>; 2] {
@@ -817,6 +830,16 @@ fn new_photos_start_in_estimate_mode_with_their_exif_focal_length() {
     assert!(h.state().derived.estimate.is_none());
     let why = face_app::guide::no_head_reason(h.state());
     assert!(why.contains("open the two photos"), "{why}");
+    // A photo without EXIF in its place takes no guess from the one before.
+    let portrait = dir.join("portrait.png");
+    image::open(&front)
+        .unwrap()
+        .thumbnail(600, 800)
+        .save(&portrait)
+        .unwrap();
+    drop_file(&mut h, &portrait, centre);
+    assert_eq!(h.state().document().photos[0].as_ref(), Some(&portrait));
+    assert_eq!(h.state().document().estimate.focal_px[0], None);
 }
 
 #[test]

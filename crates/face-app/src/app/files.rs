@@ -39,8 +39,7 @@ impl FaceApp {
                 self.settings = p.settings;
                 self.project = p.is_project.then(|| path.to_path_buf());
                 self.opened = Some(path.to_path_buf());
-                self.ui.selected = None;
-                self.ui.photos = Default::default();
+                self.fresh_views();
                 self.say(format!("Opened {}.", path.display()), false);
                 self.remember_dir(path);
                 self.load_photos(ctx);
@@ -59,6 +58,14 @@ impl FaceApp {
                 self.start_load(ctx, view, &p, Purpose::Texture);
             }
         }
+    }
+
+    /// Another person's views: nothing selected, the photos framed afresh
+    /// and the 3D view at its start.
+    pub(super) fn fresh_views(&mut self) {
+        self.ui.selected = None;
+        self.ui.photos = Default::default();
+        self.ui.orbit = Default::default();
     }
 
     /// A new history at `doc` (opening a file is not an undoable edit);
@@ -118,10 +125,13 @@ impl FaceApp {
             },
             Some(group.clone()),
         );
-        // An estimate starts from the photo's EXIF focal length.
-        if let Some(f) = &photo.focal {
-            let mut setup = self.history.doc.estimate.clone();
-            setup.focal_px[k] = Some(f.focal_px);
+        // An estimate starts from the photo's EXIF focal length, or from
+        // none: another photo's lens says nothing of this one's.
+        let focal = photo.focal.as_ref().map(|f| f.focal_px);
+        let setup = &self.history.doc.estimate;
+        if setup.focal_px[k] != focal || setup.locked[k] {
+            let mut setup = setup.clone();
+            setup.focal_px[k] = focal;
             setup.locked[k] = false;
             self.history
                 .apply(Edit::Estimate(setup), Some(group.clone()));

@@ -176,8 +176,7 @@ impl FaceApp {
                     self.reset(p.doc, true);
                     self.project = p.recovers;
                     self.settings = p.settings;
-                    self.ui.selected = None;
-                    self.ui.photos = Default::default();
+                    self.fresh_views();
                     self.load_photos(ctx);
                     // Kept in this session's own file from now on.
                     self.recovery.forget(&path);
@@ -236,8 +235,7 @@ impl FaceApp {
         self.reset(Document::default(), false);
         self.project = None;
         self.opened = None;
-        self.ui.selected = None;
-        self.ui.photos = Default::default();
+        self.fresh_views();
         self.say("A new person: open their front and profile photos.", false);
     }
 
