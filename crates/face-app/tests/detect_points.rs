@@ -11,6 +11,7 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use face_app::FaceApp;
 use face_app::app::Command;
+use face_app::document::Mark;
 use face_core::camera::{ProfileSide, View};
 
 fn app_detecting(open: Vec<PathBuf>, dir: &Path) -> Harness<'static, FaceApp> {
@@ -244,4 +245,35 @@ fn a_new_photo_s_points_replace_the_found_ones_and_ask_before_the_users_own() {
     h.state_mut().run(&ctx, Command::ReplaceFound(true));
     assert_ne!(h.state().history.doc.marks[0], theirs);
     assert_eq!(h.state().own_marks(View::Front), 0);
+}
+
+#[test]
+fn a_found_point_the_user_moves_is_not_outvoted_by_the_landmarks_around_it() {
+    let dir = scratch("detect-move-found");
+    let photos = root().join("assets/examples/phone-1");
+    let mut h = app_detecting(
+        vec![photos.join("front.jpg"), photos.join("profile.jpg")],
+        &dir,
+    );
+    assert!(h.state().history.doc.landmarks.len() > 400);
+    // Down by about 4 % of the eye span (38 px of this photo): a
+    // correction of the detector's size.
+    let at = h.state().mark_on_screen(View::Front, "chin").unwrap();
+    drag(&mut h, at, vec2(0.0, 4.0));
+    h.run_steps(3);
+    let moved = {
+        let doc = &h.state().history.doc;
+        let Mark::At(now) = doc.marks[0]["chin"] else {
+            panic!("the chin is hidden")
+        };
+        (now - doc.found_sd[0]["chin"].0).norm()
+    };
+    assert!(moved > 30.0, "moved {moved} px");
+    let residual = h.state().derived.residual_px[0]["chin"];
+    // Before the landmarks near it gave way: the whole move (37 px), and
+    // the point ringed as misplaced.
+    assert!(
+        !h.state().derived.suspect.contains("chin") && residual < moved / 2.0,
+        "the head stayed {residual:.1} px from the chin moved {moved:.1} px"
+    );
 }

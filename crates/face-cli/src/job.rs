@@ -248,6 +248,7 @@ pub(crate) fn load_views(
     if !model.is_shipped_head() && !views.landmarks.is_empty() {
         warnings.push(views.drop_landmarks(path, "the model is another"));
     }
+    warnings.extend(views.drop_landmarks_near_own(&model.model, path));
     Ok((views, warnings))
 }
 

@@ -6,7 +6,9 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
 
-use face_core::adapt::{AdaptOptions, Adaptation, SUSPECT_WEIGHT, VertexMark, adapt_with};
+use face_core::adapt::{
+    AdaptOptions, Adaptation, SUSPECT_WEIGHT, VertexMark, adapt_with, landmarks_beside,
+};
 use face_core::calibrate::{
     CameraGuess, EstimateInput, EstimateOptions, RigEstimate, estimate_rig, reestimate,
 };
@@ -155,7 +157,7 @@ impl FaceApp {
                 one_photo_head,
                 ..Default::default()
             };
-            let front_landmarks = self.landmarks(&front).to_vec();
+            let front_landmarks = self.landmarks(&front);
             let result = rig.and_then(|rig| {
                 let views = face_core::adapt::Views {
                     rig,
@@ -196,11 +198,16 @@ impl FaceApp {
     /// takes a hundred milliseconds where the marks alone take a few, so
     /// the head follows the pointer on the marks and takes the landmarks
     /// in when the point is let go.
-    fn landmarks(&self, front: &BTreeMap<String, Point2<f64>>) -> &[VertexMark] {
-        match front.is_empty() || self.history.dragging() {
-            true => &[],
-            false => &self.history.doc.landmarks,
+    /// Those near a point of the user's own give way to it
+    /// ([`landmarks_beside`]), as `face-cli` does with the saved file.
+    fn landmarks(&self, front: &BTreeMap<String, Point2<f64>>) -> Vec<VertexMark> {
+        let doc = &self.history.doc;
+        if front.is_empty() || self.history.dragging() || doc.landmarks.is_empty() {
+            return Vec::new();
         }
+        let found = doc.point_sd(face_core::camera::View::Front);
+        let own = front.keys().filter(|n| !found.contains_key(*n));
+        landmarks_beside(&self.model.model, &doc.landmarks, own.map(String::as_str))
     }
 
     /// Both cameras estimated from the marks ([`CameraMode::Estimate`]),
@@ -233,7 +240,7 @@ impl FaceApp {
         let input = EstimateInput {
             mark_sd_px: [&point_sd[0], &point_sd[1]],
             marks,
-            front_landmarks: landmarks,
+            front_landmarks: &landmarks,
             cameras: std::array::from_fn(|k| CameraGuess {
                 size_px: sizes[k],
                 focal_px: setup.focal_px[k],

@@ -62,6 +62,53 @@ impl VertexMark {
     }
 }
 
+/// How near a landmark must lie to a point the user placed to give way to
+/// it, as a share of the model's eye span (between the outer corners).
+pub const GIVES_WAY_WITHIN: f64 = 0.25;
+
+/// `landmarks` less those near a frontal feature of `own` (the points the
+/// user placed or moved, not those a detector found): a detector that
+/// missed such a point by enough for the user to move it missed the
+/// landmarks around it too, and those would outvote the user's point.
+/// Near: within [`GIVES_WAY_WITHIN`] of the eye span of the feature's
+/// vertex on the generic model.
+pub fn landmarks_beside<'a>(
+    model: &Model,
+    landmarks: &[VertexMark],
+    own: impl IntoIterator<Item = &'a str>,
+) -> Vec<VertexMark> {
+    let positions = &model.mesh.positions;
+    let at = |name: &str| {
+        let f = &model.features[model.feature_index(name)?];
+        positions.get(f.vertex as usize)
+    };
+    let own: Vec<&Point3<f64>> = own.into_iter().filter_map(at).collect();
+    if own.is_empty() {
+        return landmarks.to_vec();
+    }
+    let span = match (at("eye_l_outer"), at("eye_r_outer")) {
+        (Some(a), Some(b)) => (a - b).norm(),
+        // A model without eye corners: a tenth of its size.
+        _ => {
+            let (lo, hi) = positions.iter().fold(
+                (Point3::from([f64::MAX; 3]), Point3::from([f64::MIN; 3])),
+                |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+            );
+            0.1 * (hi - lo).norm()
+        }
+    };
+    let reach = GIVES_WAY_WITHIN * span;
+    landmarks
+        .iter()
+        .filter(|m| {
+            positions
+                .get(m.vertex as usize)
+                .is_none_or(|p| own.iter().all(|o| (p - *o).norm() > reach))
+        })
+        .copied()
+        .collect()
+}
+
 impl Views {
     /// The marks of one view.
     pub fn points(&self, view: View) -> &BTreeMap<String, Point2<f64>> {
@@ -669,4 +716,29 @@ fn residuals(
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn landmarks_near_a_users_own_point_give_way_to_it() {
+        let head = crate::io::output::shipped_head().expect("the shipped head");
+        let model = &head.model;
+        let vertex = |name: &str| model.features[model.feature_index(name).unwrap()].vertex;
+        let mark = |v: u32| VertexMark {
+            vertex: v,
+            px: Point2::origin(),
+            sd_px: 1.0,
+        };
+        let landmarks = vec![mark(vertex("chin")), mark(vertex("eye_l_outer"))];
+        assert_eq!(landmarks_beside(model, &landmarks, []), landmarks);
+        assert_eq!(
+            landmarks_beside(model, &landmarks, ["chin"]),
+            vec![mark(vertex("eye_l_outer"))]
+        );
+        // A name the model lacks takes nothing away.
+        assert_eq!(landmarks_beside(model, &landmarks, ["tail"]), landmarks);
+    }
 }

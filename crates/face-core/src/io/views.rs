@@ -181,6 +181,26 @@ impl ViewsFile {
         )
     }
 
+    /// Drops the landmarks near the frontal points that have no deviation
+    /// of their own (placed or moved by the user, not found), as
+    /// [`crate::adapt::landmarks_beside`] does; says how many, where any.
+    pub fn drop_landmarks_near_own(&mut self, model: &Model, path: &Path) -> Option<String> {
+        let own: Vec<&str> = (self.points[0].keys())
+            .filter(|n| !self.point_sd[0].contains_key(*n))
+            .map(String::as_str)
+            .collect();
+        let kept = crate::adapt::landmarks_beside(model, &self.landmarks, own.iter().copied());
+        let dropped = self.landmarks.len() - kept.len();
+        self.landmarks = kept;
+        (dropped > 0).then(|| {
+            format!(
+                "{}: front.landmarks: the {dropped} near your own points ({}) are not fitted: a point you placed outweighs the detector there",
+                path.display(),
+                own.join(", ")
+            )
+        })
+    }
+
     /// The marks with the file's own cameras (`None` for `estimate`).
     pub fn views(&self) -> Option<Views> {
         self.rig().map(|rig| self.views_with(rig))
@@ -902,6 +922,37 @@ mod tests {
                 ProfileSide::Right
             )
         );
+    }
+
+    #[test]
+    fn landmarks_near_the_users_own_points_are_dropped_and_said() {
+        let head = crate::io::output::shipped_head().unwrap();
+        let model = &head.model;
+        let vertex = |name: &str| model.features[model.feature_index(name).unwrap()].vertex;
+        // The chin found (with its deviation), the nose tip the user's own.
+        let text = EXAMPLE
+            .replace("\"chin\": [995.3, 1700.0]", "\"chin\": [995.3, 1700.0, 12.0]")
+            .replace(
+                "\"chin\": [995.3, 1700.0, 12.0] }",
+                &format!(
+                    "\"chin\": [995.3, 1700.0, 12.0] }}, \"landmarks\": [[{}, 1000, 1520, 9], [{}, 996, 1702, 9]]",
+                    vertex("nose_tip"),
+                    vertex("chin")
+                ),
+            );
+        let mut v = parse_views(&text, Path::new("v.json")).unwrap();
+        assert_eq!(v.landmarks.len(), 2);
+        let said = v
+            .drop_landmarks_near_own(model, Path::new("v.json"))
+            .unwrap();
+        assert_eq!(v.landmarks.len(), 1);
+        assert_eq!(v.landmarks[0].vertex, vertex("chin"));
+        assert!(
+            said.contains("the 1 near your own points (nose_tip)"),
+            "{said}"
+        );
+        // Nothing more to drop: nothing said.
+        assert_eq!(v.drop_landmarks_near_own(model, Path::new("v.json")), None);
     }
 
     #[test]
