@@ -448,6 +448,9 @@ fn a_path_typed_and_answered_in_one_frame_stays_whole_in_the_prompt() {
     let mut h = app(Some(example()), &dir);
     let ctx = h.ctx.clone();
     h.state_mut().run(&ctx, Command::Prompt(Pick::Open));
+    // It starts in the last folder, ready for a name typed after it.
+    let start = h.state().ui.prompt.as_ref().unwrap().text.clone();
+    assert!(start.ends_with(std::path::MAIN_SEPARATOR), "{start}");
     h.state_mut().run(&ctx, Command::PromptText(String::new()));
     h.run_steps(2);
     h.get_by_role(egui::accesskit::Role::TextInput).focus();

@@ -405,10 +405,17 @@ impl FaceApp {
     /// Opens the typed-path prompt for `pick` at its default path.
     pub(super) fn prompt(&mut self, pick: Pick, note: Option<String>) {
         self.next_group += 1;
+        let mut text = self.default_path(pick).display().to_string();
+        // A folder to open from ends in a separator: a name typed after it
+        // is a file in it.
+        if matches!(pick, Pick::Open | Pick::Photo(_)) && !text.ends_with(std::path::MAIN_SEPARATOR)
+        {
+            text.push(std::path::MAIN_SEPARATOR);
+        }
         self.ui.prompt = Some(PathPrompt {
             serial: self.next_group,
             pick,
-            text: self.default_path(pick).display().to_string(),
+            text,
             note,
         });
     }
