@@ -68,10 +68,15 @@ pub fn steps_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
     };
     row(ui, Step::OpenPhotos, "1 Open the two photos");
     if now == Step::OpenPhotos && doc.photos.iter().any(Option::is_some) {
-        ui.label(
+        // Points found automatically need no anchors clicked.
+        let todo = match VIEWS.iter().any(|&v| app.next_anchor(v).is_some()) {
+            true => "click its anchors",
+            false => "check its points",
+        };
+        ui.label(format!(
             "With one photo you get a head whose depth is a guess (from the identity prior): \
-             click its anchors; open the other photo to measure the depth.",
-        );
+             {todo}; open the other photo to measure the depth."
+        ));
     }
     if now == Step::OpenPhotos && app.adaptation().is_some() {
         out.extend(export_button(ui, app));

@@ -185,6 +185,9 @@ fn a_new_photo_s_points_replace_the_found_ones_and_ask_before_the_users_own() {
     let mut h = app_detecting(vec![photos.join("front.jpg")], &dir);
     let first = h.state().history.doc.marks[0].clone();
     assert!(first.len() >= 28 && h.state().own_marks(View::Front) == 0);
+    // Found points: the steps ask to check them, not to click anchors.
+    assert!(h.query_by_label_contains("check its points").is_some());
+    assert!(h.query_by_label_contains("click its anchors").is_none());
     let flipped = dir.join("front-flipped.png");
     image::open(photos.join("front.jpg"))
         .unwrap()
