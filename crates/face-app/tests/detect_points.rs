@@ -202,6 +202,17 @@ fn a_new_photo_s_points_replace_the_found_ones_and_ask_before_the_users_own() {
     assert!(h.state().ui.replace.is_none(), "asked over found points");
     assert_ne!(second, first, "the old photo's points stayed");
     assert_eq!(h.state().own_marks(View::Front), 0);
+    // An undo brings the first photo back with what was found in it (its
+    // points are not taken for the user's own), a redo the second.
+    h.state_mut().run(&ctx, Command::Undo);
+    h.run_steps(2);
+    assert_eq!(h.state().history.doc.marks[0], first);
+    assert_eq!(h.state().own_marks(View::Front), 0);
+    assert_eq!(h.state().ui.found[0].len(), first.len());
+    h.state_mut().run(&ctx, Command::Redo);
+    h.run_steps(2);
+    assert_eq!(h.state().history.doc.marks[0], second);
+    assert_eq!(h.state().own_marks(View::Front), 0);
     // One point of the user's: asked; Keep mine keeps it, and the rest come
     // from the new photo.
     let at = h.state().mark_on_screen(View::Front, "chin").unwrap();

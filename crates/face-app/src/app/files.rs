@@ -77,6 +77,7 @@ impl FaceApp {
         self.derived = Derived::default();
         self.loads = Default::default();
         self.ui.found = Default::default();
+        self.ui.found_by_photo = Default::default();
         self.ui.replace = None;
         self.ui.exported = None;
         // Work not in a project file is written at the next autosave.

@@ -1,5 +1,7 @@
 //! The points found automatically in a photo: placed where its view has
 //! none, else offered in place of the user's own ("replace?").
+use std::path::PathBuf;
+
 use face_core::camera::{ProfileSide, View};
 use face_core::io::views::PairCamera;
 
@@ -174,7 +176,23 @@ impl FaceApp {
         self.history
             .apply(Edit::FoundSd { view, sd }, Some(group.clone()));
         self.history.apply(edit, Some(group));
-        self.ui.found[slot(view)] = found.points;
+        let k = slot(view);
+        let photo = self.history.doc.photos[k].clone();
+        self.ui.found_by_photo[k].insert(photo, found.points.clone());
+        self.ui.found[k] = found.points;
         said
+    }
+
+    /// After an undo or redo: a view whose photo it changed (from
+    /// `before`) takes what was found in the photo it now shows.
+    pub(super) fn recall_found(&mut self, before: &[Option<PathBuf>; 2]) {
+        for (k, before) in before.iter().enumerate() {
+            let photo = &self.history.doc.photos[k];
+            if photo != before {
+                self.ui.found[k] = (self.ui.found_by_photo[k].get(photo))
+                    .cloned()
+                    .unwrap_or_default();
+            }
+        }
     }
 }

@@ -87,15 +87,19 @@ impl FaceApp {
             Command::Anchor { view, to } => self.anchor(view, to),
             Command::Select(s) => self.ui.selected = s,
             Command::Undo => {
+                let before = self.history.doc.photos.clone();
                 if !self.history.undo() {
                     self.say("Nothing to undo.", false);
                 }
+                self.recall_found(&before);
                 self.forget_unplaced_selection();
             }
             Command::Redo => {
+                let before = self.history.doc.photos.clone();
                 if !self.history.redo() {
                     self.say("Nothing to redo.", false);
                 }
+                self.recall_found(&before);
                 self.forget_unplaced_selection();
             }
             // Opening a project or views file over unsaved work asks first.

@@ -100,6 +100,9 @@ pub struct UiState {
     /// The points each view's last detection placed, with how sure it was
     /// of each (a point the user has moved since no longer matches).
     pub found: [BTreeMap<String, face_detect::Found>; 2],
+    /// Per view, what was found in each photo it has shown, for an undo or
+    /// redo that brings that photo back.
+    pub found_by_photo: [BTreeMap<Option<PathBuf>, BTreeMap<String, face_detect::Found>>; 2],
     /// Points found in a view that has points of the user's: they wait
     /// for "replace?" to be answered.
     pub replace: Option<Offer>,
