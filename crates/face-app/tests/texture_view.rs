@@ -167,6 +167,25 @@ fn the_texture_toggle_draws_the_head_with_the_photos_skin_made_again_after_a_dra
         &before
     ));
 
+    // Another front photo: the old one's skin is not shown on the head
+    // while the new one's is made.
+    let last = h.state().view_skin().unwrap().clone();
+    let other = dir.join("front-other.png");
+    let front = h.state().history.doc.photos[0].clone().unwrap();
+    image::open(&front).unwrap().fliph().save(&other).unwrap();
+    let ctx = h.ctx.clone();
+    h.state_mut()
+        .run(&ctx, face_app::app::Command::OpenPhoto(View::Front, other));
+    settle(&mut h);
+    assert!(
+        h.state()
+            .view_skin()
+            .is_none_or(|s| !std::sync::Arc::ptr_eq(s, &last)),
+        "the old photo's skin is shown on the new photo's head"
+    );
+    wait_for_texture(&mut h);
+    assert!(h.state().view_skin().is_some());
+
     // Off: the grey head again, as it was drawn before.
     h.get_by_label("Texture").click();
     h.run_steps(2);

@@ -3,7 +3,7 @@
 //! for the 3D view's "Texture" toggle (at [`VIEW_SIDE`], on a thread of its
 //! own, as `photo_load` reads photos). The view's texture is remade once the
 //! adaptation settles (not during a drag: it takes about 0.3 s), one at a
-//! time; the last one made stays shown meanwhile.
+//! time; the last one made from the same photos stays shown meanwhile.
 use std::path::PathBuf;
 use std::sync::{Arc, mpsc};
 use std::time::Instant;
@@ -45,6 +45,21 @@ struct PhotoKey {
     sizes: [Option<[u32; 2]>; 2],
 }
 
+impl PhotoKey {
+    /// The document's: each view's photo that has marks.
+    fn of(app: &FaceApp) -> PhotoKey {
+        let doc = &app.history.doc;
+        PhotoKey {
+            paths: VIEWS.map(|v| {
+                doc.photos[slot(v)]
+                    .clone()
+                    .filter(|_| !doc.placed(v).is_empty())
+            }),
+            sizes: doc.sizes,
+        }
+    }
+}
+
 /// The photos as read for a texture (`face_detect::photo::read_for_texture`),
 /// kept for the view's next texture from the same photos.
 pub(super) struct ReadPhotos {
@@ -74,24 +89,15 @@ impl TextureInputs {
         a: &Adaptation,
         vertices: &[Point3<f64>],
     ) -> Option<TextureInputs> {
-        let doc = &app.history.doc;
         let (Some(rig), Some(_)) = (app.derived.rig, &app.model.model.mesh.uvs) else {
             return None;
         };
-        let paths = VIEWS.map(|v| {
-            doc.photos[slot(v)]
-                .clone()
-                .filter(|_| !doc.placed(v).is_empty())
-        });
         Some(TextureInputs {
             model: app.model.clone(),
             vertices: vertices.to_vec(),
             mirror: mirror_plane(&app.model.model, a),
             rig,
-            photos: PhotoKey {
-                paths,
-                sizes: doc.sizes,
-            },
+            photos: PhotoKey::of(app),
         })
     }
 
@@ -160,8 +166,11 @@ struct SkinKey {
 /// [`super::Derived`], so that a new document starts without either.
 #[derive(Default)]
 pub struct ViewSkin {
-    /// The texture last made, shown while a newer one is made.
+    /// The texture last made, shown while a newer one is made from the
+    /// same photos.
     shown: Option<Arc<Skin>>,
+    /// The photos it was made from.
+    shown_from: Option<PhotoKey>,
     /// What the last texture was made (or tried) for.
     made_for: Option<SkinKey>,
     /// The texture being made.
@@ -189,6 +198,8 @@ pub struct TextureMade<'a> {
 /// A texture being made on its own thread.
 struct Job {
     key: SkinKey,
+    /// The photos it is made from.
+    photos: PhotoKey,
     result: mpsc::Receiver<Done>,
 }
 
@@ -224,8 +235,11 @@ impl FaceApp {
     /// The texture the 3D view draws the head with: None while the toggle
     /// is off, the head cannot be textured, or no texture is made yet.
     pub fn view_skin(&self) -> Option<&Arc<Skin>> {
-        match self.ui.textured && self.texture_unavailable().is_none() {
-            true => self.derived.skin.shown.as_ref(),
+        let skin = &self.derived.skin;
+        // Not another photo's skin on this head while its own is made.
+        let current = skin.shown_from.as_ref() == Some(&PhotoKey::of(self));
+        match self.ui.textured && self.texture_unavailable().is_none() && current {
+            true => skin.shown.as_ref(),
             false => None,
         }
     }
@@ -261,10 +275,11 @@ impl FaceApp {
                 },
             };
             skin.made_for = Some(job.key);
-            skin.job = None;
             if done.skin.is_some() {
                 skin.shown = done.skin;
+                skin.shown_from = Some(job.photos.clone());
             }
+            skin.job = None;
             if done.photos.is_some() {
                 skin.photos = done.photos;
             }
@@ -292,6 +307,7 @@ impl FaceApp {
             self.derived.skin.made_for = Some(key);
             return;
         };
+        let photos = inputs.photos.clone();
         let (send, result) = mpsc::channel();
         let (read, wake) = (self.derived.skin.photos.clone(), self.ctx.clone());
         let spawned = std::thread::Builder::new()
@@ -314,7 +330,11 @@ impl FaceApp {
             });
         match spawned {
             Ok(_) => {
-                self.derived.skin.job = Some(Job { key, result });
+                self.derived.skin.job = Some(Job {
+                    key,
+                    photos,
+                    result,
+                });
                 // The next frame shows that it is being made.
                 self.ctx.request_repaint();
             }
