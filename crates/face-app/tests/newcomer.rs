@@ -263,8 +263,6 @@ fn the_typed_path_prompt_exports_and_stays_open_with_the_error() {
     h.run_steps(2);
     assert!(good.exists(), "{:?}", h.state().messages);
     assert!(h.state().ui.prompt.is_none());
-    // The one-click export (and Ctrl+E) now writes there again.
-    assert_eq!(h.state().default_path(Pick::ExportMesh), good);
 }
 
 #[test]

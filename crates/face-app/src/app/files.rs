@@ -422,8 +422,7 @@ impl FaceApp {
     }
 
     /// Where a file of `pick` goes by default: next to the project (or the
-    /// front photo), named after it, a head where it was last exported;
-    /// for opening, the last folder used.
+    /// front photo), named after it; for opening, the last folder used.
     pub fn default_path(&self, pick: Pick) -> PathBuf {
         let base = self.base_name();
         let with = |ext: &str| {
@@ -434,7 +433,7 @@ impl FaceApp {
         match pick {
             Pick::Open | Pick::Photo(_) => self.last_dir(),
             Pick::SaveAs => with(".faceproj.json"),
-            Pick::ExportMesh => self.ui.exported.clone().unwrap_or_else(|| with(".glb")),
+            Pick::ExportMesh => with(".glb"),
             Pick::ExportReport => with(".report.json"),
             Pick::ExportViews => with(".views.json"),
         }
