@@ -205,8 +205,11 @@ impl FaceApp {
         if front.is_empty() || self.history.dragging() || doc.landmarks.is_empty() {
             return Vec::new();
         }
+        // With no point found, none is known to be the user's.
         let found = doc.point_sd(face_core::camera::View::Front);
-        let own = front.keys().filter(|n| !found.contains_key(*n));
+        let own = front
+            .keys()
+            .filter(|n| !found.is_empty() && !found.contains_key(*n));
         landmarks_beside(&self.model.model, &doc.landmarks, own.map(String::as_str))
     }
 

@@ -110,6 +110,7 @@ impl FaceApp {
     ) {
         let size = photo.size;
         let k = slot(view);
+        let same_photo = self.history.doc.photos[k].as_deref() == Some(path);
         let group = self.action();
         let doc = &self.history.doc;
         let mut sizes = doc.sizes;
@@ -128,9 +129,10 @@ impl FaceApp {
         );
         // An estimate starts from the photo's EXIF focal length, or from
         // none: another photo's lens says nothing of this one's.
+        // (The same photo opened again keeps what the user set for it.)
         let focal = photo.focal.as_ref().map(|f| f.focal_px);
         let setup = &self.history.doc.estimate;
-        if setup.focal_px[k] != focal || setup.locked[k] {
+        if !same_photo && (setup.focal_px[k] != focal || setup.locked[k]) {
             let mut setup = setup.clone();
             setup.focal_px[k] = focal;
             setup.locked[k] = false;

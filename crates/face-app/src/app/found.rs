@@ -184,7 +184,8 @@ impl FaceApp {
     }
 
     /// After an undo or redo: a view whose photo it changed (from
-    /// `before`) takes what was found in the photo it now shows.
+    /// `before`) takes what was found in the photo it now shows, and an
+    /// offer of another photo's points waits no more.
     pub(super) fn recall_found(&mut self, before: &[Option<PathBuf>; 2]) {
         for (k, before) in before.iter().enumerate() {
             let photo = &self.history.doc.photos[k];
@@ -192,6 +193,9 @@ impl FaceApp {
                 self.ui.found[k] = (self.ui.found_by_photo[k].get(photo))
                     .cloned()
                     .unwrap_or_default();
+                if self.ui.replace.as_ref().is_some_and(|o| slot(o.view) == k) {
+                    self.ui.replace = None;
+                }
             }
         }
     }

@@ -224,7 +224,14 @@ impl FaceApp {
                     match load.purpose {
                         Purpose::Texture => {}
                         Purpose::Open => self.install_photo(view, &load.path, &photo, d.found),
-                        Purpose::FindPoints => self.found_again(view, d.found),
+                        // Not where an undo or redo has put another photo
+                        // in the view meanwhile.
+                        Purpose::FindPoints
+                            if self.history.doc.photos[slot(view)].as_ref() == Some(&load.path) =>
+                        {
+                            self.found_again(view, d.found)
+                        }
+                        Purpose::FindPoints => {}
                     }
                 }
                 Err(e) if load.purpose == Purpose::FindPoints => {

@@ -46,17 +46,16 @@ struct PhotoKey {
 }
 
 impl PhotoKey {
-    /// The document's: each view's photo that has marks.
+    /// The document's: each view's photo that has marks, and its size.
     fn of(app: &FaceApp) -> PhotoKey {
         let doc = &app.history.doc;
-        PhotoKey {
-            paths: VIEWS.map(|v| {
-                doc.photos[slot(v)]
-                    .clone()
-                    .filter(|_| !doc.placed(v).is_empty())
-            }),
-            sizes: doc.sizes,
-        }
+        let paths = VIEWS.map(|v| {
+            doc.photos[slot(v)]
+                .clone()
+                .filter(|_| !doc.placed(v).is_empty())
+        });
+        let sizes = std::array::from_fn(|k| doc.sizes[k].filter(|_| paths[k].is_some()));
+        PhotoKey { paths, sizes }
     }
 }
 

@@ -183,22 +183,34 @@ impl ViewsFile {
 
     /// Drops the landmarks near the frontal points that have no deviation
     /// of their own (placed or moved by the user, not found), as
-    /// [`crate::adapt::landmarks_beside`] does; says how many, where any.
+    /// [`crate::adapt::landmarks_beside`] does, where some point has one (a
+    /// file whose points have none tells nothing of which are the user's);
+    /// says how many, and near which points, where any.
     pub fn drop_landmarks_near_own(&mut self, model: &Model, path: &Path) -> Option<String> {
+        if self.point_sd[0].is_empty() {
+            return None;
+        }
         let own: Vec<&str> = (self.points[0].keys())
             .filter(|n| !self.point_sd[0].contains_key(*n))
             .map(String::as_str)
             .collect();
         let kept = crate::adapt::landmarks_beside(model, &self.landmarks, own.iter().copied());
         let dropped = self.landmarks.len() - kept.len();
+        if dropped == 0 {
+            return None;
+        }
+        let near: Vec<&str> = (own.iter().copied())
+            .filter(|&n| {
+                crate::adapt::landmarks_beside(model, &self.landmarks, [n]).len()
+                    < self.landmarks.len()
+            })
+            .collect();
         self.landmarks = kept;
-        (dropped > 0).then(|| {
-            format!(
-                "{}: front.landmarks: the {dropped} near your own points ({}) are not fitted: a point you placed outweighs the detector there",
-                path.display(),
-                own.join(", ")
-            )
-        })
+        Some(format!(
+            "{}: front.landmarks: the {dropped} near your own points ({}) are not fitted: a point you placed outweighs the detector there",
+            path.display(),
+            near.join(", ")
+        ))
     }
 
     /// The marks with the file's own cameras (`None` for `estimate`).
@@ -953,6 +965,11 @@ mod tests {
         );
         // Nothing more to drop: nothing said.
         assert_eq!(v.drop_landmarks_near_own(model, Path::new("v.json")), None);
+        // A file whose points have no deviations tells nothing of which
+        // are the user's: its landmarks stay.
+        let mut v = parse_views(&text.replace(", 12.0]", "]"), Path::new("v.json")).unwrap();
+        assert_eq!(v.drop_landmarks_near_own(model, Path::new("v.json")), None);
+        assert_eq!(v.landmarks.len(), 2);
     }
 
     #[test]
