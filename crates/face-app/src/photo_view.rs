@@ -14,14 +14,14 @@ use crate::document::Mark;
 
 /// A view's photo: its file and its size, where known (not the size a
 /// camera's principal point implies, which a drag in the panel moves).
-pub type Shown = (Option<PathBuf>, Option<[u32; 2]>);
+pub type PhotoOf = (Option<PathBuf>, Option<[u32; 2]>);
 
 /// Zoom and pan of one photo (transient UI state).
 #[derive(Clone, Debug)]
 pub struct PhotoState {
     /// The photo (its file and size) they are of: another photo in the
     /// view (opened, or brought back by an undo) starts afresh, framed.
-    pub of: Option<Shown>,
+    pub of: Option<PhotoOf>,
     /// 1 = the whole image fits.
     pub zoom: f32,
     /// The image pixel shown at the middle of the view.
@@ -49,7 +49,7 @@ impl Default for PhotoState {
 
 impl PhotoState {
     /// Starts afresh where `photo` is not the one this state is of.
-    pub fn show(&mut self, photo: Shown) {
+    pub fn show(&mut self, photo: PhotoOf) {
         if self.of.as_ref() != Some(&photo) {
             *self = PhotoState {
                 of: Some(photo),

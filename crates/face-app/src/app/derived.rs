@@ -7,7 +7,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use face_core::adapt::{
-    AdaptOptions, Adaptation, SUSPECT_WEIGHT, VertexMark, adapt_with, landmarks_beside,
+    AdaptOptions, Adaptation, SUSPECT_WEIGHT, VertexMark, adapt_with, landmarks_beside, users_own,
 };
 use face_core::calibrate::{
     CameraGuess, EstimateInput, EstimateOptions, RigEstimate, estimate_rig, reestimate,
@@ -205,12 +205,9 @@ impl FaceApp {
         if front.is_empty() || self.history.dragging() || doc.landmarks.is_empty() {
             return Vec::new();
         }
-        // With no point found, none is known to be the user's.
         let found = doc.point_sd(face_core::camera::View::Front);
-        let own = front
-            .keys()
-            .filter(|n| !found.is_empty() && !found.contains_key(*n));
-        landmarks_beside(&self.model.model, &doc.landmarks, own.map(String::as_str))
+        let own = users_own(front.keys(), &found);
+        landmarks_beside(&self.model.model, &doc.landmarks, own)
     }
 
     /// Both cameras estimated from the marks ([`CameraMode::Estimate`]),

@@ -66,6 +66,23 @@ impl VertexMark {
 /// it, as a share of the model's eye span (between the outer corners).
 pub const GIVES_WAY_WITHIN: f64 = 0.25;
 
+/// The frontal points of `points` that are the user's own: those without
+/// a deviation in `found_sd` (a detector's point has one; the user's,
+/// placed or moved, has none). None where no point has one: such marks
+/// tell nothing of who placed them (an older views file).
+pub fn users_own<'a>(
+    points: impl IntoIterator<Item = &'a String>,
+    found_sd: &BTreeMap<String, f64>,
+) -> Vec<&'a str> {
+    if found_sd.is_empty() {
+        return Vec::new();
+    }
+    (points.into_iter())
+        .filter(|n| !found_sd.contains_key(*n))
+        .map(String::as_str)
+        .collect()
+}
+
 /// `landmarks` less those near a frontal feature of `own` (the points the
 /// user placed or moved, not those a detector found): a detector that
 /// missed such a point by enough for the user to move it missed the

@@ -187,13 +187,7 @@ impl ViewsFile {
     /// file whose points have none tells nothing of which are the user's);
     /// says how many, and near which points, where any.
     pub fn drop_landmarks_near_own(&mut self, model: &Model, path: &Path) -> Option<String> {
-        if self.point_sd[0].is_empty() {
-            return None;
-        }
-        let own: Vec<&str> = (self.points[0].keys())
-            .filter(|n| !self.point_sd[0].contains_key(*n))
-            .map(String::as_str)
-            .collect();
+        let own = crate::adapt::users_own(self.points[0].keys(), &self.point_sd[0]);
         let kept = crate::adapt::landmarks_beside(model, &self.landmarks, own.iter().copied());
         let dropped = self.landmarks.len() - kept.len();
         if dropped == 0 {
