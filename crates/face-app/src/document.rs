@@ -166,6 +166,7 @@ impl Document {
             front: self.placed(View::Front),
             profile: self.placed(View::Profile),
             front_landmarks: self.landmarks.clone(),
+            point_sd: [self.point_sd(View::Front), self.point_sd(View::Profile)],
         }
     }
 

@@ -37,7 +37,7 @@ pub fn step(app: &FaceApp) -> Step {
 pub const HELP: &[&str] = &[
     "1. Open the two photos: the face from the front, and from one side (File, or drop them on the views).",
     "2. Click the anchors each photo asks for (front: both outer eye corners, then the chin; profile: nose tip, chin, then the eye's outer corner). Every other point is laid out from them.",
-    "3. Drag the points that miss their feature. Colours: how far the head is from your point (green < 2 px, amber < 5, red beyond; for a point found automatically and not moved, the bounds grow with how far such points typically miss), not whether the point is on its feature; a magenta ring: probably misplaced. A point you moved that gets a ring is outvoted by its neighbours: they are probably off too, move them as well (the detector's landmarks near it give way to it of themselves).",
+    "3. Drag the points that miss their feature. Colours: how far the head is from your point (green < 2 px, amber < 5, red beyond; for a point found automatically and not moved, the bounds grow with how far such points typically miss), not whether the point is on its feature; a magenta ring: probably misplaced. A found point you move is your correction: the head follows it however far (the detector's landmarks near it give way to it). A point you placed yourself among only your own points can still be outvoted by them: a ring then says its neighbours are probably off too, move them as well.",
     "4. Export the head: the Export button of step 3 (Ctrl+E) beside the photos or project, or File > Export head as... (Ctrl+Shift+E): GLB or OBJ.",
     "Names: _r and _l are the subject's own right and left; in the front photo _l is on the image's right.",
     "",

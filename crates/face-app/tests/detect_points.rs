@@ -262,7 +262,7 @@ fn a_new_photo_s_points_replace_the_found_ones_and_ask_before_the_users_own() {
 }
 
 #[test]
-fn a_found_point_the_user_moves_is_not_outvoted_by_the_landmarks_around_it() {
+fn a_found_point_the_user_moves_is_followed_however_far() {
     let dir = scratch("detect-move-found");
     let photos = root().join("assets/examples/phone-1");
     let mut h = app_detecting(
@@ -270,24 +270,27 @@ fn a_found_point_the_user_moves_is_not_outvoted_by_the_landmarks_around_it() {
         &dir,
     );
     assert!(h.state().history.doc.landmarks.len() > 400);
-    // Down by about 4 % of the eye span (38 px of this photo): a
-    // correction of the detector's size.
-    let at = h.state().mark_on_screen(View::Front, "chin").unwrap();
-    drag(&mut h, at, vec2(0.0, 4.0));
-    h.run_steps(3);
-    let moved = {
-        let doc = &h.state().history.doc;
-        let Mark::At(now) = doc.marks[0]["chin"] else {
-            panic!("the chin is hidden")
+    // Down by about 4 % of the eye span (38 px of this photo), a
+    // correction of the detector's size, then by four times that more.
+    for (by, least) in [(4.0, 30.0), (12.0, 140.0)] {
+        let at = h.state().mark_on_screen(View::Front, "chin").unwrap();
+        drag(&mut h, at, vec2(0.0, by));
+        h.run_steps(3);
+        let moved = {
+            let doc = &h.state().history.doc;
+            let Mark::At(now) = doc.marks[0]["chin"] else {
+                panic!("the chin is hidden")
+            };
+            (now - doc.found_sd[0]["chin"].0).norm()
         };
-        (now - doc.found_sd[0]["chin"].0).norm()
-    };
-    assert!(moved > 30.0, "moved {moved} px");
-    let residual = h.state().derived.residual_px[0]["chin"];
-    // Before the landmarks near it gave way: the whole move (37 px), and
-    // the point ringed as misplaced.
-    assert!(
-        !h.state().derived.suspect.contains("chin") && residual < moved / 2.0,
-        "the head stayed {residual:.1} px from the chin moved {moved:.1} px"
-    );
+        assert!(moved > least, "moved {moved} px");
+        let residual = h.state().derived.residual_px[0]["chin"];
+        // Before the landmarks near it gave way: the whole 38 px, and the
+        // point ringed as misplaced; before the user's points were exempt
+        // from the robust losses, 16 px of 38 and 135 of 153.
+        assert!(
+            !h.state().derived.suspect.contains("chin") && residual < 8.0,
+            "the head stayed {residual:.1} px from the chin moved {moved:.1} px"
+        );
+    }
 }

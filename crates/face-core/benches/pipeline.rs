@@ -117,6 +117,7 @@ fn stages(c: &mut Criterion) {
         modes: modes.count(),
         targets: &targets,
         own_sd: &[],
+        trusted: &[],
     };
     let sd = PriorOptions::default().point_sd * with_prior.size() * start.pose.scale;
     c.bench_function(
@@ -225,6 +226,7 @@ fn stages(c: &mut Criterion) {
     let landmark_views = face_core::adapt::Views {
         rig: first_with.rig,
         front_landmarks: landmarks.clone(),
+        point_sd: Default::default(),
         ..phone.views.clone()
     };
     c.bench_function(
@@ -260,6 +262,7 @@ fn stages(c: &mut Criterion) {
                     front: phone.views.front.clone(),
                     profile: empty.clone(),
                     front_landmarks: Vec::new(),
+                    point_sd: Default::default(),
                 };
                 let options = AdaptOptions {
                     one_photo_head: e.one_photo_head(),

@@ -147,6 +147,7 @@ fn main() {
                 front: scene.views.front.clone(),
                 profile: scene.views.profile.clone(),
                 front_landmarks: Vec::new(),
+                point_sd: Default::default(),
             };
             measure(k + 1, &views);
         }

@@ -139,6 +139,10 @@ pub struct PriorData<'a> {
     /// how far it lies from its two rays (two marks that disagree); empty
     /// for none.
     pub own_sd: &'a [f64],
+    /// Per target, whether the robust loss leaves it be (counts it fully
+    /// however far off): a point the user placed to correct a detector's.
+    /// Empty for none.
+    pub trusted: &'a [bool],
 }
 
 impl PriorData<'_> {
@@ -218,7 +222,10 @@ pub fn fit_prior(
         let new_rho: Vec<f64> = d
             .iter()
             .enumerate()
-            .map(|(i, d)| options.loss.weight(d / data.sd(i, scale)))
+            .map(|(i, d)| match data.trusted.get(i) {
+                Some(true) => 1.0,
+                _ => options.loss.weight(d / data.sd(i, scale)),
+            })
             .collect();
         let change = largest_change(&new_rho, &rho);
         // The last weights are those of the final distances (one reweighting
@@ -502,6 +509,7 @@ mod tests {
             modes: m,
             targets: &[],
             own_sd: &[],
+            trusted: &[],
         };
         let targets = (0..n).map(|i| pose.apply(&data.shaped(i, &w))).collect();
         Case {
@@ -520,6 +528,7 @@ mod tests {
                 modes: self.truth.1.len(),
                 targets: &self.targets,
                 own_sd: &[],
+                trusted: &[],
             }
         }
     }

@@ -170,6 +170,7 @@ pub fn random_scene(data: &IctData, rng: &mut Rng, params: &SceneParams) -> Scen
             front,
             profile,
             front_landmarks: Vec::new(),
+            point_sd: Default::default(),
         },
         noise_px,
     }
@@ -384,6 +385,7 @@ pub fn phone_scene(data: &IctData, rng: &mut Rng, params: &PhoneParams) -> Phone
             front,
             profile,
             front_landmarks: Vec::new(),
+            point_sd: Default::default(),
         },
         size_px: params.size_px,
         lenses_mm,

@@ -17,6 +17,9 @@ pub enum TriangulateError {
     /// The two rays are (nearly) parallel: the point's depth is undetermined.
     #[error("the two viewing rays are parallel, so the point's depth is undetermined")]
     ParallelRays,
+    /// A mark's standard deviation is zero or negative.
+    #[error("a mark's standard deviation must be positive")]
+    NonPositiveSd,
     /// The point lands behind one of the cameras.
     #[error("the point lies behind the {0} camera")]
     BehindCamera(View),
@@ -43,17 +46,35 @@ pub fn triangulate(
     front_px: Point2<f64>,
     profile_px: Point2<f64>,
 ) -> Result<Triangulated, TriangulateError> {
+    triangulate_weighted(rig, front_px, profile_px, [1.0, 1.0])
+}
+
+/// As [`triangulate`], each view's mark of standard deviation `sd_px`
+/// (pixels): the maximum-likelihood point, nearer the ray of the surer mark.
+pub fn triangulate_weighted(
+    rig: &Rig,
+    front_px: Point2<f64>,
+    profile_px: Point2<f64>,
+    sd_px: [f64; 2],
+) -> Result<Triangulated, TriangulateError> {
     if !(front_px
         .coords
         .iter()
         .chain(profile_px.coords.iter())
+        .chain(&sd_px)
         .all(|c| c.is_finite()))
     {
         return Err(TriangulateError::NonFinite);
     }
-    let linear = triangulate_linear(rig, front_px, profile_px)?;
+    if !sd_px.iter().all(|&sd| sd > 0.0) {
+        return Err(TriangulateError::NonPositiveSd);
+    }
+    // Relative to the surer: marks alike weigh exactly as unweighted ones.
+    let surer = sd_px[0].min(sd_px[1]);
+    let marks = [(front_px, sd_px[0] / surer), (profile_px, sd_px[1] / surer)];
+    let linear = linear(rig, marks)?;
     check_in_front(rig, &linear)?;
-    let refined = refine(rig, linear, front_px, profile_px);
+    let refined = refine(rig, linear, marks);
     check_in_front(rig, &refined)?;
     let residual = |cam: &Camera, px: Point2<f64>| {
         cam.project(&refined)
@@ -78,22 +99,30 @@ pub fn triangulate_linear(
     front_px: Point2<f64>,
     profile_px: Point2<f64>,
 ) -> Result<Point3<f64>, TriangulateError> {
+    linear(rig, [(front_px, 1.0), (profile_px, 1.0)])
+}
+
+/// The linear least squares with each view's rows over its mark's
+/// standard deviation (relative: 1 for the surer).
+fn linear(rig: &Rig, marks: [(Point2<f64>, f64); 2]) -> Result<Point3<f64>, TriangulateError> {
     let mut a = Matrix4x3::zeros();
     let mut rhs = Vector4::zeros();
-    for (k, (cam, px)) in [(&rig.front, front_px), (&rig.profile, profile_px)]
+    for (k, (cam, (px, sd))) in [&rig.front, &rig.profile]
         .into_iter()
+        .zip(marks)
         .enumerate()
     {
         let r = cam.rotation_matrix();
         let t = cam.camera_from_rig.translation.vector;
         let (du, dv) = (px.x - cam.cx, px.y - cam.cy);
-        // Scale rows by 1/f so that both views weigh alike whatever their focal length.
-        let row_u: RowVector3<f64> = (r.row(2) * du - r.row(0) * cam.fx) / cam.fx;
-        let row_v: RowVector3<f64> = (r.row(2) * dv - r.row(1) * cam.fy) / cam.fy;
+        // Scale rows by 1/f so that both views weigh alike whatever their
+        // focal length, then by the mark's certainty.
+        let row_u: RowVector3<f64> = (r.row(2) * du - r.row(0) * cam.fx) / cam.fx / sd;
+        let row_v: RowVector3<f64> = (r.row(2) * dv - r.row(1) * cam.fy) / cam.fy / sd;
         a.set_row(2 * k, &row_u);
         a.set_row(2 * k + 1, &row_v);
-        rhs[2 * k] = (cam.fx * t.x - du * t.z) / cam.fx;
-        rhs[2 * k + 1] = (cam.fy * t.y - dv * t.z) / cam.fy;
+        rhs[2 * k] = (cam.fx * t.x - du * t.z) / cam.fx / sd;
+        rhs[2 * k + 1] = (cam.fy * t.y - dv * t.z) / cam.fy / sd;
     }
     let ata: Matrix3<f64> = a.transpose() * a;
     let eig = ata.symmetric_eigenvalues();
@@ -120,23 +149,20 @@ fn check_in_front(rig: &Rig, p: &Point3<f64>) -> Result<(), TriangulateError> {
     Ok(())
 }
 
-/// Gauss-Newton on the reprojection error of one point in both views, from
-/// the linear solution. Stops after a few steps or when the step is below
-/// `1e-12` of the camera distance.
-fn refine(
-    rig: &Rig,
-    start: Point3<f64>,
-    front_px: Point2<f64>,
-    profile_px: Point2<f64>,
-) -> Point3<f64> {
+/// Gauss-Newton on the reprojection error of one point in both views, each
+/// over its mark's (relative) standard deviation, from the linear solution. Stops
+/// after a few steps or when the step is below `1e-12` of the camera
+/// distance.
+fn refine(rig: &Rig, start: Point3<f64>, marks: [(Point2<f64>, f64); 2]) -> Point3<f64> {
     let mut p = start;
     for _ in 0..8 {
         let mut jtj = Matrix3::zeros();
         let mut jtr = Vector3::zeros();
-        for (cam, px) in [(&rig.front, front_px), (&rig.profile, profile_px)] {
+        for (cam, (px, sd)) in [&rig.front, &rig.profile].into_iter().zip(marks) {
             let (r, j) = projection_residual_and_jacobian(cam, &p, px);
-            jtj += j.transpose() * j;
-            jtr += j.transpose() * r;
+            let w = 1.0 / (sd * sd);
+            jtj += j.transpose() * j * w;
+            jtr += j.transpose() * r * w;
         }
         let Some(step) = jtj.cholesky().map(|c| c.solve(&-jtr)) else {
             break;
@@ -283,6 +309,31 @@ mod tests {
             assert!(err(&(t.point_in_rig + d * 1e-4)) >= err(&t.point_in_rig));
             assert!(err(&(t.point_in_rig - d * 1e-4)) >= err(&t.point_in_rig));
         }
+    }
+
+    #[test]
+    fn the_surer_mark_holds_the_point_to_its_ray() {
+        let rig = rig();
+        let p = Point3::new(96.0, 4.0, 103.0);
+        let f = rig.front.project(&p).unwrap();
+        // The profile mark 30 px too low: both marks see the height.
+        let s = rig.profile.project(&p).unwrap() + nalgebra::Vector2::new(0.0, 30.0);
+        let plain = triangulate(&rig, f, s).unwrap();
+        let alike = triangulate_weighted(&rig, f, s, [3.0, 3.0]).unwrap();
+        assert!((alike.point_in_rig - plain.point_in_rig).norm() < 1e-9);
+        let sure = triangulate_weighted(&rig, f, s, [2.0, 20.0]).unwrap();
+        assert!(plain.residual_px[0] > 10.0, "{:?}", plain.residual_px);
+        // Its share of the disagreement goes as the squares of the deviations.
+        assert!(sure.residual_px[0] < 0.5, "{:?}", sure.residual_px);
+        assert!(sure.residual_px[1] > 29.0, "{:?}", sure.residual_px);
+        assert_eq!(
+            triangulate_weighted(&rig, f, s, [0.0, 1.0]),
+            Err(TriangulateError::NonPositiveSd)
+        );
+        assert_eq!(
+            triangulate_weighted(&rig, f, s, [1.0, f64::NAN]),
+            Err(TriangulateError::NonFinite)
+        );
     }
 
     #[test]

@@ -505,6 +505,7 @@ fn one_photo_against_two(fx: &Fixture, off_span_cm: f64) {
                 front: scene.views.front.clone(),
                 profile: profile.clone(),
                 front_landmarks: Vec::new(),
+                point_sd: Default::default(),
             };
             let options = AdaptOptions {
                 one_photo_head: head,
@@ -520,6 +521,7 @@ fn one_photo_against_two(fx: &Fixture, off_span_cm: f64) {
             front: scene.views.front.clone(),
             profile: empty.clone(),
             front_landmarks: Vec::new(),
+            point_sd: Default::default(),
         };
         assert!(adapt_with(&fx.model, &views, &AdaptOptions::default()).is_err());
         alone += shape(one.rig, &empty, Some(one.head.clone())) / people as f64;
@@ -574,6 +576,7 @@ fn frontal_landmarks_sharpen_the_head() {
             let views = Views {
                 rig: est.rig,
                 front_landmarks: front_landmarks.to_vec(),
+                point_sd: Default::default(),
                 ..scene.views.clone()
             };
             let a = adapt_with(&fx.model, &views, &AdaptOptions::default()).unwrap();
@@ -605,8 +608,79 @@ fn a_landmark_on_no_vertex_is_refused() {
     assert!(e.to_string().contains("landmark 0"), "{e}");
     let views = Views {
         front_landmarks: bad.to_vec(),
+        point_sd: Default::default(),
         ..scene.views.clone()
     };
     let e = adapt_with(&fx.model, &views, &AdaptOptions::default()).unwrap_err();
     assert!(e.to_string().contains("landmark 0"), "{e}");
+}
+
+/// Per view, feature -> mark; and the found marks' deviations.
+type Marks = [BTreeMap<String, Point2<f64>>; 2];
+type Deviations = [BTreeMap<String, f64>; 2];
+
+/// Found points: every mark moved by `sd_px` of noise, with that deviation.
+fn found(scene: &PhoneScene, rng: &mut Rng, sd_px: f64) -> (Marks, Deviations) {
+    let points = marks(scene).map(|m| {
+        (m.iter())
+            .map(|(n, p)| {
+                let noise = nalgebra::Vector2::new(rng.normal(), rng.normal()) * sd_px;
+                (n.clone(), p + noise)
+            })
+            .collect::<BTreeMap<_, _>>()
+    });
+    let sd = points
+        .clone()
+        .map(|m| m.into_keys().map(|n| (n, sd_px)).collect());
+    (points, sd)
+}
+
+#[test]
+fn a_found_point_the_user_moves_is_followed_however_far() {
+    let Some(fx) = fixture() else { return };
+    let mut rng = Rng::new(81);
+    let scene = phone_scene(&fx.data, &mut rng, &PhoneParams::default());
+    let (mut points, mut sd) = found(&scene, &mut rng, 12.0);
+    let chin = points[0]["chin"];
+    // How far the head's chin is from its mark in the front photo, and a
+    // typical point (the median), for the marks as they stand.
+    let off_px = |points: &Marks, sd: &Deviations| {
+        let i = EstimateInput {
+            mark_sd_px: [&sd[0], &sd[1]],
+            ..input(&scene, [&points[0], &points[1]], None, false)
+        };
+        let est = estimate_rig(&fx.model, &i, &EstimateOptions::default()).unwrap();
+        let views = Views {
+            rig: est.rig,
+            front: points[0].clone(),
+            profile: points[1].clone(),
+            front_landmarks: Vec::new(),
+            point_sd: sd.clone(),
+        };
+        let a = adapt_with(&fx.model, &views, &AdaptOptions::default()).unwrap();
+        let name = |r: &&face_core::adapt::FeatureResidual| &fx.model.features[r.feature].name;
+        let chin = a.residuals.iter().find(|r| name(r) == "chin").unwrap();
+        let mut all: Vec<f64> = a.residuals.iter().filter_map(|r| r.px[0]).collect();
+        all.sort_by(f64::total_cmp);
+        (chin.px[0].unwrap(), all[all.len() / 2])
+    };
+    for drop in [40.0, 80.0, 160.0] {
+        points[0].insert("chin".into(), chin + nalgebra::Vector2::new(0.0, drop));
+        // Moved by the user: it has no deviation of its own, and the head
+        // comes as near it as to a typical point (the parts leave each
+        // point of 12 px noise a few pixels off).
+        sd[0].remove("chin");
+        let (off, typical) = off_px(&points, &sd);
+        assert!(
+            off < 1.5 * typical + 1.0,
+            "moved {drop} px: the head's chin {off:.1} px away, a typical point {typical:.1}"
+        );
+    }
+    // The same mark as a detector's: the robust losses discount it.
+    sd[0].insert("chin".into(), 12.0);
+    let (off, _) = off_px(&points, &sd);
+    assert!(
+        off > 50.0,
+        "found 160 px off: the head followed to {off:.1} px"
+    );
 }

@@ -54,6 +54,7 @@ fn all_seen(model: &Model, rig: Rig, in_rig: impl Fn(usize) -> Point3<f64>) -> V
         front: BTreeMap::new(),
         profile: BTreeMap::new(),
         front_landmarks: Vec::new(),
+        point_sd: Default::default(),
     };
     for f in &model.features {
         let p = in_rig(f.vertex as usize);

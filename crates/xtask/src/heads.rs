@@ -258,6 +258,7 @@ fn head_error(
         front: marks.points[0].clone(),
         profile: marks.points[1].clone(),
         front_landmarks: marks.landmarks.to_vec(),
+        point_sd: [marks.point_sd[0].clone(), marks.point_sd[1].clone()],
     };
     let options = AdaptOptions {
         one_photo_head: est.one_photo_head(),

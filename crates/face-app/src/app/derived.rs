@@ -164,6 +164,7 @@ impl FaceApp {
                     front,
                     profile,
                     front_landmarks,
+                    point_sd: VIEWS.map(|v| self.history.doc.point_sd(v)),
                 };
                 adapt_with(&self.model.model, &views, &options).map_err(|e| e.to_string())
             });

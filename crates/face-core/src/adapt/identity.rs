@@ -60,17 +60,28 @@ pub(super) fn fit(
     };
     let mut targets: Vec<_> = points.iter().map(|p| p.point_in_rig).collect();
     targets.extend(on_rays(&|k| rigid.pose.apply(&nodes[k])));
-    // How far a triangulated point is from its two rays; a landmark's
-    // deviation at its depth.
+    // A point that corrects the detector is the user's word: the robust
+    // loss leaves it be, and its marks' disagreement is the found mark's.
+    let trusted: Vec<bool> = (points.iter())
+        .map(|p| views.corrects_detector(&model.features[p.feature].name))
+        .chain(landmarks.iter().map(|_| false))
+        .collect();
+    // How far a triangulated point is from its two rays, each distance
+    // scaled by how sure its mark is (relative to the surer: for marks
+    // alike, the larger distance); a landmark's deviation at its depth.
     let mut own_sd: Vec<f64> = points
         .iter()
-        .map(|p| match (&p.placement, seen[p.feature]) {
-            (Placement::BothViews { .. }, [Some(f), Some(q)]) => {
-                let off = |view, px| {
+        .zip(&trusted)
+        .map(|(p, &trusted)| match (&p.placement, seen[p.feature]) {
+            (Placement::BothViews { .. }, [Some(f), Some(q)]) if !trusted => {
+                let name = &model.features[p.feature].name;
+                let sd = [View::Front, View::Profile].map(|v| views.sd_px(v, name));
+                let surer = sd[0].min(sd[1]);
+                let off = |view, px, own: f64| {
                     let ray = Ray::through(views.rig.camera(view), px);
-                    (ray.closest_point(&p.point_in_rig) - p.point_in_rig).norm()
+                    (ray.closest_point(&p.point_in_rig) - p.point_in_rig).norm() * surer / own
                 };
-                off(View::Front, f).max(off(View::Profile, q))
+                off(View::Front, f, sd[0]).max(off(View::Profile, q, sd[1]))
             }
             _ => 0.0,
         })
@@ -88,6 +99,7 @@ pub(super) fn fit(
         modes: m,
         targets: &first,
         own_sd: &own_sd,
+        trusted: &trusted,
     };
     let mut fit = fit_prior(&data, &rigid.pose, sd, &options.prior).map_err(AdaptError::Prior)?;
     let replace = options.prior.replace_one_view && !one_view.is_empty();

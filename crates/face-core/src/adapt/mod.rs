@@ -34,7 +34,17 @@ pub struct Views {
     /// Points of the frontal photo tied to vertices rather than features
     /// (the landmarks a detector finds beside them).
     pub front_landmarks: Vec<VertexMark>,
+    /// Per view (front, profile), the standard deviation in pixels of each
+    /// point a detector found. A point without one is the user's own, of
+    /// [`MARK_SD_PX`]: triangulation weighs each photo's mark by its
+    /// deviation, and where the view has found points too, the user's own
+    /// correct the detector, so the robust losses do not discount them.
+    /// Empty: every point the user's, weighed alike.
+    pub point_sd: [BTreeMap<String, f64>; 2],
 }
+
+/// The standard deviation of a point the user placed, pixels.
+pub const MARK_SD_PX: f64 = 2.0;
 
 /// A point of the frontal photo tied to a vertex of the model rather than
 /// to a feature: a landmark that a detector finds (`face_detect`). The
@@ -127,6 +137,23 @@ pub fn landmarks_beside<'a>(
 }
 
 impl Views {
+    /// The standard deviation of feature `name`'s mark in `view`, pixels.
+    pub fn sd_px(&self, view: View, name: &str) -> f64 {
+        let k = match view {
+            View::Front => 0,
+            View::Profile => 1,
+        };
+        self.point_sd[k].get(name).copied().unwrap_or(MARK_SD_PX)
+    }
+
+    /// Whether feature `name` is the user's own in some view that has
+    /// found points too ([`users_own`]): a correction of the detector.
+    pub fn corrects_detector(&self, name: &str) -> bool {
+        (self.point_sd.iter())
+            .zip([&self.front, &self.profile])
+            .any(|(sd, marks)| !sd.is_empty() && marks.contains_key(name) && !sd.contains_key(name))
+    }
+
     /// The marks of one view.
     pub fn points(&self, view: View) -> &BTreeMap<String, Point2<f64>> {
         match view {

@@ -8,7 +8,7 @@ use crate::camera::View;
 use crate::model::{Model, Side};
 use crate::rigid::{RigidError, RigidFit, fit_rigid};
 use crate::symmetry::{Plane, SymmetryData, fit_symmetry_plane};
-use crate::triangulate::{Ray, triangulate};
+use crate::triangulate::{Ray, triangulate_weighted};
 
 /// Per feature, its mark in the frontal and in the profile photo.
 pub(super) type Seen = Vec<[Option<Point2<f64>>; 2]>;
@@ -171,9 +171,13 @@ pub(super) fn place(
     let mut placed: Vec<Option<PlacedPoint>> = vec![None; nf];
     for i in 0..nf {
         if let [Some(f), Some(p)] = seen[i] {
-            let t = triangulate(&views.rig, f, p).map_err(|source| AdaptError::Triangulate {
-                name: model.features[i].name.clone(),
-                source,
+            let name = &model.features[i].name;
+            let sd = [View::Front, View::Profile].map(|v| views.sd_px(v, name));
+            let t = triangulate_weighted(&views.rig, f, p, sd).map_err(|source| {
+                AdaptError::Triangulate {
+                    name: name.clone(),
+                    source,
+                }
             })?;
             placed[i] = Some(PlacedPoint {
                 feature: i,

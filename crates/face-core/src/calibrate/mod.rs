@@ -134,7 +134,7 @@ pub struct EstimateOptions {
 impl Default for EstimateOptions {
     fn default() -> Self {
         EstimateOptions {
-            mark_sd_px: 2.0,
+            mark_sd_px: crate::adapt::MARK_SD_PX,
             landmark_sd_scale: 3.0,
             point_sd: 0.008,
             guess_sd: 0.05,
@@ -441,11 +441,13 @@ fn check_input(
                     "{view} view: feature '{name}' has a non-finite coordinate"
                 )));
             }
+            let sd_px = own_sd(v, name)?;
             marks.push(Mark {
                 view: v,
                 node: i,
                 px: *px,
-                sd_px: own_sd(v, name)?,
+                sd_px,
+                trusted: sd_px.is_none() && !input.mark_sd_px[v].is_empty(),
             });
         }
         if v == 0 {
@@ -464,6 +466,7 @@ fn check_input(
                     node: model.features.len() + j,
                     px: l.px,
                     sd_px: Some(l.sd_px * options.landmark_sd_scale),
+                    trusted: false,
                 });
             }
         }

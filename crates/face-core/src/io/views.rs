@@ -123,6 +123,7 @@ impl ViewsFile {
             front,
             profile,
             front_landmarks: self.landmarks.clone(),
+            point_sd: self.point_sd.clone(),
         }
     }
 
