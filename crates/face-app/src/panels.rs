@@ -265,6 +265,16 @@ pub fn status_ui(ui: &mut egui::Ui, app: &FaceApp) {
                             .color(SUSPECT),
                         );
                     }
+                    let behind: usize = app.derived.left_behind.iter().map(|s| s.len()).sum();
+                    if behind > 0 {
+                        ui.label(
+                            RichText::new(format!(
+                                "· {behind} found point{} left behind by your corrections in the other photo (ringed)",
+                                if behind == 1 { "" } else { "s" }
+                            ))
+                            .color(SUSPECT),
+                        );
+                    }
                 }
                 // Before the points are laid out, the steps say what to do.
                 Some(Err(_)) | None if crate::guide::step(app) < crate::guide::Step::Correct => {

@@ -100,6 +100,9 @@ pub struct Overlay<'a> {
     pub selected: Option<&'a str>,
     /// Features the prior's robust loss distrusts (probably misplaced).
     pub suspect: &'a std::collections::BTreeSet<String>,
+    /// Found points of this photo that the head leaves behind to follow
+    /// the user's correction in the other photo.
+    pub left_behind: &'a std::collections::BTreeSet<String>,
     /// The points the last detection placed, with how sure it was of each.
     pub found: &'a BTreeMap<String, face_detect::Found>,
     /// Write every name.
@@ -366,7 +369,7 @@ pub fn photo_ui(
         if selected {
             painter.circle_stroke(*p, 9.0, Stroke::new(2.0, Color32::WHITE));
         }
-        if overlay.suspect.contains(*name) {
+        if overlay.suspect.contains(*name) || overlay.left_behind.contains(*name) {
             painter.circle_stroke(*p, 7.0, Stroke::new(2.0, SUSPECT));
         } else if let Some(f) = found_here(overlay.found, marks, name) {
             painter.circle_stroke(*p, 7.0, Stroke::new(1.5, confidence_colour(f.confidence)));
@@ -384,6 +387,9 @@ pub fn photo_ui(
             };
             let text = match found_here(overlay.found, marks, name) {
                 _ if suspect => format!("{text}  probably misplaced"),
+                _ if overlay.left_behind.contains(*name) => {
+                    format!("{text}  left behind: the head follows your point in the other photo")
+                }
                 Some(f) => format!(
                     "{text}  found, {:.0} % sure, ±{:.0} px",
                     100.0 * f.confidence,

@@ -271,8 +271,9 @@ fn a_found_point_the_user_moves_is_followed_however_far() {
     );
     assert!(h.state().history.doc.landmarks.len() > 400);
     // Down by about 4 % of the eye span (38 px of this photo), a
-    // correction of the detector's size, then by four times that more.
-    for (by, least) in [(4.0, 30.0), (12.0, 140.0)] {
+    // correction of the detector's size, then to four and eight times that
+    // in all.
+    for (by, least) in [(4.0, 30.0), (12.0, 140.0), (16.0, 290.0)] {
         let at = h.state().mark_on_screen(View::Front, "chin").unwrap();
         drag(&mut h, at, vec2(0.0, by));
         h.run_steps(3);

@@ -319,8 +319,7 @@ mod tests {
         // The profile mark 30 px too low: both marks see the height.
         let s = rig.profile.project(&p).unwrap() + nalgebra::Vector2::new(0.0, 30.0);
         let plain = triangulate(&rig, f, s).unwrap();
-        let alike = triangulate_weighted(&rig, f, s, [3.0, 3.0]).unwrap();
-        assert!((alike.point_in_rig - plain.point_in_rig).norm() < 1e-9);
+        assert_eq!(triangulate_weighted(&rig, f, s, [3.0, 3.0]), Ok(plain));
         let sure = triangulate_weighted(&rig, f, s, [2.0, 20.0]).unwrap();
         assert!(plain.residual_px[0] > 10.0, "{:?}", plain.residual_px);
         // Its share of the disagreement goes as the squares of the deviations.

@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 use std::sync::OnceLock;
 
-use face_core::adapt::{AdaptOptions, VertexMark, Views, adapt_with};
+use face_core::adapt::{AdaptOptions, VertexMark, Views, Warning, adapt_with};
 use face_core::calibrate::{
     CameraGuess, EstimateError, EstimateInput, EstimateOptions, EstimateWarning, KnownLength,
     NO_OWN_SD, RigEstimate, SizeSource, estimate_rig, reestimate,
@@ -664,12 +664,12 @@ fn a_found_point_the_user_moves_is_followed_however_far() {
         all.sort_by(f64::total_cmp);
         (chin.px[0].unwrap(), all[all.len() / 2])
     };
+    // Moved by the user: it has no deviation of its own, and the head comes
+    // as near it as to a typical point (the parts leave each point of 12 px
+    // noise a few pixels off).
+    sd[0].remove("chin");
     for drop in [40.0, 80.0, 160.0] {
         points[0].insert("chin".into(), chin + nalgebra::Vector2::new(0.0, drop));
-        // Moved by the user: it has no deviation of its own, and the head
-        // comes as near it as to a typical point (the parts leave each
-        // point of 12 px noise a few pixels off).
-        sd[0].remove("chin");
         let (off, typical) = off_px(&points, &sd);
         assert!(
             off < 1.5 * typical + 1.0,
@@ -682,5 +682,39 @@ fn a_found_point_the_user_moves_is_followed_however_far() {
     assert!(
         off > 50.0,
         "found 160 px off: the head followed to {off:.1} px"
+    );
+}
+
+#[test]
+fn a_found_point_left_behind_by_a_correction_is_said() {
+    let Some(fx) = fixture() else { return };
+    let mut rng = Rng::new(82);
+    let scene = phone_scene(&fx.data, &mut rng, &PhoneParams::default());
+    let (mut points, mut sd) = found(&scene, &mut rng, 1.0);
+    let left_behind = |points: &Marks, sd: &Deviations| {
+        let views = Views {
+            rig: scene.views.rig,
+            front: points[0].clone(),
+            profile: points[1].clone(),
+            front_landmarks: Vec::new(),
+            point_sd: sd.clone(),
+        };
+        let a = adapt_with(&fx.model, &views, &AdaptOptions::default()).unwrap();
+        (a.warnings.into_iter())
+            .filter_map(|w| match w {
+                Warning::FoundLeftBehind { feature, view, .. } => Some((feature, view)),
+                _ => None,
+            })
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(left_behind(&points, &sd), vec![]);
+    // The chin moved 100 px down in the front photo: the head follows, and
+    // leaves the profile's chin (found to a pixel) behind.
+    let chin = points[0]["chin"] + nalgebra::Vector2::new(0.0, 100.0);
+    points[0].insert("chin".into(), chin);
+    sd[0].remove("chin");
+    assert_eq!(
+        left_behind(&points, &sd),
+        vec![("chin".to_string(), View::Profile)]
     );
 }

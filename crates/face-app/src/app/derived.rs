@@ -7,7 +7,8 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use face_core::adapt::{
-    AdaptOptions, Adaptation, SUSPECT_WEIGHT, VertexMark, adapt_with, landmarks_beside, users_own,
+    AdaptOptions, Adaptation, SUSPECT_WEIGHT, VertexMark, Warning, adapt_with, landmarks_beside,
+    users_own,
 };
 use face_core::calibrate::{
     CameraGuess, EstimateInput, EstimateOptions, RigEstimate, estimate_rig, reestimate,
@@ -50,6 +51,9 @@ pub struct Derived {
     pub adapt_ms: f64,
     /// Features the prior's robust loss distrusts (probably misplaced).
     pub suspect: std::collections::BTreeSet<String>,
+    /// Per view, the found points the head leaves behind to follow the
+    /// user's correction of the feature in the other photo.
+    pub left_behind: [std::collections::BTreeSet<String>; 2],
     /// The cameras the adaptation ran on.
     pub rig: Option<Rig>,
     /// The camera estimate (in [`crate::document::CameraMode::Estimate`]), or why there is none.
@@ -177,6 +181,12 @@ impl FaceApp {
                     .collect(),
                 Err(_) => Default::default(),
             };
+            self.derived.left_behind = Default::default();
+            for w in result.iter().flat_map(|a| &a.warnings) {
+                if let Warning::FoundLeftBehind { feature, view, .. } = w {
+                    self.derived.left_behind[slot(*view)].insert(feature.clone());
+                }
+            }
             self.derived.result = Some(result);
             self.derived.adaptations += 1;
             self.derived.adapt_ms = t.elapsed().as_secs_f64() * 1e3;

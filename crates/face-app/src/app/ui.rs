@@ -147,6 +147,7 @@ impl FaceApp {
                         node_px: &self.derived.node_px[k],
                         selected,
                         suspect: &self.derived.suspect,
+                        left_behind: &self.derived.left_behind[k],
                         found: &self.ui.found[k],
                         names: self.settings.names,
                         anchor: anchoring,

@@ -69,19 +69,12 @@ pub(super) fn fit(
     // How far a triangulated point is from its two rays, each distance
     // scaled by how sure its mark is (relative to the surer: for marks
     // alike, the larger distance); a landmark's deviation at its depth.
-    let mut own_sd: Vec<f64> = points
-        .iter()
-        .zip(&trusted)
-        .map(|(p, &trusted)| match (&p.placement, seen[p.feature]) {
-            (Placement::BothViews { .. }, [Some(f), Some(q)]) if !trusted => {
-                let name = &model.features[p.feature].name;
-                let sd = [View::Front, View::Profile].map(|v| views.sd_px(v, name));
+    let mut own_sd: Vec<f64> = (points.iter().zip(&trusted))
+        .map(|(p, &held)| match off_rays(views, seen, p) {
+            Some(d) if !held => {
+                let sd = views.sds(&model.features[p.feature].name);
                 let surer = sd[0].min(sd[1]);
-                let off = |view, px, own: f64| {
-                    let ray = Ray::through(views.rig.camera(view), px);
-                    (ray.closest_point(&p.point_in_rig) - p.point_in_rig).norm() * surer / own
-                };
-                off(View::Front, f, sd[0]).max(off(View::Profile, q, sd[1]))
+                (d[0] * (surer / sd[0])).max(d[1] * (surer / sd[1]))
             }
             _ => 0.0,
         })
@@ -131,9 +124,28 @@ pub(super) fn fit(
     Ok(Some(fit))
 }
 
+/// How far a point triangulated from both photos lies from the ray of
+/// each of its marks (front, profile), rig units; `None` for another point.
+fn off_rays(views: &Views, seen: &Seen, p: &PlacedPoint) -> Option<[f64; 2]> {
+    let (Placement::BothViews { .. }, [Some(f), Some(q)]) = (&p.placement, seen[p.feature]) else {
+        return None;
+    };
+    let off = |view, px| {
+        let ray = Ray::through(views.rig.camera(view), px);
+        (ray.closest_point(&p.point_in_rig) - p.point_in_rig).norm()
+    };
+    Some([off(View::Front, f), off(View::Profile, q)])
+}
+
 /// What the user should know about the fit: a face far outside the
 /// population, points it distrusts.
-pub(super) fn warnings(model: &Model, points: &[PlacedPoint], fit: &PriorFit) -> Vec<Warning> {
+pub(super) fn warnings(
+    model: &Model,
+    views: &Views,
+    seen: &Seen,
+    points: &[PlacedPoint],
+    fit: &PriorFit,
+) -> Vec<Warning> {
     let mut out = Vec::new();
     let limit = typical_max(fit.weights.len());
     if fit.mahalanobis > limit {
@@ -151,7 +163,7 @@ pub(super) fn warnings(model: &Model, points: &[PlacedPoint], fit: &PriorFit) ->
         out.push(if fit.own_sd[k] > fit.residuals[k] / 2.0 {
             Warning::MarksDisagree {
                 feature,
-                apart: 2.0 * fit.own_sd[k],
+                apart: off_rays(views, seen, p).map_or(0.0, |d| d[0] + d[1]),
                 trust,
             }
         } else {

@@ -46,6 +46,11 @@ pub struct Views {
 /// The standard deviation of a point the user placed, pixels.
 pub const MARK_SD_PX: f64 = 2.0;
 
+/// A correction's standard deviation as a share of the found mark's in
+/// the other photo ([`Views::sds`]): small enough that the found mark
+/// moves the point along the correction's ray alone.
+pub const HELD: f64 = 1e-3;
+
 /// A point of the frontal photo tied to a vertex of the model rather than
 /// to a feature: a landmark that a detector finds (`face_detect`). The
 /// identity prior and the camera estimate fit these beside the features,
@@ -80,16 +85,16 @@ pub const GIVES_WAY_WITHIN: f64 = 0.25;
 /// a deviation in `found_sd` (a detector's point has one; the user's,
 /// placed or moved, has none). None where no point has one: such marks
 /// tell nothing of who placed them (an older views file).
-pub fn users_own<'a>(
-    points: impl IntoIterator<Item = &'a String>,
+pub fn users_own<'a, S: AsRef<str> + ?Sized + 'a>(
+    points: impl IntoIterator<Item = &'a S>,
     found_sd: &BTreeMap<String, f64>,
 ) -> Vec<&'a str> {
     if found_sd.is_empty() {
         return Vec::new();
     }
     (points.into_iter())
+        .map(AsRef::as_ref)
         .filter(|n| !found_sd.contains_key(*n))
-        .map(String::as_str)
         .collect()
 }
 
@@ -137,21 +142,32 @@ pub fn landmarks_beside<'a>(
 }
 
 impl Views {
-    /// The standard deviation of feature `name`'s mark in `view`, pixels.
-    pub fn sd_px(&self, view: View, name: &str) -> f64 {
-        let k = match view {
-            View::Front => 0,
-            View::Profile => 1,
-        };
-        self.point_sd[k].get(name).copied().unwrap_or(MARK_SD_PX)
+    /// The standard deviations of feature `name`'s marks (front, profile),
+    /// pixels: a found point's own, the user's [`MARK_SD_PX`]. A correction
+    /// of the detector beside a found mark in the other photo is held: it
+    /// has [`HELD`] of that mark's, so the point lies on the correction's
+    /// ray and the found mark gives only its depth.
+    pub fn sds(&self, name: &str) -> [f64; 2] {
+        let found = self.point_sd.each_ref().map(|m| m.get(name).copied());
+        [0, 1].map(|k| {
+            found[k].unwrap_or(match found[1 - k] {
+                Some(other) if self.corrects(k, name) => HELD * other,
+                _ => MARK_SD_PX,
+            })
+        })
     }
 
     /// Whether feature `name` is the user's own in some view that has
     /// found points too ([`users_own`]): a correction of the detector.
     pub fn corrects_detector(&self, name: &str) -> bool {
-        (self.point_sd.iter())
-            .zip([&self.front, &self.profile])
-            .any(|(sd, marks)| !sd.is_empty() && marks.contains_key(name) && !sd.contains_key(name))
+        (0..2).any(|k| self.corrects(k, name))
+    }
+
+    /// Whether the mark of `name` in view `k` (0 front, 1 profile) is a
+    /// correction of the detector.
+    fn corrects(&self, k: usize, name: &str) -> bool {
+        let marks = [&self.front, &self.profile][k];
+        marks.contains_key(name) && users_own([name], &self.point_sd[k]).contains(&name)
     }
 
     /// The marks of one view.
@@ -367,6 +383,18 @@ pub enum Warning {
         /// How much the prior trusted it (0 to 1).
         trust: f64,
     },
+    /// The head follows the user's correction of a point in one photo and
+    /// leaves the point found in the other photo behind.
+    FoundLeftBehind {
+        /// The feature.
+        feature: String,
+        /// The photo of the found point.
+        view: View,
+        /// How far the head's node is from it there, pixels.
+        px: f64,
+        /// How far the detector typically misses it, pixels.
+        sd_px: f64,
+    },
 }
 
 impl Warning {
@@ -423,8 +451,47 @@ impl std::fmt::Display for Warning {
                 "feature '{feature}': its marks in the two photos disagree (their rays pass about {apart:.3} rig units apart): probably misplaced in one of them, so it counts {:.0} %",
                 100.0 * trust
             ),
+            Warning::FoundLeftBehind {
+                feature,
+                view,
+                px,
+                sd_px,
+            } => write!(
+                f,
+                "feature '{feature}': the head follows your point and is {px:.0} px from the one found in the {view} photo (found points typically miss by {sd_px:.0} px there): move that one onto the feature too"
+            ),
         }
     }
+}
+
+/// A found point left this many of its deviations from the head, beside
+/// the user's correction in the other photo, is said
+/// ([`Warning::FoundLeftBehind`]).
+pub const LEFT_BEHIND_SDS: f64 = 3.0;
+
+/// The found points that the head leaves behind to follow the user's
+/// correction of the same feature in the other photo.
+fn left_behind(model: &Model, views: &Views, residuals: &[FeatureResidual]) -> Vec<Warning> {
+    let mut out = Vec::new();
+    for r in residuals {
+        let feature = &model.features[r.feature].name;
+        if !views.corrects_detector(feature) {
+            continue;
+        }
+        for (k, view) in [View::Front, View::Profile].into_iter().enumerate() {
+            if let (Some(&sd_px), Some(px)) = (views.point_sd[k].get(feature), r.px[k])
+                && px > LEFT_BEHIND_SDS * sd_px
+            {
+                out.push(Warning::FoundLeftBehind {
+                    feature: feature.clone(),
+                    view,
+                    px,
+                    sd_px,
+                });
+            }
+        }
+    }
+    out
 }
 
 /// Distance of a final feature node from its target and its reprojection.
@@ -660,7 +727,7 @@ pub fn adapt_with(
         options,
     )?;
     if let Some(fit) = &prior {
-        warnings.extend(identity::warnings(model, &points, fit));
+        warnings.extend(identity::warnings(model, views, &seen, &points, fit));
     }
     let prior_s = t_prior.elapsed().as_secs_f64();
     let pose = prior.as_ref().map_or(rigid.pose, |p| p.pose);
@@ -706,6 +773,7 @@ pub fn adapt_with(
         prior.as_ref(),
         [&rigid_vertices, &vertices],
     );
+    warnings.extend(left_behind(model, views, &residuals));
     Ok(Adaptation {
         points,
         symmetry_plane,

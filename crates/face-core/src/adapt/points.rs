@@ -172,8 +172,7 @@ pub(super) fn place(
     for i in 0..nf {
         if let [Some(f), Some(p)] = seen[i] {
             let name = &model.features[i].name;
-            let sd = [View::Front, View::Profile].map(|v| views.sd_px(v, name));
-            let t = triangulate_weighted(&views.rig, f, p, sd).map_err(|source| {
+            let t = triangulate_weighted(&views.rig, f, p, views.sds(name)).map_err(|source| {
                 AdaptError::Triangulate {
                     name: name.clone(),
                     source,

@@ -133,7 +133,10 @@ impl ViewsFile {
     /// nearest one. `path` names the file in both.
     pub fn keep_features_of(&mut self, model: &Model, path: &Path) -> Result<Vec<String>, IoError> {
         let mut warnings = Vec::new();
-        for (points, view) in self.points.iter_mut().zip(["front", "profile"]) {
+        for ((points, sd), view) in (self.points.iter_mut())
+            .zip(&mut self.point_sd)
+            .zip(["front", "profile"])
+        {
             for name in points.keys() {
                 if model.feature_index(name).is_some() || super::vocabulary::entry(name).is_some() {
                     continue;
@@ -161,6 +164,7 @@ impl ViewsFile {
                 }
                 known
             });
+            sd.retain(|name, _| points.contains_key(name));
         }
         let vertices = model.mesh.positions.len();
         if self.landmarks.iter().any(|l| l.vertex as usize >= vertices) {
