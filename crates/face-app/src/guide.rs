@@ -113,7 +113,7 @@ pub fn steps_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
     }
     row(ui, Step::Export, "4 Exported");
     if now == Step::Export {
-        if let Some(path) = &app.ui.exported {
+        if let Some((path, _)) = &app.ui.exported {
             ui.label(format!(
                 "Wrote {}. Correct more and export again as needed:",
                 path.display()

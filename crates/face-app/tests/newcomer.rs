@@ -263,6 +263,18 @@ fn the_typed_path_prompt_exports_and_stays_open_with_the_error() {
     h.run_steps(2);
     assert!(good.exists(), "{:?}", h.state().messages);
     assert!(h.state().ui.prompt.is_none());
+    // The one-click export (and Ctrl+E) now writes there again, while the
+    // front photo is this person's: another one is another person's head.
+    assert_eq!(h.state().default_path(Pick::ExportMesh), good);
+    let other = dir.join("another-front.jpg");
+    std::fs::copy(root().join("assets/examples/person-1/front.jpg"), &other).unwrap();
+    h.state_mut()
+        .run(&ctx, Command::OpenPhoto(View::Front, other.clone()));
+    settle(&mut h);
+    assert_eq!(
+        h.state().default_path(Pick::ExportMesh),
+        dir.join("another-front-head.glb")
+    );
 }
 
 #[test]

@@ -259,7 +259,7 @@ impl FaceApp {
                     !warnings.is_empty(),
                 );
                 self.remember_dir(path);
-                self.ui.exported = Some(path.to_path_buf());
+                self.ui.exported = Some((path.to_path_buf(), self.base_name()));
             }
             Err(e) => self.say(format!("Not written: {e}"), true),
         }
@@ -424,7 +424,9 @@ impl FaceApp {
     }
 
     /// Where a file of `pick` goes by default: next to the project (or the
-    /// front photo), named after it; for opening, the last folder used.
+    /// front photo), named after it, a head where this person's was last
+    /// exported (the same project, or front photo without one); for
+    /// opening, the last folder used.
     pub fn default_path(&self, pick: Pick) -> PathBuf {
         let base = self.base_name();
         let with = |ext: &str| {
@@ -435,7 +437,10 @@ impl FaceApp {
         match pick {
             Pick::Open | Pick::Photo(_) => self.last_dir(),
             Pick::SaveAs => with(".faceproj.json"),
-            Pick::ExportMesh => with(".glb"),
+            Pick::ExportMesh => match &self.ui.exported {
+                Some((path, of)) if *of == base => path.clone(),
+                _ => with(".glb"),
+            },
             Pick::ExportReport => with(".report.json"),
             Pick::ExportViews => with(".views.json"),
         }

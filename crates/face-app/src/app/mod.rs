@@ -92,8 +92,10 @@ pub struct UiState {
     pub last_dir: Option<PathBuf>,
     /// Which side panels are open.
     pub panels: PanelsOpen,
-    /// Where the head was last exported.
-    pub exported: Option<PathBuf>,
+    /// Where the head was last exported, and whose: the default name of
+    /// files then ([`FaceApp::default_path`]), which a new front photo or
+    /// project changes.
+    pub exported: Option<(PathBuf, PathBuf)>,
     /// Done once the save the unsaved-changes dialog asked for is (where
     /// the typed-path prompt asks where to save).
     pub after_save: Option<Leaving>,
