@@ -319,9 +319,23 @@ impl Outline {
         }
     }
 
+    /// The row between rows `a` and `b` deepest behind the straight line
+    /// from the edge's point on row `from` to its point on row `to`.
+    fn deepest(&self, from: usize, to: usize, a: f64, b: f64) -> Option<usize> {
+        let (f0, f1) = (self.forward[from], self.forward[to]);
+        let rows = (to as f64 - from as f64).max(1.0);
+        let behind = |y: usize| f0 + (f1 - f0) * (y as f64 - from as f64) / rows - self.forward[y];
+        let lo = a.max(0.0) as usize;
+        let hi = (b.max(0.0) as usize).min(self.forward.len() - 1);
+        (lo..=hi)
+            .filter(|&r| self.edge[r].is_some())
+            .max_by(|&x, &y| behind(x).total_cmp(&behind(y)))
+    }
+
     /// The midline points on the front edge, by row: the glabella the most
-    /// forward and the nasion the least forward row near where the layout
-    /// put them (`laid`, work rows); below the nose tip, each found from the
+    /// forward row near where the layout put it (`laid`, work rows), the
+    /// nasion the deepest behind the line from there to the nose tip near
+    /// where the layout put it; below the nose tip, each found from the
     /// one before: the subnasale the least forward, then the upper lip
     /// the most, the mouth's corner the least, the lower lip the most; and
     /// the chin.
@@ -331,10 +345,23 @@ impl Outline {
         let d = |k: f64| k * depth;
         // Above the nose, the layout's rows: the brow and the bridge vary
         // too much to be told apart from the nose alone.
-        for (name, at, max) in [("glabella", laid[0], true), ("nasion", laid[1], false)] {
-            if let Some(y) =
-                at.and_then(|y| self.extreme(y - d(0.04), (y + d(0.04)).min(n - d(0.03)), max))
-            {
+        let near = |y: f64| (y - d(0.04), (y + d(0.04)).min(n - d(0.03)));
+        let glabella = laid[0].and_then(|y| {
+            let (a, b) = near(y);
+            self.extreme(a, b, true)
+        });
+        // The nasion: the deepest point behind the line from the glabella
+        // to the nose tip (which a head tilted up or down turns with it),
+        // else the least forward.
+        let nasion = laid[1].and_then(|y| {
+            let (a, b) = near(y);
+            match glabella {
+                Some(g) => self.deepest(g, self.nose, a, b),
+                None => self.extreme(a, b, false),
+            }
+        });
+        for (name, y) in [("glabella", glabella), ("nasion", nasion)] {
+            if let Some(y) = y {
                 out.push((name, y));
             }
         }
