@@ -255,25 +255,16 @@ pub fn status_ui(ui: &mut egui::Ui, app: &FaceApp) {
                         ))
                         .on_hover_text("the Mahalanobis norm of the identity prior's weights");
                     }
-                    let suspect = app.derived.suspect.len();
-                    if suspect > 0 {
-                        ui.label(
-                            RichText::new(format!(
-                                "· {suspect} point{} probably misplaced (ringed)",
-                                if suspect == 1 { "" } else { "s" }
-                            ))
-                            .color(SUSPECT),
-                        );
-                    }
-                    let behind: usize = app.derived.left_behind.iter().map(|s| s.len()).sum();
-                    if behind > 0 {
-                        ui.label(
-                            RichText::new(format!(
-                                "· {behind} found point{} left behind by your corrections in the other photo (ringed)",
-                                if behind == 1 { "" } else { "s" }
-                            ))
-                            .color(SUSPECT),
-                        );
+                    let behind = app.derived.left_behind.iter().map(|s| s.len()).sum();
+                    for (n, what) in [
+                        (app.derived.suspect.len(), "probably misplaced"),
+                        (behind, "left behind by your corrections in the other photo"),
+                    ] {
+                        if n > 0 {
+                            let s = if n == 1 { "" } else { "s" };
+                            let text = format!("· {n} point{s} {what} (ringed)");
+                            ui.label(RichText::new(text).color(SUSPECT));
+                        }
                     }
                 }
                 // Before the points are laid out, the steps say what to do.
