@@ -114,9 +114,12 @@ impl FaceApp {
                         Shown::Prior => Color32::from_rgba_unmultiplied(255, 220, 140, 60),
                         Shown::Full => Color32::from_rgba_unmultiplied(255, 255, 255, 55),
                     };
+                    // Not on an empty view: a nominal camera's head there is
+                    // no photo's, and the 3D view shows it.
+                    let shows = doc.photos[k].is_some() || !doc.marks[k].is_empty();
                     let wire = self
                         .shown_vertices()
-                        .filter(|_| self.settings.wireframe)
+                        .filter(|_| self.settings.wireframe && shows)
                         .map(|vertices| {
                             wireframe(
                                 self.derived
