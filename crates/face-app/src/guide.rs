@@ -26,7 +26,7 @@ pub fn step(app: &FaceApp) -> Step {
         Step::OpenPhotos
     } else if VIEWS.into_iter().any(|v| app.next_anchor(v).is_some()) {
         Step::Anchors
-    } else if app.adaptation().is_none() || app.ui.exported.is_none() {
+    } else if app.adaptation().is_none() || app.exported().is_none() {
         Step::Correct
     } else {
         Step::Export
@@ -113,7 +113,7 @@ pub fn steps_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
     }
     row(ui, Step::Export, "4 Exported");
     if now == Step::Export {
-        if let Some((path, _)) = &app.ui.exported {
+        if let Some(path) = app.exported() {
             ui.label(format!(
                 "Wrote {}. Correct more and export again as needed:",
                 path.display()

@@ -345,12 +345,13 @@ pub fn marks_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
                     let k = slot(view);
                     // The list waits for the anchors: until then it is names only.
                     if doc.marks[k].is_empty() || app.next_anchor(view).is_some() {
-                        ui.label(
-                            RichText::new(format!(
-                                "{view}: the points appear once its anchors are clicked"
-                            ))
-                            .weak(),
-                        );
+                        let text = match app.loading_text(view) {
+                            Some(loading) => format!("{view}: {loading}"),
+                            None => {
+                                format!("{view}: the points appear once its anchors are clicked")
+                            }
+                        };
+                        ui.label(RichText::new(text).weak());
                         if doc.photos[k].is_some() {
                             out.extend(find_points_button(ui, app, view));
                         }

@@ -275,6 +275,9 @@ fn the_typed_path_prompt_exports_and_stays_open_with_the_error() {
         h.state().default_path(Pick::ExportMesh),
         dir.join("another-front-head.glb")
     );
+    // Nor do the steps say this head was written.
+    assert_eq!(h.state().exported(), None);
+    assert_ne!(step(h.state()), Step::Export);
 }
 
 #[test]

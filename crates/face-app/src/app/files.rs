@@ -423,6 +423,13 @@ impl FaceApp {
         });
     }
 
+    /// Where this person's head was last exported: none after another
+    /// front photo or project (whose default name is another's).
+    pub fn exported(&self) -> Option<&Path> {
+        let (path, of) = self.ui.exported.as_ref()?;
+        (*of == self.base_name()).then_some(path.as_path())
+    }
+
     /// Where a file of `pick` goes by default: next to the project (or the
     /// front photo), named after it, a head where this person's was last
     /// exported (the same project, or front photo without one); for
@@ -437,10 +444,9 @@ impl FaceApp {
         match pick {
             Pick::Open | Pick::Photo(_) => self.last_dir(),
             Pick::SaveAs => with(".faceproj.json"),
-            Pick::ExportMesh => match &self.ui.exported {
-                Some((path, of)) if *of == base => path.clone(),
-                _ => with(".glb"),
-            },
+            Pick::ExportMesh => self
+                .exported()
+                .map_or_else(|| with(".glb"), Path::to_path_buf),
             Pick::ExportReport => with(".report.json"),
             Pick::ExportViews => with(".views.json"),
         }
