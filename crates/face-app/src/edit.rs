@@ -174,9 +174,13 @@ impl History {
         self.version += 1;
     }
 
-    /// Closes the current group: the next edit starts a new undo step.
+    /// Closes the current group: the next edit starts a new undo step. A
+    /// group that ends where it began (a point dragged away and back) is
+    /// no step.
     pub fn end_group(&mut self) {
-        self.group = None;
+        if self.group.take().is_some() && self.undo.last() == Some(&self.doc) {
+            self.undo.pop();
+        }
     }
 
     /// Whether a drag's edits are coming in (its group is open).
@@ -254,6 +258,19 @@ mod tests {
         assert_eq!(at(&h), Some(Mark::At(Point2::new(9.0, 1.0))));
         h.apply(mv(5.0), None);
         assert!(!h.can_redo(), "a new edit drops the redo stack");
+    }
+
+    #[test]
+    fn a_drag_that_ends_where_it_began_is_no_step() {
+        let mut h = History::default();
+        h.apply(mv(1.0), None);
+        for x in [2.0, 3.0, 1.0] {
+            h.apply(mv(x), Some(Group::Drag(8)));
+        }
+        h.end_group();
+        assert!(h.undo());
+        assert_eq!(at(&h), None, "the undo took the first edit back");
+        assert!(!h.can_undo());
     }
 
     #[test]
