@@ -18,14 +18,19 @@ fn app_detecting(open: Vec<PathBuf>, dir: &Path) -> Harness<'static, FaceApp> {
     app_with(open, dir, vec2(1280.0, 800.0), true)
 }
 
+/// The phone example's two photos, opened with their points found.
+fn phone_photos_found(dir: &Path) -> Harness<'static, FaceApp> {
+    let photos = root().join("assets/examples/phone-1");
+    app_detecting(
+        vec![photos.join("front.jpg"), photos.join("profile.jpg")],
+        dir,
+    )
+}
+
 #[test]
 fn two_new_photos_get_their_points_found() {
     let dir = scratch("detect-photos");
-    let photos = root().join("assets/examples/phone-1");
-    let mut h = app_detecting(
-        vec![photos.join("front.jpg"), photos.join("profile.jpg")],
-        &dir,
-    );
+    let mut h = phone_photos_found(&dir);
     let doc = &h.state().history.doc;
     let [front, profile] = [&doc.marks[0], &doc.marks[1]];
     assert!(front.len() >= 28, "{} front points", front.len());
@@ -264,11 +269,7 @@ fn a_new_photo_s_points_replace_the_found_ones_and_ask_before_the_users_own() {
 #[test]
 fn a_found_point_the_user_moves_is_followed_however_far() {
     let dir = scratch("detect-move-found");
-    let photos = root().join("assets/examples/phone-1");
-    let mut h = app_detecting(
-        vec![photos.join("front.jpg"), photos.join("profile.jpg")],
-        &dir,
-    );
+    let mut h = phone_photos_found(&dir);
     assert!(h.state().history.doc.landmarks.len() > 400);
     // Down by about 4 % of the eye span (38 px of this photo), a
     // correction of the detector's size, then to four and eight times that

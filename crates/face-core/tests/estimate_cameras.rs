@@ -635,6 +635,23 @@ fn found(scene: &PhoneScene, rng: &mut Rng, sd_px: f64) -> (Marks, Deviations) {
     (points, sd)
 }
 
+/// The head adapted to `points` with their deviations `sd`, on `rig`.
+fn adapted(
+    model: &Model,
+    rig: face_core::camera::Rig,
+    points: &Marks,
+    sd: &Deviations,
+) -> face_core::adapt::Adaptation {
+    let views = Views {
+        rig,
+        front: points[0].clone(),
+        profile: points[1].clone(),
+        front_landmarks: Vec::new(),
+        point_sd: sd.clone(),
+    };
+    adapt_with(model, &views, &AdaptOptions::default()).unwrap()
+}
+
 #[test]
 fn a_found_point_the_user_moves_is_followed_however_far() {
     let Some(fx) = fixture() else { return };
@@ -650,14 +667,7 @@ fn a_found_point_the_user_moves_is_followed_however_far() {
             ..input(&scene, [&points[0], &points[1]], None, false)
         };
         let est = estimate_rig(&fx.model, &i, &EstimateOptions::default()).unwrap();
-        let views = Views {
-            rig: est.rig,
-            front: points[0].clone(),
-            profile: points[1].clone(),
-            front_landmarks: Vec::new(),
-            point_sd: sd.clone(),
-        };
-        let a = adapt_with(&fx.model, &views, &AdaptOptions::default()).unwrap();
+        let a = adapted(&fx.model, est.rig, points, sd);
         let name = |r: &&face_core::adapt::FeatureResidual| &fx.model.features[r.feature].name;
         let chin = a.residuals.iter().find(|r| name(r) == "chin").unwrap();
         let mut all: Vec<f64> = a.residuals.iter().filter_map(|r| r.px[0]).collect();
@@ -692,14 +702,7 @@ fn a_found_point_left_behind_by_a_correction_is_said() {
     let scene = phone_scene(&fx.data, &mut rng, &PhoneParams::default());
     let (mut points, mut sd) = found(&scene, &mut rng, 1.0);
     let left_behind = |points: &Marks, sd: &Deviations| {
-        let views = Views {
-            rig: scene.views.rig,
-            front: points[0].clone(),
-            profile: points[1].clone(),
-            front_landmarks: Vec::new(),
-            point_sd: sd.clone(),
-        };
-        let a = adapt_with(&fx.model, &views, &AdaptOptions::default()).unwrap();
+        let a = adapted(&fx.model, scene.views.rig, points, sd);
         (a.warnings.into_iter())
             .filter_map(|w| match w {
                 Warning::FoundLeftBehind { feature, view, .. } => Some((feature, view)),

@@ -81,20 +81,24 @@ impl VertexMark {
 /// it, as a share of the model's eye span (between the outer corners).
 pub const GIVES_WAY_WITHIN: f64 = 0.25;
 
-/// The frontal points of `points` that are the user's own: those without
-/// a deviation in `found_sd` (a detector's point has one; the user's,
-/// placed or moved, has none). None where no point has one: such marks
-/// tell nothing of who placed them (an older views file).
-pub fn users_own<'a, S: AsRef<str> + ?Sized + 'a>(
-    points: impl IntoIterator<Item = &'a S>,
+/// Whether the point `name` is the user's own in a view whose found
+/// points have the deviations `found_sd`: it has none of its own (a
+/// detector's point has one; the user's, placed or moved, has none), and
+/// some point has one (else the marks tell nothing of who placed them: an
+/// older views file).
+pub fn is_users_own(name: &str, found_sd: &BTreeMap<String, f64>) -> bool {
+    !found_sd.is_empty() && !found_sd.contains_key(name)
+}
+
+/// The frontal points of `points` that are the user's own
+/// ([`is_users_own`]).
+pub fn users_own<'a>(
+    points: impl IntoIterator<Item = &'a String>,
     found_sd: &BTreeMap<String, f64>,
 ) -> Vec<&'a str> {
-    if found_sd.is_empty() {
-        return Vec::new();
-    }
     (points.into_iter())
-        .map(AsRef::as_ref)
-        .filter(|n| !found_sd.contains_key(*n))
+        .map(String::as_str)
+        .filter(|n| is_users_own(n, found_sd))
         .collect()
 }
 
@@ -158,7 +162,7 @@ impl Views {
     }
 
     /// Whether feature `name` is the user's own in some view that has
-    /// found points too ([`users_own`]): a correction of the detector.
+    /// found points too ([`is_users_own`]): a correction of the detector.
     pub fn corrects_detector(&self, name: &str) -> bool {
         (0..2).any(|k| self.corrects(k, name))
     }
@@ -167,7 +171,7 @@ impl Views {
     /// correction of the detector.
     fn corrects(&self, k: usize, name: &str) -> bool {
         let marks = [&self.front, &self.profile][k];
-        marks.contains_key(name) && users_own([name], &self.point_sd[k]).contains(&name)
+        marks.contains_key(name) && is_users_own(name, &self.point_sd[k])
     }
 
     /// The marks of one view.

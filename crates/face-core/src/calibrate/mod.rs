@@ -447,7 +447,7 @@ fn check_input(
                 node: i,
                 px: *px,
                 sd_px,
-                trusted: sd_px.is_none() && !input.mark_sd_px[v].is_empty(),
+                trusted: crate::adapt::is_users_own(name, input.mark_sd_px[v]),
             });
         }
         if v == 0 {
