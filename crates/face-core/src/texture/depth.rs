@@ -20,8 +20,10 @@ pub(crate) struct DepthMap {
     scale: f64,
     w: usize,
     h: usize,
-    depth: Vec<f32>,
-    fade: Vec<f32>,
+    /// Per map pixel: the depth of the nearest surface of the pixel and its
+    /// right and lower neighbours (so that a point on an occluding edge is
+    /// not seen through it), and the fade.
+    near: Vec<[f32; 2]>,
     /// How far behind the nearest surface a point still counts as seen.
     tolerance: f64,
     /// Photo pixels (x, y) of the background near the head.
@@ -68,12 +70,25 @@ impl DepthMap {
             Some(window) => window.fade_and_samples(&depth, [w, h], scale),
             None => (vec![0.0; w * h], Vec::new(), Vec::new()),
         };
+        let mut near = Vec::with_capacity(w * h);
+        for y in 0..h {
+            for x in 0..w {
+                let k = y * w + x;
+                let mut nearest = depth[k];
+                if x + 1 < w {
+                    nearest = nearest.min(depth[k + 1]);
+                }
+                if y + 1 < h {
+                    nearest = nearest.min(depth[k + w]);
+                }
+                near.push([nearest, fade[k]]);
+            }
+        }
         DepthMap {
             scale,
             w,
             h,
-            depth,
-            fade,
+            near,
             tolerance,
             around,
             within,
@@ -98,21 +113,11 @@ impl DepthMap {
         let Some((cx, cy)) = self.pixel(x, y) else {
             return 0.0;
         };
-        let k = cy * self.w + cx;
-        // The nearest surface of the pixel and its right and lower
-        // neighbours, so that a point on an occluding edge is not seen
-        // through it.
-        let mut nearest = self.depth[k];
-        if cx + 1 < self.w {
-            nearest = nearest.min(self.depth[k + 1]);
-        }
-        if cy + 1 < self.h {
-            nearest = nearest.min(self.depth[k + self.w]);
-        }
+        let [nearest, fade] = self.near[cy * self.w + cx];
         if z > nearest as f64 + self.tolerance {
             return 0.0;
         }
-        self.fade[k]
+        fade
     }
 }
 
@@ -164,12 +169,12 @@ impl Window {
         scale: f64,
     ) -> (Vec<f32>, Vec<[f64; 2]>, Vec<[f64; 2]>) {
         let (ww, wh) = (self.w, self.h);
-        let depth: Vec<f32> = (0..wh)
-            .flat_map(|y| {
-                let k = (self.y0 + y) * w + self.x0;
-                depth[k..k + ww].iter().copied()
-            })
-            .collect();
+        let mut window = Vec::with_capacity(ww * wh);
+        for y in 0..wh {
+            let k = (self.y0 + y) * w + self.x0;
+            window.extend_from_slice(&depth[k..k + ww]);
+        }
+        let depth = window;
         // The head's outline: the eyes and the mouth are holes in the mesh,
         // not background; only what the photo's border reaches is.
         let covered = inside_outline(&depth, ww, wh);
@@ -209,28 +214,36 @@ impl Window {
 /// image's border do not reach.
 fn inside_outline(depth: &[f32], w: usize, h: usize) -> Vec<bool> {
     let mut inside = vec![true; w * h];
-    let mut stack: Vec<usize> = (0..w)
-        .flat_map(|x| [x, (h - 1) * w + x])
-        .chain((0..h).flat_map(|y| [y * w, y * w + w - 1]))
-        .filter(|&k| !depth[k].is_finite())
-        .collect();
-    while let Some(k) = stack.pop() {
-        if !inside[k] || depth[k].is_finite() {
-            continue;
+    // Each uncovered pixel is marked outside as it is reached, so none is
+    // queued twice.
+    let mut stack = Vec::new();
+    let reach = |k: usize, inside: &mut [bool], stack: &mut Vec<usize>| {
+        if inside[k] && !depth[k].is_finite() {
+            inside[k] = false;
+            stack.push(k);
         }
-        inside[k] = false;
+    };
+    for x in 0..w {
+        reach(x, &mut inside, &mut stack);
+        reach((h - 1) * w + x, &mut inside, &mut stack);
+    }
+    for y in 0..h {
+        reach(y * w, &mut inside, &mut stack);
+        reach(y * w + w - 1, &mut inside, &mut stack);
+    }
+    while let Some(k) = stack.pop() {
         let (x, y) = (k % w, k / w);
         if x > 0 {
-            stack.push(k - 1);
+            reach(k - 1, &mut inside, &mut stack);
         }
         if x + 1 < w {
-            stack.push(k + 1);
+            reach(k + 1, &mut inside, &mut stack);
         }
         if y > 0 {
-            stack.push(k - w);
+            reach(k - w, &mut inside, &mut stack);
         }
         if y + 1 < h {
-            stack.push(k + w);
+            reach(k + w, &mut inside, &mut stack);
         }
     }
     inside
@@ -269,10 +282,11 @@ fn distance_to(covered: &[bool], to: bool, w: usize, h: usize) -> Vec<f32> {
                 .min(d[k + pw - 1] + DIAGONAL);
         }
     }
-    d[pw..pw * (h + 1)]
-        .chunks(pw)
-        .flat_map(|row| row[1..=w].iter().copied())
-        .collect()
+    let mut out = Vec::with_capacity(w * h);
+    for row in d[pw..pw * (h + 1)].chunks(pw) {
+        out.extend_from_slice(&row[1..=w]);
+    }
+    out
 }
 
 #[cfg(test)]

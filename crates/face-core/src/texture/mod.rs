@@ -180,19 +180,23 @@ pub fn texture(
             let mut out = Band::new(n, cells, layers);
             let covers = atlas.band(band);
             let mut others = covers.other.iter().peekable();
+            let (mut row, mut scratch) = (Vec::new(), Scratch::default());
             for y in band * CELL..((band + 1) * CELL).min(n) {
-                for x in 0..n {
-                    let k = (y - band * CELL) * n + x;
-                    let t = covers.triangle[k];
+                let first = (y - band * CELL) * n;
+                let triangles = &covers.triangle[first..first + n];
+                sampler.row(triangles, y, &mut row, &mut scratch);
+                let mut row = row.iter();
+                for (x, &t) in triangles.iter().enumerate() {
+                    let k = first + x;
                     if t == atlas::NONE {
                         out.texels.push(Stored::empty(false));
                         continue;
                     }
                     // The texel's point on each triangle its UVs give it;
                     // the one the photos see best (the other on a tie).
-                    let centre = [x as f32 + 0.5, y as f32 + 0.5];
-                    let mut texel = sampler.texel(t as usize, centre);
+                    let mut texel = row.next().cloned().unwrap_or(Texel::EMPTY);
                     if let Some(&(_, other)) = others.next_if(|&&(o, _)| o as usize == k) {
+                        let centre = [x as f32 + 0.5, y as f32 + 0.5];
                         let second = sampler.texel(other as usize, centre);
                         if second.top() >= texel.top() {
                             texel = second;
@@ -272,6 +276,10 @@ pub fn texture(
     let mut coarse = vec![[0.0f32; 3]; side * side];
     let mut coarse_weight = vec![0.0f32; side * side];
     let photo_of = |j: usize| j % photos.len();
+    // Where each texel column falls on the grid of cells.
+    let columns: Vec<fill::Along> = (0..n)
+        .map(|x| fill::Along::new(cells, (x as f32 + 0.5) / CELL as f32))
+        .collect();
     bytes
         .par_chunks_mut(3 * FILL_BLOCK * n)
         .zip(source.par_chunks_mut(FILL_BLOCK * n))
@@ -299,26 +307,25 @@ pub fn texture(
                         }
                         continue;
                     };
-                    let at = fill::Along::new(cells, (x as f32 + 0.5) / CELL as f32);
+                    let at = columns[x];
                     let mut sum = [0.0f32; 3];
                     let mut total = 0.0f32;
-                    let mut best_low = [0.0f32; 3];
+                    let (mut best_low, mut g) = ([0.0f32; 3], [0.0f32; 3]);
                     for j in 0..layers {
                         let w = s.weights[j] as f32;
                         if w == 0.0 && j != best {
                             continue;
                         }
                         let l = at.of(&low_rows[j]);
-                        let g = at.of(&gain_rows[photo_of(j)]);
+                        let gj = at.of(&gain_rows[photo_of(j)]);
                         if j == best {
-                            best_low = l;
+                            (best_low, g) = (l, gj);
                         }
                         for c in 0..3 {
-                            sum[c] += w * g[c] * l[c];
+                            sum[c] += w * gj[c] * l[c];
                         }
                         total += w;
                     }
-                    let g = at.of(&gain_rows[photo_of(best)]);
                     let channel = |c: usize| {
                         let detail = s.colour[c] as f32 / 65535.0 - best_low[c];
                         (sum[c] / total.max(1e-6) + g[c] * detail).max(0.0)
@@ -698,6 +705,7 @@ fn linear_table() -> [f32; 256] {
 }
 
 /// One texel's layers, as pass 1 finds them.
+#[derive(Clone)]
 struct Texel {
     weights: [f32; MAX_LAYERS],
     colours: [[f32; 3]; MAX_LAYERS],
@@ -715,6 +723,32 @@ impl Texel {
     fn top(&self) -> f32 {
         self.best.map_or(0.0, |b| self.weights[b])
     }
+
+    /// Sets the best of the first `layers` layers, if any has weight.
+    fn choose_best(&mut self, layers: usize) {
+        let (best, &top) = self.weights[..layers]
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .unwrap_or((0, &0.0));
+        self.best = (top > 1e-4).then_some(best);
+    }
+}
+
+/// Pass 1's working space for one row of texels (kept between rows).
+#[derive(Default)]
+struct Scratch {
+    /// Per covered texel of the row: its triangle and its offset from the
+    /// triangle's origin.
+    covered: Vec<(usize, [f32; 2])>,
+    /// The covered texels a layer is sampled at (their index in `covered`),
+    /// and the share of weight the layer may give each.
+    at: Vec<(u32, f32)>,
+    /// Per texel the layer gives weight: its index in `covered`, and its
+    /// photo x, y, depth and weight times share.
+    views: Vec<(u32, [f32; 4])>,
+    /// Per entry of `views`: the depth map's weight there.
+    seen: Vec<f32>,
 }
 
 /// A texel as kept for pass 2: its layers' weights relative to the best
@@ -960,13 +994,88 @@ impl<'a> Sampler<'a> {
                 (t.weights[j], t.colours[j]) = self.sample(planes[j].as_ref(), k, d, share);
             }
         }
-        let (best, &top) = t.weights[..2 * photos]
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.total_cmp(b.1))
-            .unwrap_or((0, &0.0));
-        t.best = (top > 1e-4).then_some(best);
+        t.choose_best(2 * photos);
         t
+    }
+
+    /// The covered texels of row `y`, whose triangles are `triangles`
+    /// (one per texel, [`atlas::NONE`] where none covers it), in order:
+    /// each as [`Sampler::texel`] gives it. Each layer is sampled over the
+    /// whole row a step at a time (where it falls, whether it is seen, its
+    /// colour), so that the steps of neighbouring texels overlap in the
+    /// processor instead of waiting on each other's memory reads.
+    fn row(&self, triangles: &[u32], y: usize, out: &mut Vec<Texel>, s: &mut Scratch) {
+        let photos = self.photos.len();
+        let cy = y as f32 + 0.5;
+        s.covered.clear();
+        for (x, &t) in triangles.iter().enumerate() {
+            if t != atlas::NONE {
+                let o = self.origins[t as usize];
+                s.covered.push((t as usize, [x as f32 + 0.5 - o[0], cy - o[1]]));
+            }
+        }
+        out.clear();
+        out.resize(s.covered.len(), Texel::EMPTY);
+        s.at.clear();
+        s.at.extend((0..s.covered.len() as u32).map(|i| (i, 1.0)));
+        for k in 0..photos {
+            self.layer_along(k, k, s, out);
+        }
+        if self.layers > photos {
+            s.at.clear();
+            for (i, t) in out.iter().enumerate() {
+                let mut direct = 0.0;
+                for &w in &t.weights[..photos] {
+                    direct += w;
+                }
+                if direct < MIRROR_BELOW {
+                    s.at.push((i as u32, 1.0 - direct / MIRROR_BELOW));
+                }
+            }
+            for k in 0..photos {
+                self.layer_along(photos + k, k, s, out);
+            }
+        }
+        for t in out.iter_mut() {
+            t.choose_best(2 * photos);
+        }
+    }
+
+    /// Layer `j` (of photo `k`) sampled at the row's texels `s.at`, into
+    /// `out`: what [`Sampler::sample`] does, a step at a time.
+    fn layer_along(&self, j: usize, k: usize, s: &mut Scratch, out: &mut [Texel]) {
+        s.views.clear();
+        for &(i, share) in &s.at {
+            let (t, d) = s.covered[i as usize];
+            let Some([at, right, down]) = &self.planes[t * self.layers + j] else {
+                continue;
+            };
+            let along = |c: usize| at[c] + right[c] * d[0] + down[c] * d[1];
+            let w = along(3);
+            if w > 0.0 {
+                s.views.push((i, [along(0), along(1), along(2), share * w]));
+            }
+        }
+        s.seen.clear();
+        s.seen.extend(
+            s.views
+                .iter()
+                .map(|(_, [x, y, z, _])| self.depth[k].weight(*x as f64, *y as f64, *z as f64)),
+        );
+        let img = self.photos[k].image;
+        for (&(i, [x, y, _, w]), &seen) in s.views.iter().zip(&s.seen) {
+            if seen <= 0.0 {
+                continue;
+            }
+            let (colour, taps) = self.colour(img, x, y);
+            let keep = taps
+                .iter()
+                .map(|&t| self.background[k].keep(t))
+                .fold(1.0, f32::min);
+            let texel = &mut out[i as usize];
+            texel.weights[j] = w * seen * keep;
+            texel.colours[j] = colour;
+        }
     }
 
     /// A layer's weight (times `share`) at `d` texels from its triangle's
