@@ -175,7 +175,26 @@ pub(crate) fn for_each_pixel(
     let inv = 1.0 / area;
     for y in y0..=y1 {
         let py = y as f64 + 0.5;
-        for x in x0..=x1 {
+        // Along the row each corner's weight is linear in x: only where all
+        // three may be non-negative (with a pixel's margin for rounding)
+        // is each pixel tested.
+        let (ka, sa) = ((b[0] * (c[1] - py) - (b[1] - py) * c[0]) * inv, (b[1] - c[1]) * inv);
+        let (kb, sb) = ((c[0] * (a[1] - py) - (c[1] - py) * a[0]) * inv, (c[1] - a[1]) * inv);
+        let (mut from, mut to) = (x0 as f64, x1 as f64);
+        for (k, slope) in [(ka, sa), (kb, sb), (1.0 - ka - kb, -sa - sb)] {
+            if slope.abs() > 1e-6 {
+                let x = -k / slope - 0.5;
+                if slope > 0.0 {
+                    from = from.max(x - 1.0);
+                } else {
+                    to = to.min(x + 1.0);
+                }
+            }
+        }
+        if !(from <= to) {
+            continue;
+        }
+        for x in from.ceil() as usize..=to.floor() as usize {
             let px = x as f64 + 0.5;
             let wa = ((b[0] - px) * (c[1] - py) - (b[1] - py) * (c[0] - px)) * inv;
             let wb = ((c[0] - px) * (a[1] - py) - (c[1] - py) * (a[0] - px)) * inv;

@@ -264,22 +264,28 @@ fn distance_to(covered: &[bool], to: bool, w: usize, h: usize) -> Vec<f32> {
             *d = if c == to { 0.0 } else { f32::INFINITY };
         }
     }
+    // Each pass takes the row before it into a whole row at once, then
+    // runs along the row (the minima are exact, so their order is free).
     for y in 1..=h {
         for k in y * pw + 1..=y * pw + w {
             d[k] = d[k]
-                .min(d[k - 1] + STRAIGHT)
                 .min(d[k - pw] + STRAIGHT)
                 .min(d[k - pw - 1] + DIAGONAL)
                 .min(d[k - pw + 1] + DIAGONAL);
         }
+        for k in y * pw + 1..=y * pw + w {
+            d[k] = d[k].min(d[k - 1] + STRAIGHT);
+        }
     }
     for y in (1..=h).rev() {
-        for k in (y * pw + 1..=y * pw + w).rev() {
+        for k in y * pw + 1..=y * pw + w {
             d[k] = d[k]
-                .min(d[k + 1] + STRAIGHT)
                 .min(d[k + pw] + STRAIGHT)
                 .min(d[k + pw + 1] + DIAGONAL)
                 .min(d[k + pw - 1] + DIAGONAL);
+        }
+        for k in (y * pw + 1..=y * pw + w).rev() {
+            d[k] = d[k].min(d[k + 1] + STRAIGHT);
         }
     }
     let mut out = Vec::with_capacity(w * h);

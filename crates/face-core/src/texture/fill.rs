@@ -10,14 +10,36 @@ pub(crate) fn blur(values: &mut [f32], w: usize, h: usize, radius: usize) {
         for y in 0..h {
             box_line(&mut values[y * w..(y + 1) * w], radius, &mut line);
         }
-        let mut column = vec![0.0; h];
-        for x in 0..w {
-            for y in 0..h {
-                column[y] = values[y * w + x];
+        box_columns(values, w, h, radius, &mut line);
+    }
+}
+
+/// [`box_line`] down every column of the `w` x `h` grid `v` at once, a row
+/// at a time (the same sums in the same order, without gathering columns).
+fn box_columns(v: &mut [f32], w: usize, h: usize, radius: usize, scratch: &mut Vec<f32>) {
+    scratch.clear();
+    scratch.extend_from_slice(v);
+    let norm = 1.0 / (2 * radius + 1) as f32;
+    let mut sum = vec![0.0f32; w];
+    for row in scratch[..radius.min(h) * w].chunks_exact(w) {
+        for (s, &r) in sum.iter_mut().zip(row) {
+            *s += r;
+        }
+    }
+    for y in 0..h {
+        if y + radius < h {
+            let ahead = &scratch[(y + radius) * w..(y + radius + 1) * w];
+            for (s, &r) in sum.iter_mut().zip(ahead) {
+                *s += r;
             }
-            box_line(&mut column, radius, &mut line);
-            for y in 0..h {
-                values[y * w + x] = column[y];
+        }
+        for (o, &s) in v[y * w..(y + 1) * w].iter_mut().zip(&sum) {
+            *o = s * norm;
+        }
+        if y >= radius {
+            let behind = &scratch[(y - radius) * w..(y - radius + 1) * w];
+            for (s, &r) in sum.iter_mut().zip(behind) {
+                *s -= r;
             }
         }
     }

@@ -194,15 +194,17 @@ pub fn texture(
                     }
                     // The texel's point on each triangle its UVs give it;
                     // the one the photos see best (the other on a tie).
-                    let mut texel = row.next().cloned().unwrap_or(Texel::EMPTY);
+                    // (`row` holds one texel per covered one.)
+                    let mut texel = row.next().unwrap_or(&Texel::EMPTY);
+                    let second;
                     if let Some(&(_, other)) = others.next_if(|&&(o, _)| o as usize == k) {
                         let centre = [x as f32 + 0.5, y as f32 + 0.5];
-                        let second = sampler.texel(other as usize, centre);
+                        second = sampler.texel(other as usize, centre);
                         if second.top() >= texel.top() {
-                            texel = second;
+                            texel = &second;
                         }
                     }
-                    out.add_overlap(&texel, photos.len());
+                    out.add_overlap(texel, photos.len());
                     if let Some(best) = texel.best {
                         for (j, &w) in texel.weights[..layers].iter().enumerate() {
                             if w > 0.0 {
@@ -216,7 +218,7 @@ pub fn texture(
                                 ];
                             }
                         }
-                        out.texels.push(Stored::of(&texel, best));
+                        out.texels.push(Stored::of(texel, best));
                     } else {
                         out.texels.push(Stored::empty(true));
                     }
@@ -268,7 +270,8 @@ pub fn texture(
     // layer's detail, as sRGB bytes, and the first coarse level of the fill
     // of what no photo gave.
     let to_srgb = srgb_table();
-    let byte = |v: f32| to_srgb[(v.clamp(0.0, 1.0) * 4095.0 + 0.5) as usize];
+    // (At most 4095 after rounding: the mask only spares a bounds check.)
+    let byte = |v: f32| to_srgb[(v.clamp(0.0, 1.0) * 4095.0 + 0.5) as usize & 4095];
     let srgb = |c: [f32; 3]| [byte(c[0]), byte(c[1]), byte(c[2])];
     let side = n.div_ceil(FILL_BLOCK);
     let mut bytes = vec![0u8; 3 * n * n];
@@ -349,6 +352,10 @@ pub fn texture(
     // What no photo gave, filled smoothly from around it (push-pull), and
     // the gutters between UV islands with it.
     fill::fill_level(&mut coarse, &coarse_weight, side, side);
+    // Where each texel column falls on the grid of fill blocks.
+    let blocks: Vec<fill::Along> = (0..n)
+        .map(|x| fill::Along::new(side, (x as f32 + 0.5) / FILL_BLOCK as f32))
+        .collect();
     bytes
         .par_chunks_mut(3 * n)
         .zip(source.par_chunks(n))
@@ -358,11 +365,10 @@ pub fn texture(
             if source.iter().all(gave) {
                 return;
             }
-            let block = FILL_BLOCK as f32;
-            let row = fill::row_at(&coarse, side, side, (y as f32 + 0.5) / block);
+            let row = fill::row_at(&coarse, side, side, (y as f32 + 0.5) / FILL_BLOCK as f32);
             for (x, s) in source.iter().enumerate() {
                 if !gave(s) {
-                    let c = fill::Along::new(side, (x as f32 + 0.5) / block).of(&row);
+                    let c = blocks[x].of(&row);
                     bytes[3 * x..3 * x + 3].copy_from_slice(&srgb(c));
                 }
             }
@@ -651,17 +657,31 @@ fn local_field(mut field: Vec<[f32; 3]>, known: &[bool], cells: usize) -> Vec<[f
 }
 
 fn shares(source: &[Source], photos: usize) -> Shares {
-    let mut counts = vec![0usize; photos];
-    let (mut mirrored, mut filled, mut covered) = (0usize, 0usize, 0usize);
-    for s in source {
-        match *s {
-            Source::Unused => continue,
-            Source::Photo(k) => counts[k as usize] += 1,
-            Source::Mirrored(_) => mirrored += 1,
-            Source::Filled => filled += 1,
+    // Per photo, then mirrored, filled and covered: counted by rows of
+    // texels in parallel.
+    let count = |source: &[Source]| {
+        let mut counts = vec![0usize; photos + 3];
+        for s in source {
+            match *s {
+                Source::Unused => continue,
+                Source::Photo(k) => counts[k as usize] += 1,
+                Source::Mirrored(_) => counts[photos] += 1,
+                Source::Filled => counts[photos + 1] += 1,
+            }
+            counts[photos + 2] += 1;
         }
-        covered += 1;
-    }
+        counts
+    };
+    let add = |a: Vec<usize>, b: Vec<usize>| a.iter().zip(&b).map(|(a, b)| a + b).collect();
+    let mut counts = source
+        .par_chunks(1 << 16)
+        .map(count)
+        .reduce(|| vec![0; photos + 3], add);
+    let (covered, filled, mirrored) = (
+        counts.pop().unwrap_or(0),
+        counts.pop().unwrap_or(0),
+        counts.pop().unwrap_or(0),
+    );
     let share = |c: usize| c as f64 / covered.max(1) as f64;
     Shares {
         photos: counts.into_iter().map(share).collect(),
@@ -689,14 +709,12 @@ pub fn srgb_of_linear(v: f64) -> f64 {
 }
 
 /// sRGB bytes of linear values `i / 4095`.
-fn srgb_table() -> Vec<u8> {
-    (0..4096)
-        .map(|i| {
-            (srgb_of_linear(i as f64 / 4095.0) * 255.0)
-                .round()
-                .clamp(0.0, 255.0) as u8
-        })
-        .collect()
+fn srgb_table() -> [u8; 4096] {
+    std::array::from_fn(|i| {
+        (srgb_of_linear(i as f64 / 4095.0) * 255.0)
+            .round()
+            .clamp(0.0, 255.0) as u8
+    })
 }
 
 /// Linear values of sRGB bytes.
@@ -1110,6 +1128,7 @@ impl<'a> Sampler<'a> {
 
     /// The photo's linear colour at pixel position `(x, y)`, bilinear, and
     /// the four pixels it is interpolated from.
+    #[inline]
     fn colour(&self, img: &RgbaImage, x: f32, y: f32) -> ([f32; 3], [[u8; 4]; 4]) {
         let (w, h) = (img.width() as usize, img.height() as usize);
         let fx = (x - 0.5).clamp(0.0, (w - 1) as f32);
@@ -1117,11 +1136,8 @@ impl<'a> Sampler<'a> {
         let (x0, y0) = (fx as usize, fy as usize);
         let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
         let (tx, ty) = (fx - x0 as f32, fy - y0 as f32);
-        let raw = img.as_raw();
-        let tap = |x: usize, y: usize| {
-            let k = (y * w + x) * 4;
-            [raw[k], raw[k + 1], raw[k + 2], raw[k + 3]]
-        };
+        let (pixels, _) = img.as_raw().as_chunks::<4>();
+        let tap = |x: usize, y: usize| pixels[y * w + x];
         let taps = [tap(x0, y0), tap(x1, y0), tap(x0, y1), tap(x1, y1)];
         // Written out, as in `fill::lerp`.
         let l = |i: usize| {
