@@ -178,7 +178,11 @@ impl Window {
         // The head's outline: the eyes and the mouth are holes in the mesh,
         // not background; only what the photo's border reaches is.
         let covered = inside_outline(&depth, ww, wh);
-        let distance = distance_to(&covered, false, ww, wh);
+        // The distances in from the outline and out from it.
+        let (distance, outside) = rayon::join(
+            || distance_to(&covered, false, ww, wh),
+            || distance_to(&covered, true, ww, wh),
+        );
         let area = covered.iter().filter(|&&c| c).count() as f64;
         let band = (FADE_SHARE * area.sqrt()).max(2.0) as f32;
         let mut fade = vec![0.0f32; w * h];
@@ -190,7 +194,6 @@ impl Window {
             }
         }
         // The photo's pixels just outside the head, and well inside it.
-        let outside = distance_to(&covered, true, ww, wh);
         let at = |k: usize| {
             [
                 ((self.x0 + k % ww) as f64 + 0.5) / scale,
@@ -266,26 +269,28 @@ fn distance_to(covered: &[bool], to: bool, w: usize, h: usize) -> Vec<f32> {
     }
     // Each pass takes the row before it into a whole row at once, then
     // runs along the row (the minima are exact, so their order is free).
-    for y in 1..=h {
-        for k in y * pw + 1..=y * pw + w {
-            d[k] = d[k]
-                .min(d[k - pw] + STRAIGHT)
-                .min(d[k - pw - 1] + DIAGONAL)
-                .min(d[k - pw + 1] + DIAGONAL);
+    let from_row = |row: &mut [f32], before: &[f32]| {
+        for (i, d) in row.iter_mut().enumerate().take(w + 1).skip(1) {
+            *d = d
+                .min(before[i] + STRAIGHT)
+                .min(before[i - 1] + DIAGONAL)
+                .min(before[i + 1] + DIAGONAL);
         }
-        for k in y * pw + 1..=y * pw + w {
-            d[k] = d[k].min(d[k - 1] + STRAIGHT);
+    };
+    for y in 1..=h {
+        let (above, rest) = d.split_at_mut(y * pw);
+        let row = &mut rest[..pw];
+        from_row(row, &above[(y - 1) * pw..]);
+        for i in 1..=w {
+            row[i] = row[i].min(row[i - 1] + STRAIGHT);
         }
     }
     for y in (1..=h).rev() {
-        for k in y * pw + 1..=y * pw + w {
-            d[k] = d[k]
-                .min(d[k + pw] + STRAIGHT)
-                .min(d[k + pw + 1] + DIAGONAL)
-                .min(d[k + pw - 1] + DIAGONAL);
-        }
-        for k in (y * pw + 1..=y * pw + w).rev() {
-            d[k] = d[k].min(d[k + 1] + STRAIGHT);
+        let (upto, below) = d.split_at_mut((y + 1) * pw);
+        let row = &mut upto[y * pw..];
+        from_row(row, &below[..pw]);
+        for i in (1..=w).rev() {
+            row[i] = row[i].min(row[i + 1] + STRAIGHT);
         }
     }
     let mut out = Vec::with_capacity(w * h);

@@ -1128,7 +1128,7 @@ impl<'a> Sampler<'a> {
 
     /// The photo's linear colour at pixel position `(x, y)`, bilinear, and
     /// the four pixels it is interpolated from.
-    #[inline]
+    #[inline(always)]
     fn colour(&self, img: &RgbaImage, x: f32, y: f32) -> ([f32; 3], [[u8; 4]; 4]) {
         let (w, h) = (img.width() as usize, img.height() as usize);
         let fx = (x - 0.5).clamp(0.0, (w - 1) as f32);
