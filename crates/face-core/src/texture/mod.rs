@@ -278,7 +278,8 @@ pub fn texture(
     let mut source = vec![Source::Unused; n * n];
     let mut coarse = vec![[0.0f32; 3]; side * side];
     let mut coarse_weight = vec![0.0f32; side * side];
-    let photo_of = |j: usize| j % photos.len();
+    // Each layer's photo (a table: a division per texel and layer costs).
+    let photo_of: [usize; MAX_LAYERS] = std::array::from_fn(|j| j % photos.len());
     // Where each texel column falls on the grid of cells.
     let columns: Vec<fill::Along> = (0..n)
         .map(|x| fill::Along::new(cells, (x as f32 + 0.5) / CELL as f32))
@@ -302,8 +303,8 @@ pub fn texture(
                 let row = |g: &Vec<[f32; 3]>| fill::row_at(g, cells, cells, cy);
                 let low_rows: Vec<_> = low.iter().map(row).collect();
                 let gain_rows: Vec<_> = gain_grid.iter().map(row).collect();
-                for x in 0..n {
-                    let s = &bands[y / CELL].texels[(y % CELL) * n + x];
+                let texels = &bands[y / CELL].texels[(y % CELL) * n..][..n];
+                for (x, s) in texels.iter().enumerate() {
                     let Some(best) = s.best() else {
                         if s.covered {
                             source[x] = Source::Filled;
@@ -320,7 +321,7 @@ pub fn texture(
                             continue;
                         }
                         let l = at.of(&low_rows[j]);
-                        let gj = at.of(&gain_rows[photo_of(j)]);
+                        let gj = at.of(&gain_rows[photo_of[j]]);
                         if j == best {
                             (best_low, g) = (l, gj);
                         }
