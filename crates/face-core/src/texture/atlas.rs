@@ -178,8 +178,14 @@ pub(crate) fn for_each_pixel(
         // Along the row each corner's weight is linear in x: only where all
         // three may be non-negative (with a pixel's margin for rounding)
         // is each pixel tested.
-        let (ka, sa) = ((b[0] * (c[1] - py) - (b[1] - py) * c[0]) * inv, (b[1] - c[1]) * inv);
-        let (kb, sb) = ((c[0] * (a[1] - py) - (c[1] - py) * a[0]) * inv, (c[1] - a[1]) * inv);
+        let (ka, sa) = (
+            (b[0] * (c[1] - py) - (b[1] - py) * c[0]) * inv,
+            (b[1] - c[1]) * inv,
+        );
+        let (kb, sb) = (
+            (c[0] * (a[1] - py) - (c[1] - py) * a[0]) * inv,
+            (c[1] - a[1]) * inv,
+        );
         let (mut from, mut to) = (x0 as f64, x1 as f64);
         for (k, slope) in [(ka, sa), (kb, sb), (1.0 - ka - kb, -sa - sb)] {
             if slope.abs() > 1e-6 {
@@ -223,6 +229,55 @@ mod tests {
                 triangle.extend(b.triangle);
             }
             (triangle, other)
+        }
+    }
+
+    #[test]
+    fn a_triangle_covers_the_pixels_whose_centres_it_holds() {
+        // Every pixel of the grid tested as `for_each_pixel` tests one,
+        // against what it finds over its rows' spans: random triangles,
+        // slivers, and corners on pixel centres (edges through them).
+        let mut seed = 7u64;
+        let mut random = |scale: f64| {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * scale
+        };
+        let mut triangles = Vec::new();
+        for _ in 0..300 {
+            let centre = [random(40.0) - 4.0, random(40.0) - 4.0];
+            let mut corner = || {
+                [
+                    centre[0] + random(12.0) - 6.0,
+                    centre[1] + random(12.0) - 6.0,
+                ]
+            };
+            triangles.push([corner(), corner(), corner()]);
+        }
+        triangles.push([[2.5, 2.5], [20.5, 2.5], [2.5, 20.5]]);
+        triangles.push([[0.5, 0.0], [30.5, 1.0], [0.5, 1.0]]);
+        triangles.push([[3.0, 3.0], [25.0, 25.1], [3.1, 3.0]]);
+        let (w, h) = (32, 30);
+        for corners in triangles {
+            let mut found = Vec::new();
+            for_each_pixel(corners, [w, h], |x, y, _| found.push((x, y)));
+            let [a, b, c] = corners;
+            let area = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+            let mut all = Vec::new();
+            if area.abs() >= 1e-12 {
+                for y in 0..h {
+                    for x in 0..w {
+                        let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
+                        let wa = ((b[0] - px) * (c[1] - py) - (b[1] - py) * (c[0] - px)) / area;
+                        let wb = ((c[0] - px) * (a[1] - py) - (c[1] - py) * (a[0] - px)) / area;
+                        if wa >= -1e-9 && wb >= -1e-9 && 1.0 - wa - wb >= -1e-9 {
+                            all.push((x, y));
+                        }
+                    }
+                }
+            }
+            assert_eq!(found, all, "{corners:?}");
         }
     }
 

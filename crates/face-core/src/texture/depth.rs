@@ -305,6 +305,31 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_hole_in_the_head_is_inside_its_outline() {
+        // A covered ring round a hole, and a bay open to the border.
+        let (w, h) = (12, 10);
+        let depth: Vec<f32> = (0..w * h)
+            .map(|k| {
+                let (x, y) = (k % w, k / w);
+                let ring = (2..=8).contains(&x) && (2..=7).contains(&y);
+                let hole = (4..=6).contains(&x) && (4..=5).contains(&y);
+                let bay = x <= 3 && y == 3;
+                if ring && !hole && !bay {
+                    1.0
+                } else {
+                    f32::INFINITY
+                }
+            })
+            .collect();
+        let inside = inside_outline(&depth, w, h);
+        assert!(inside[4 * w + 5], "the hole");
+        assert!(inside[2 * w + 2], "the ring");
+        assert!(!inside[3 * w + 3], "the bay reaches the border");
+        assert!(!inside[0] && !inside[9 * w + 11], "the border");
+        assert_eq!(inside.iter().filter(|&&i| i).count(), 7 * 6 - 2);
+    }
+
+    #[test]
     fn distance_grows_inwards_from_the_edge() {
         // A 9 x 9 square covered but for its border ring.
         let (w, h) = (9, 9);

@@ -218,6 +218,24 @@ mod tests {
     }
 
     #[test]
+    fn the_columns_blur_as_each_column_would_alone() {
+        let (w, h) = (13, 29);
+        let grid: Vec<f32> = (0..w * h)
+            .map(|k| ((k * 7919) % 101) as f32 / 7.0)
+            .collect();
+        for radius in [1, 2, 5, 40] {
+            let mut together = grid.clone();
+            box_columns(&mut together, w, h, radius, &mut Vec::new());
+            for x in 0..w {
+                let mut column: Vec<f32> = (0..h).map(|y| grid[y * w + x]).collect();
+                box_line(&mut column, radius, &mut Vec::new());
+                let got: Vec<f32> = (0..h).map(|y| together[y * w + x]).collect();
+                assert_eq!(got, column, "column {x}, radius {radius}");
+            }
+        }
+    }
+
+    #[test]
     fn blur_keeps_a_constant_inside() {
         let (w, h) = (32, 32);
         let mut v = vec![2.0; w * h];

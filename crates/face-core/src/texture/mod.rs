@@ -1030,7 +1030,8 @@ impl<'a> Sampler<'a> {
         for (x, &t) in triangles.iter().enumerate() {
             if t != atlas::NONE {
                 let o = self.origins[t as usize];
-                s.covered.push((t as usize, [x as f32 + 0.5 - o[0], cy - o[1]]));
+                s.covered
+                    .push((t as usize, [x as f32 + 0.5 - o[0], cy - o[1]]));
             }
         }
         out.clear();
