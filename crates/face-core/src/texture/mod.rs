@@ -281,9 +281,7 @@ pub fn texture(
     // Each layer's photo (a table: a division per texel and layer costs).
     let photo_of: [usize; MAX_LAYERS] = std::array::from_fn(|j| j % photos.len());
     // Where each texel column falls on the grid of cells.
-    let columns: Vec<fill::Along> = (0..n)
-        .map(|x| fill::Along::new(cells, (x as f32 + 0.5) / CELL as f32))
-        .collect();
+    let columns = fill::Along::columns(n, cells, CELL);
     bytes
         .par_chunks_mut(3 * FILL_BLOCK * n)
         .zip(source.par_chunks_mut(FILL_BLOCK * n))
@@ -354,9 +352,7 @@ pub fn texture(
     // the gutters between UV islands with it.
     fill::fill_level(&mut coarse, &coarse_weight, side, side);
     // Where each texel column falls on the grid of fill blocks.
-    let blocks: Vec<fill::Along> = (0..n)
-        .map(|x| fill::Along::new(side, (x as f32 + 0.5) / FILL_BLOCK as f32))
-        .collect();
+    let blocks = fill::Along::columns(n, side, FILL_BLOCK);
     bytes
         .par_chunks_mut(3 * n)
         .zip(source.par_chunks(n))
@@ -996,25 +992,12 @@ impl<'a> Sampler<'a> {
     /// The texel at texel position `centre` of triangle `t`: each layer's
     /// weight and colour.
     fn texel(&self, t: usize, centre: [f32; 2]) -> Texel {
-        let photos = self.photos.len();
         let o = self.origins[t];
-        let d = [centre[0] - o[0], centre[1] - o[1]];
-        let planes = &self.planes[t * self.layers..(t + 1) * self.layers];
-        let mut t = Texel::EMPTY;
-        let mut direct = 0.0;
-        for (k, plane) in planes[..photos].iter().enumerate() {
-            (t.weights[k], t.colours[k]) = self.sample(plane.as_ref(), k, d, 1.0);
-            direct += t.weights[k];
-        }
-        if direct < MIRROR_BELOW && self.layers > photos {
-            let share = 1.0 - direct / MIRROR_BELOW;
-            for k in 0..photos {
-                let j = photos + k;
-                (t.weights[j], t.colours[j]) = self.sample(planes[j].as_ref(), k, d, share);
-            }
-        }
-        t.choose_best(2 * photos);
-        t
+        let mut s = Scratch::default();
+        s.covered.push((t, [centre[0] - o[0], centre[1] - o[1]]));
+        let mut out = Vec::new();
+        self.covered(&mut out, &mut s);
+        out.pop().unwrap_or(Texel::EMPTY)
     }
 
     /// The covered texels of row `y`, whose triangles are `triangles`
@@ -1024,7 +1007,6 @@ impl<'a> Sampler<'a> {
     /// colour), so that the steps of neighbouring texels overlap in the
     /// processor instead of waiting on each other's memory reads.
     fn row(&self, triangles: &[u32], y: usize, out: &mut Vec<Texel>, s: &mut Scratch) {
-        let photos = self.photos.len();
         let cy = y as f32 + 0.5;
         s.covered.clear();
         for (x, &t) in triangles.iter().enumerate() {
@@ -1034,6 +1016,13 @@ impl<'a> Sampler<'a> {
                     .push((t as usize, [x as f32 + 0.5 - o[0], cy - o[1]]));
             }
         }
+        self.covered(out, s);
+    }
+
+    /// Each texel of `s.covered`, into `out` in order: its photos direct,
+    /// and where they see too little, mirrored.
+    fn covered(&self, out: &mut Vec<Texel>, s: &mut Scratch) {
+        let photos = self.photos.len();
         out.clear();
         out.resize(s.covered.len(), Texel::EMPTY);
         s.at.clear();
@@ -1061,8 +1050,9 @@ impl<'a> Sampler<'a> {
         }
     }
 
-    /// Layer `j` (of photo `k`) sampled at the row's texels `s.at`, into
-    /// `out`: what [`Sampler::sample`] does, a step at a time.
+    /// Layer `j` (of photo `k`) sampled at the texels `s.at`, into `out`,
+    /// a step at a time: where each falls in the photo, whether a nearer
+    /// surface hides it, how near the silhouette it is, and its colour.
     fn layer_along(&self, j: usize, k: usize, s: &mut Scratch, out: &mut [Texel]) {
         s.views.clear();
         for &(i, share) in &s.at {
@@ -1096,36 +1086,6 @@ impl<'a> Sampler<'a> {
             texel.weights[j] = w * seen * keep;
             texel.colours[j] = colour;
         }
-    }
-
-    /// A layer's weight (times `share`) at `d` texels from its triangle's
-    /// origin on `plane`, and photo `k`'s linear colour there.
-    fn sample(
-        &self,
-        plane: Option<&[[f32; 4]; 3]>,
-        k: usize,
-        d: [f32; 2],
-        share: f32,
-    ) -> (f32, [f32; 3]) {
-        const NOTHING: (f32, [f32; 3]) = (0.0, [0.0; 3]);
-        let Some([at, right, down]) = plane else {
-            return NOTHING;
-        };
-        let along = |i: usize| at[i] + right[i] * d[0] + down[i] * d[1];
-        let [x, y, z, w] = [along(0), along(1), along(2), along(3)];
-        if w <= 0.0 {
-            return NOTHING;
-        }
-        let seen = self.depth[k].weight(x as f64, y as f64, z as f64);
-        if seen <= 0.0 {
-            return NOTHING;
-        }
-        let (colour, taps) = self.colour(self.photos[k].image, x, y);
-        let keep = taps
-            .iter()
-            .map(|&t| self.background[k].keep(t))
-            .fold(1.0, f32::min);
-        (share * w * seen * keep, colour)
     }
 
     /// The photo's linear colour at pixel position `(x, y)`, bilinear, and
