@@ -106,6 +106,7 @@ pub(crate) fn fill_level(colour: &mut [[f32; 3]], weight: &[f32], w: usize, h: u
     }
     // Pull: a texel short of full weight is topped up from the coarser
     // level, interpolated between the four nearest coarse cells.
+    let columns = Along::columns(w, cw, 2);
     colour
         .par_chunks_mut(w)
         .zip(weight.par_chunks(w))
@@ -120,7 +121,7 @@ pub(crate) fn fill_level(colour: &mut [[f32; 3]], weight: &[f32], w: usize, h: u
                 if wk >= 1.0 {
                     continue;
                 }
-                let up = Along::new(cw, (x as f32 + 0.5) / 2.0).of(&row);
+                let up = columns[x].of(&row);
                 for i in 0..3 {
                     colour[x][i] = wk * colour[x][i] + (1.0 - wk) * up[i];
                 }
@@ -164,6 +165,14 @@ pub(crate) struct Along {
 }
 
 impl Along {
+    /// Where each of `n` texel columns falls across a row of `w` cells of
+    /// `per` texels each.
+    pub(crate) fn columns(n: usize, w: usize, per: usize) -> Vec<Along> {
+        (0..n)
+            .map(|x| Along::new(w, (x as f32 + 0.5) / per as f32))
+            .collect()
+    }
+
     pub(crate) fn new(w: usize, x: f32) -> Along {
         let fx = (x - 0.5).clamp(0.0, (w - 1) as f32);
         let x0 = fx as usize;
