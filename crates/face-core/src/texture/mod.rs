@@ -310,29 +310,42 @@ pub fn texture(
                         continue;
                     };
                     let at = columns[x];
-                    let mut sum = [0.0f32; 3];
-                    let mut total = 0.0f32;
-                    let (mut best_low, mut g) = ([0.0f32; 3], [0.0f32; 3]);
-                    for j in 0..layers {
-                        let w = s.weights[j] as f32;
-                        if w == 0.0 && j != best {
-                            continue;
+                    let alone = s
+                        .weights
+                        .iter()
+                        .enumerate()
+                        .all(|(j, &w)| w == 0 || j == best);
+                    let colour = if alone {
+                        // One layer alone: its low band and its detail are
+                        // its own colour again.
+                        let g = at.of(&gain_rows[photo_of[best]]);
+                        let channel = |c: usize| g[c] * (s.colour[c] as f32 / 65535.0);
+                        [channel(0), channel(1), channel(2)]
+                    } else {
+                        let mut sum = [0.0f32; 3];
+                        let mut total = 0.0f32;
+                        let (mut best_low, mut g) = ([0.0f32; 3], [0.0f32; 3]);
+                        for j in 0..layers {
+                            let w = s.weights[j] as f32;
+                            if w == 0.0 && j != best {
+                                continue;
+                            }
+                            let l = at.of(&low_rows[j]);
+                            let gj = at.of(&gain_rows[photo_of[j]]);
+                            if j == best {
+                                (best_low, g) = (l, gj);
+                            }
+                            for c in 0..3 {
+                                sum[c] += w * gj[c] * l[c];
+                            }
+                            total += w;
                         }
-                        let l = at.of(&low_rows[j]);
-                        let gj = at.of(&gain_rows[photo_of[j]]);
-                        if j == best {
-                            (best_low, g) = (l, gj);
-                        }
-                        for c in 0..3 {
-                            sum[c] += w * gj[c] * l[c];
-                        }
-                        total += w;
-                    }
-                    let channel = |c: usize| {
-                        let detail = s.colour[c] as f32 / 65535.0 - best_low[c];
-                        (sum[c] / total.max(1e-6) + g[c] * detail).max(0.0)
+                        let channel = |c: usize| {
+                            let detail = s.colour[c] as f32 / 65535.0 - best_low[c];
+                            (sum[c] / total.max(1e-6) + g[c] * detail).max(0.0)
+                        };
+                        [channel(0), channel(1), channel(2)]
                     };
-                    let colour = [channel(0), channel(1), channel(2)];
                     bytes[3 * x..3 * x + 3].copy_from_slice(&srgb(colour));
                     let cell = &mut coarse[x / FILL_BLOCK];
                     for c in 0..3 {
@@ -779,10 +792,10 @@ impl Stored {
     const NO_BEST: u8 = u8::MAX;
 
     fn of(t: &Texel, best: usize) -> Stored {
-        let top = t.weights[best].max(1e-12);
+        let scale = 255.0 / t.weights[best].max(1e-12);
         Stored {
             weights: {
-                let w = |i: usize| (t.weights[i] / top * 255.0 + 0.5) as u8;
+                let w = |i: usize| (t.weights[i] * scale + 0.5) as u8;
                 [w(0), w(1), w(2), w(3)]
             },
             best: best as u8,
