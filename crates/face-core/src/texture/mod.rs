@@ -271,7 +271,7 @@ pub fn texture(
     // of what no photo gave.
     let to_srgb = srgb_table();
     // (At most 4095 after rounding: the mask only spares a bounds check.)
-    let byte = |v: f32| to_srgb[(v.clamp(0.0, 1.0) * 4095.0 + 0.5) as usize & 4095];
+    let byte = |v: f32| to_srgb[(v.clamp(0.0, 1.0) * 4095.0 + 0.5) as u32 as usize & 4095];
     let srgb = |c: [f32; 3]| [byte(c[0]), byte(c[1]), byte(c[2])];
     let side = n.div_ceil(FILL_BLOCK);
     let mut bytes = vec![0u8; 3 * n * n];
