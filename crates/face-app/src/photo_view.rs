@@ -352,30 +352,14 @@ pub fn photo_ui(
         .hover_pos()
         .and_then(nearest)
         .map(|(n, _, _)| n.clone());
-    // The selected and hovered point's labels first: other labels that
-    // would cover a drawn one are left out.
+    // The selected and hovered point's labels placed first: other labels
+    // that would cover a placed one are left out.
     let mut drawn: Vec<Rect> = Vec::new();
+    let mut labels = Vec::new();
     let mut order: Vec<&(&String, Pos2)> = placed.iter().collect();
     order.sort_by_key(|(n, _)| {
         !(overlay.selected == Some(n.as_str()) || hovered.as_deref() == Some(n.as_str()))
     });
-    for (name, p) in &placed {
-        let residual = overlay.residual_px.get(*name).copied();
-        let colour = residual_colour(residual, overlay.mark_sd_px.get(*name).copied());
-        if let Some(node) = overlay.node_px.get(*name).and_then(|n| state.to_screen(*n)) {
-            painter.line_segment([*p, node], Stroke::new(1.5, colour));
-        }
-        let selected = overlay.selected == Some(name.as_str());
-        if selected {
-            painter.circle_stroke(*p, 9.0, Stroke::new(2.0, Color32::WHITE));
-        }
-        if overlay.suspect.contains(*name) || overlay.left_behind.contains(*name) {
-            painter.circle_stroke(*p, 7.0, Stroke::new(2.0, SUSPECT));
-        } else if let Some(f) = found_here(overlay.found, marks, name) {
-            painter.circle_stroke(*p, 7.0, Stroke::new(1.5, confidence_colour(f.confidence)));
-        }
-        painter.circle(*p, 4.5, colour, Stroke::new(1.0, Color32::BLACK));
-    }
     for (name, p) in order {
         let residual = overlay.residual_px.get(*name).copied();
         let selected = overlay.selected == Some(name.as_str());
@@ -399,19 +383,46 @@ pub fn photo_ui(
             };
             let galley =
                 painter.layout_no_wrap(text, egui::FontId::proportional(13.0), Color32::WHITE);
-            // Inside the view: a label past its right edge goes to the left.
-            let mut at = *p + Vec2::new(8.0, -8.0 - galley.size().y);
-            if at.x + galley.size().x > rect.right() - 2.0 {
-                at.x = (p.x - 8.0 - galley.size().x).max(rect.left() + 2.0);
-            }
-            at.y = at.y.max(rect.top() + 2.0);
-            let bounds = Rect::from_min_size(at, galley.size()).expand(3.0);
-            if drawn.iter().any(|r| r.intersects(bounds)) {
+            let others: Vec<Pos2> = placed
+                .iter()
+                .filter(|(n, _)| n != name)
+                .map(|(_, q)| *q)
+                .collect();
+            // The selected and hovered point's label goes anywhere around it;
+            // the names, above their points, where each is plainly whose.
+            let on_top = selected || hovered.as_deref() == Some(name.as_str());
+            let places = if on_top { 8 } else { 2 };
+            let Some(at) = label_place(*p, galley.size(), rect, &others, &drawn, places) else {
                 continue;
-            }
-            drawn.push(bounds);
-            label(&painter, at, galley);
+            };
+            drawn.push(Rect::from_min_size(at, galley.size()).expand(3.0));
+            labels.push((on_top, at, galley));
         }
+    }
+    // The names beneath the markers, which stay in sight to be dragged; the
+    // selected and hovered point's label over them, placed to hide few.
+    for (_, at, galley) in labels.iter().filter(|(top, _, _)| !top) {
+        label(&painter, *at, galley.clone());
+    }
+    for (name, p) in &placed {
+        let residual = overlay.residual_px.get(*name).copied();
+        let colour = residual_colour(residual, overlay.mark_sd_px.get(*name).copied());
+        if let Some(node) = overlay.node_px.get(*name).and_then(|n| state.to_screen(*n)) {
+            painter.line_segment([*p, node], Stroke::new(1.5, colour));
+        }
+        let selected = overlay.selected == Some(name.as_str());
+        if selected {
+            painter.circle_stroke(*p, 9.0, Stroke::new(2.0, Color32::WHITE));
+        }
+        if overlay.suspect.contains(*name) || overlay.left_behind.contains(*name) {
+            painter.circle_stroke(*p, 7.0, Stroke::new(2.0, SUSPECT));
+        } else if let Some(f) = found_here(overlay.found, marks, name) {
+            painter.circle_stroke(*p, 7.0, Stroke::new(1.5, confidence_colour(f.confidence)));
+        }
+        painter.circle(*p, 4.5, colour, Stroke::new(1.0, Color32::BLACK));
+    }
+    for (_, at, galley) in labels.into_iter().filter(|(top, _, _)| *top) {
+        label(&painter, at, galley);
     }
     let font = egui::FontId::proportional(14.0);
     let title = painter.layout_no_wrap(view.to_string(), font.clone(), Color32::WHITE);
@@ -486,6 +497,63 @@ pub fn confidence_colour(confidence: f64) -> Color32 {
     Color32::from_rgb(c(0), c(1), c(2))
 }
 
+/// Where a label of `size` for the point at `p` goes: beside it, inside
+/// `view`, clear of the labels already `drawn`, and over as few of the
+/// `others` points' markers as it can (a long label beside an eye corner
+/// would hide the eye's other points), among the first `places` of eight
+/// around it. `None` where every place meets a drawn label.
+fn label_place(
+    p: Pos2,
+    size: Vec2,
+    view: Rect,
+    others: &[Pos2],
+    drawn: &[Rect],
+    places: usize,
+) -> Option<Pos2> {
+    let (gap, half) = (8.0, size / 2.0);
+    // Up-right first, as before; then the other corners, then the sides.
+    let candidates = [
+        Vec2::new(gap, -gap - size.y),
+        Vec2::new(-gap - size.x, -gap - size.y),
+        Vec2::new(gap, gap),
+        Vec2::new(-gap - size.x, gap),
+        Vec2::new(gap + 4.0, -half.y),
+        Vec2::new(-gap - 4.0 - size.x, -half.y),
+        Vec2::new(-half.x, -2.0 * gap - size.y),
+        Vec2::new(-half.x, 2.0 * gap),
+    ];
+    let inside = view.shrink(2.0);
+    candidates[..places.min(candidates.len())]
+        .iter()
+        .map(|d| p + *d)
+        .filter(|at| inside.contains_rect(Rect::from_min_size(*at, size)))
+        .filter_map(|at| {
+            let bounds = Rect::from_min_size(at, size).expand(3.0);
+            if drawn.iter().any(|r| r.intersects(bounds)) {
+                return None;
+            }
+            // A marker is 4.5 px across its centre, plus its ring.
+            let covered = others
+                .iter()
+                .filter(|q| bounds.expand(7.0).contains(**q))
+                .count();
+            Some((covered, at))
+        })
+        .min_by_key(|(covered, _)| *covered)
+        .map(|(_, at)| at)
+        .or_else(|| {
+            // Too near the view's edges for any place beside the point:
+            // up-right, pushed inside, as long as it meets no label.
+            let at = p + candidates[0];
+            let at = Pos2::new(
+                at.x.min(inside.right() - size.x).max(inside.left()),
+                at.y.max(inside.top()),
+            );
+            let bounds = Rect::from_min_size(at, size).expand(3.0);
+            (!drawn.iter().any(|r| r.intersects(bounds))).then_some(at)
+        })
+}
+
 /// Text on a dark box, readable over any photo.
 fn label(painter: &egui::Painter, at: Pos2, galley: std::sync::Arc<egui::Galley>) {
     painter.rect_filled(
@@ -537,6 +605,28 @@ mod tests {
             (shown_width(&state, rect) - 2.2 * 340.0).abs() < 1.0,
             "{state:?}"
         );
+    }
+
+    #[test]
+    fn a_label_goes_where_it_hides_no_other_point() {
+        let view = Rect::from_min_size(Pos2::ZERO, Vec2::new(600.0, 400.0));
+        let size = Vec2::new(220.0, 16.0);
+        let p = Pos2::new(300.0, 200.0);
+        let bounds = |at: Pos2| Rect::from_min_size(at, size).expand(10.0);
+        // Nothing near: up and to the right, as ever.
+        let at = label_place(p, size, view, &[], &[], 8).unwrap();
+        assert!(at.x > p.x && at.y < p.y, "{at:?}");
+        // An eye's other corner up-right and its lid up-left: below.
+        let eye = [Pos2::new(360.0, 185.0), Pos2::new(250.0, 180.0)];
+        let at = label_place(p, size, view, &eye, &[], 8).unwrap();
+        assert!(eye.iter().all(|q| !bounds(at).contains(*q)), "{at:?}");
+        // At the view's right edge it stays inside.
+        let edge = Pos2::new(590.0, 200.0);
+        let at = label_place(edge, size, view, &[], &[], 8).unwrap();
+        assert!(view.contains_rect(Rect::from_min_size(at, size)), "{at:?}");
+        // Every place beside the point taken by drawn labels: none.
+        let all = [Rect::from_center_size(p, Vec2::new(800.0, 120.0))];
+        assert_eq!(label_place(p, size, view, &[], &all, 8), None);
     }
 
     #[test]
