@@ -473,3 +473,88 @@ fn light_from_each_camera_is_not_taken_for_exposure() {
         "the seam's error {seam} against {away} away from it"
     );
 }
+
+#[test]
+fn texels_two_triangles_share_take_the_one_the_photo_sees() {
+    // Two squares laid on the same UV square, as a model that reuses one
+    // patch of its texture for two parts of the head: one facing the
+    // camera, one behind it, mirrored left to right, so that it would show
+    // the photo's colours the wrong way round. Neither order of the two in
+    // the mesh may let the hidden one through.
+    use face_core::camera::Camera;
+    use face_core::model::MeshUvs;
+    use nalgebra::{Isometry3, Point3};
+    let camera = Camera {
+        fx: 200.0,
+        fy: 200.0,
+        cx: 100.0,
+        cy: 100.0,
+        camera_from_rig: Isometry3::identity(),
+    };
+    // Grey round the squares (pixels 60 to 140), red left of column 100,
+    // blue right of it.
+    let photo = image::RgbaImage::from_fn(200, 200, |x, y| {
+        let inside = (55..145).contains(&x) && (55..145).contains(&y);
+        image::Rgba(match (inside, x < 100) {
+            (false, _) => [128, 128, 128, 255],
+            (true, true) => [220, 30, 30, 255],
+            (true, false) => [30, 30, 220, 255],
+        })
+    });
+    // Seen: 0.4 wide at 1 m, u along +x. Hidden: 0.6 wide at 1.5 m (the
+    // same pixels), u along -x.
+    let seen = [
+        [-0.2, -0.2, 1.0],
+        [0.2, -0.2, 1.0],
+        [0.2, 0.2, 1.0],
+        [-0.2, 0.2, 1.0],
+    ];
+    let hidden = [
+        [0.3, -0.3, 1.5],
+        [-0.3, -0.3, 1.5],
+        [-0.3, 0.3, 1.5],
+        [0.3, 0.3, 1.5],
+    ];
+    let uvs = MeshUvs {
+        texcoords: vec![[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]],
+        triangles: vec![[0, 1, 2], [0, 2, 3], [0, 1, 2], [0, 2, 3]],
+    };
+    for hidden_first in [false, true] {
+        // Both face the camera (the hidden one's corners run the other way
+        // round): only their depth tells them apart.
+        let (seen_t, hidden_t) = ([[0, 2, 1], [0, 3, 2]], [[4, 5, 6], [4, 6, 7]]);
+        let (a, b) = if hidden_first {
+            (hidden, seen)
+        } else {
+            (seen, hidden)
+        };
+        let vertices: Vec<Point3<f64>> = a
+            .iter()
+            .chain(&b)
+            .map(|&[x, y, z]| Point3::new(x, y, z))
+            .collect();
+        let shift = |t: [[u32; 3]; 2], by: u32| t.map(|c| c.map(|i| (i + by) % 8));
+        let triangles: Vec<[u32; 3]> = if hidden_first {
+            [shift(hidden_t, 4), shift(seen_t, 4)].concat()
+        } else {
+            [seen_t, hidden_t].concat()
+        };
+        let photos = [Photo {
+            camera: camera.clone(),
+            image: &photo,
+        }];
+        let t = texture(&triangles, Some(&uvs), &vertices, None, &photos, 64).unwrap();
+        // The middle of the square's left and right halves (away from its
+        // edges and from the colours' border): red, then blue.
+        let [left, right] = [16u32, 48].map(|x| t.image.get_pixel(x, 32).0);
+        assert!(
+            left[0] > 150 && left[2] < 80,
+            "hidden first {hidden_first}: left {left:?}"
+        );
+        assert!(
+            right[2] > 150 && right[0] < 80,
+            "hidden first {hidden_first}: right {right:?}"
+        );
+        assert_eq!(t.source[32 * 64 + 16], Source::Photo(0));
+    }
+}
