@@ -540,7 +540,7 @@ fn texels_two_triangles_share_take_the_one_the_photo_sees() {
             [seen_t, hidden_t].concat()
         };
         let photos = [Photo {
-            camera: camera,
+            camera,
             image: &photo,
         }];
         let t = texture(&triangles, Some(&uvs), &vertices, None, &photos, 64).unwrap();
