@@ -146,14 +146,15 @@ const MIN_FRAMED_ASPECT: f32 = 0.6;
 
 /// Frames the marks (the face) when the view has no pan yet: a new photo
 /// opens on the face, not on the whole frame.
+/// Whether it framed them.
 pub fn frame_marks(
     state: &mut PhotoState,
     rect: Rect,
     size: [u32; 2],
     marks: &BTreeMap<String, Mark>,
-) {
+) -> bool {
     if state.centre.is_some() || rect.width() <= 0.0 {
-        return;
+        return false;
     }
     let points: Vec<Pos2> = marks
         .values()
@@ -163,7 +164,7 @@ pub fn frame_marks(
         })
         .collect();
     if points.len() < 2 {
-        return;
+        return false;
     }
     // A face is about as wide as it is tall: marks along a line (a
     // profile's midline, the eye corners alone) are framed as the face
@@ -181,6 +182,47 @@ pub fn frame_marks(
         .min(rect.height() / (1.9 * bbox.height().max(1.0)));
     state.zoom = (want / fit).clamp(1.0, 40.0);
     state.centre = Some(bbox.center());
+    true
+}
+
+/// Shows the face at one size in both views: a view just `framed` is
+/// zoomed out until the features both views have span as many screen
+/// pixels, from top to bottom, as in the other view (the face's height is
+/// the same in both photos; its width is not). Never zoomed in: the framing
+/// shows the whole face. `rect`: the views' size.
+pub fn match_framing(
+    states: &mut [PhotoState; 2],
+    rect: Rect,
+    sizes: [[u32; 2]; 2],
+    marks: [&BTreeMap<String, Mark>; 2],
+    framed: [bool; 2],
+) {
+    let at = |m: &BTreeMap<String, Mark>, name: &str| match m.get(name) {
+        Some(Mark::At(p)) => Some(p.y as f32),
+        _ => None,
+    };
+    let shared: Vec<[f32; 2]> = marks[0]
+        .keys()
+        .filter_map(|n| Some([at(marks[0], n)?, at(marks[1], n)?]))
+        .collect();
+    if shared.len() < 3 {
+        return;
+    }
+    let extent = |k: usize| {
+        let ys = shared.iter().map(|y| y[k]);
+        ys.clone().fold(f32::MIN, f32::max) - ys.fold(f32::MAX, f32::min)
+    };
+    let screen: [f32; 2] =
+        std::array::from_fn(|k| extent(k) * mapping(&states[k], rect, sizes[k]).1);
+    if screen.iter().any(|h| !(*h > 1.0)) {
+        return;
+    }
+    for k in 0..2 {
+        let other = 1 - k;
+        if framed[k] && states[other].centre.is_some() && screen[k] > screen[other] {
+            states[k].zoom = (states[k].zoom * screen[other] / screen[k]).max(1.0);
+        }
+    }
 }
 
 /// Shows one photo; returns what the user asked for.
@@ -605,6 +647,58 @@ mod tests {
             (shown_width(&state, rect) - 2.2 * 340.0).abs() < 1.0,
             "{state:?}"
         );
+    }
+
+    #[test]
+    fn both_views_show_the_face_at_one_height() {
+        let marks = |points: &[(&str, [f64; 2])]| -> BTreeMap<String, Mark> {
+            points
+                .iter()
+                .map(|(n, p)| (n.to_string(), Mark::At(Point2::new(p[0], p[1]))))
+                .collect()
+        };
+        // The frontal face 600 px tall; the profile's 700 px, with the back
+        // of the head far behind it.
+        let front = marks(&[
+            ("brow", [800.0, 1000.0]),
+            ("eye", [1140.0, 1100.0]),
+            ("nose", [970.0, 1300.0]),
+            ("chin", [970.0, 1600.0]),
+        ]);
+        let profile = marks(&[
+            ("brow", [1500.0, 900.0]),
+            ("nose", [1650.0, 1400.0]),
+            ("chin", [1500.0, 1600.0]),
+            ("back", [800.0, 1200.0]),
+        ]);
+        let rect = Rect::from_min_size(Pos2::ZERO, Vec2::new(300.0, 700.0));
+        let sizes = [[2000, 3000], [3000, 4000]];
+        let mut states = [PhotoState::default(), PhotoState::default()];
+        let framed =
+            [0, 1].map(|k| frame_marks(&mut states[k], rect, sizes[k], [&front, &profile][k]));
+        assert_eq!(framed, [true, true]);
+        let own = states.clone().map(|s| s.zoom);
+        match_framing(&mut states, rect, sizes, [&front, &profile], framed);
+        let height = |k: usize, extent: f32| extent * mapping(&states[k], rect, sizes[k]).1;
+        let (f, p) = (height(0, 600.0), height(1, 700.0));
+        assert!((f - p).abs() < 0.5, "front {f} px, profile {p} px");
+        // Neither zoomed in past its own framing.
+        assert!(
+            (0..2).all(|k| states[k].zoom <= own[k] + 1e-6),
+            "{own:?} {states:?}"
+        );
+        // A view the user framed long ago is left as it is.
+        let mut again = [states[0].clone(), PhotoState::default()];
+        again[0].zoom *= 0.8;
+        let kept = again[0].zoom;
+        let framed = [false, frame_marks(&mut again[1], rect, sizes[1], &profile)];
+        match_framing(&mut again, rect, sizes, [&front, &profile], framed);
+        assert_eq!(again[0].zoom, kept);
+        let (f, p) = (
+            600.0 * mapping(&again[0], rect, sizes[0]).1,
+            700.0 * mapping(&again[1], rect, sizes[1]).1,
+        );
+        assert!((f - p).abs() < 0.5, "front {f} px, profile {p} px");
     }
 
     #[test]

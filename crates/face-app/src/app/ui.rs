@@ -82,6 +82,21 @@ impl FaceApp {
         let mut out = Vec::new();
         let width = (ui.available_width() - 6.0) / 2.0;
         let height = ui.available_height();
+        // Framed before either is drawn, so that both show the face at one
+        // size. Not while the anchors are clicked: the view must not move
+        // under the pointer.
+        let rect = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(width, height));
+        let doc = &self.history.doc;
+        let sizes = VIEWS.map(|v| doc.size(v));
+        let anchoring = VIEWS.map(|v| self.next_anchor(v).is_some());
+        let framed = VIEWS.map(|view| {
+            let k = slot(view);
+            let state = &mut self.ui.photos[k];
+            state.show((doc.photos[k].clone(), doc.sizes[k]));
+            !anchoring[k] && crate::photo_view::frame_marks(state, rect, sizes[k], &doc.marks[k])
+        });
+        let marks = [&doc.marks[0], &doc.marks[1]];
+        crate::photo_view::match_framing(&mut self.ui.photos, rect, sizes, marks, framed);
         ui.horizontal(|ui| {
             for view in VIEWS {
                 let k = slot(view);
@@ -95,19 +110,9 @@ impl FaceApp {
                 ui.allocate_ui(egui::vec2(width, height), |ui| {
                     let state = &mut self.ui.photos[k];
                     let doc = &self.history.doc;
-                    state.show((doc.photos[k].clone(), doc.sizes[k]));
                     // The mapping of this frame, for the wireframe.
                     let rect =
                         egui::Rect::from_min_size(ui.cursor().min, egui::vec2(width, height));
-                    // Not while the anchors are clicked: the view must not move under the pointer.
-                    if anchoring.is_none() {
-                        crate::photo_view::frame_marks(
-                            state,
-                            rect,
-                            size,
-                            &self.history.doc.marks[k],
-                        );
-                    }
                     let (origin, scale) = crate::photo_view::mapping(state, rect, size);
                     let colour = match self.settings.stage {
                         Shown::Rigid => Color32::from_rgba_unmultiplied(120, 180, 255, 60),
