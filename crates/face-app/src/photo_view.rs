@@ -214,7 +214,7 @@ pub fn match_framing(
     };
     let screen: [f32; 2] =
         std::array::from_fn(|k| extent(k) * mapping(&states[k], rect, sizes[k]).1);
-    if screen.iter().any(|h| !(*h > 1.0)) {
+    if screen.iter().any(|h| h.is_nan() || *h <= 1.0) {
         return;
     }
     for k in 0..2 {
