@@ -248,6 +248,10 @@ struct Outline {
     prominence: f64,
 }
 
+/// Degrees below the face's forward direction of the tangent that finds
+/// the chin feature on the outline.
+const CHIN_TANGENT: f64 = 30.0;
+
 impl Outline {
     fn new(
         shape: &Silhouette,
@@ -332,6 +336,33 @@ impl Outline {
             .max_by(|&x, &y| behind(x).total_cmp(&behind(y)))
     }
 
+    /// The chin feature's row: the front edge's point farthest along
+    /// [`CHIN_TANGENT`] below the chin's fold, so that the lower lip above
+    /// the fold is never taken for it. The fold: the row deepest behind the
+    /// straight line from the edge `reach` rows above the outline's chin to
+    /// that chin, where one lies behind it.
+    fn chin_point(&self, reach: f64) -> usize {
+        let c = self.chin;
+        let Some(top) = ((c as f64 - reach).max(0.0) as usize..c).find(|&y| self.edge[y].is_some())
+        else {
+            return c;
+        };
+        let rows = || (top..=c).filter(|&y| self.edge[y].is_some());
+        let (f0, f1) = (self.forward[top], self.forward[c]);
+        let behind =
+            |y: usize| f0 + (f1 - f0) * (y - top) as f64 / (c - top) as f64 - self.forward[y];
+        let fold = rows()
+            .filter(|&y| behind(y) > 1.0)
+            .max_by(|&a, &b| behind(a).total_cmp(&behind(b)))
+            .unwrap_or(top);
+        let down = CHIN_TANGENT.to_radians().tan();
+        let along = |y: usize| self.forward[y] + down * y as f64;
+        rows()
+            .filter(|&y| y >= fold)
+            .max_by(|&a, &b| along(a).total_cmp(&along(b)))
+            .unwrap_or(c)
+    }
+
     /// The midline points on the front edge, by row: the glabella the most
     /// forward row near where the layout put it (`laid`, work rows), the
     /// nasion the deepest behind the line from there to the nose tip near
@@ -340,9 +371,9 @@ impl Outline {
     /// the most, the mouth's corner the least, the lower lip the most; and
     /// the chin.
     fn midline(&self, depth: f64, laid: [Option<f64>; 2]) -> Vec<(&'static str, usize)> {
-        let mut out = vec![("nose_tip", self.nose), ("chin", self.chin)];
         let n = self.nose as f64;
         let d = |k: f64| k * depth;
+        let mut out = vec![("nose_tip", self.nose), ("chin", self.chin_point(d(0.15)))];
         // Above the nose, the layout's rows: the brow and the bridge vary
         // too much to be told apart from the nose alone.
         let near = |y: f64| (y - d(0.04), (y + d(0.04)).min(n - d(0.03)));
