@@ -156,20 +156,12 @@ pub fn frame_marks(
     if state.centre.is_some() || rect.width() <= 0.0 {
         return false;
     }
-    let points: Vec<Pos2> = marks
-        .values()
-        .filter_map(|m| match m {
-            Mark::At(p) => Some(Pos2::new(p.x as f32, p.y as f32)),
-            Mark::Hidden => None,
-        })
-        .collect();
-    if points.len() < 2 {
+    let Some(bbox) = marks_box(marks) else {
         return false;
-    }
+    };
     // A face is about as wide as it is tall: marks along a line (a
     // profile's midline, the eye corners alone) are framed as the face
     // around them, not as the line.
-    let bbox = Rect::from_points(&points);
     let least = MIN_FRAMED_ASPECT * bbox.width().max(bbox.height());
     let bbox = if bbox.width().min(bbox.height()) < least {
         let size = Vec2::new(bbox.width().max(least), bbox.height().max(least));
@@ -185,11 +177,26 @@ pub fn frame_marks(
     true
 }
 
+/// The box round the placed marks (image pixels); `None` under two.
+fn marks_box(marks: &BTreeMap<String, Mark>) -> Option<Rect> {
+    let points: Vec<Pos2> = marks
+        .values()
+        .filter_map(|m| match m {
+            Mark::At(p) => Some(Pos2::new(p.x as f32, p.y as f32)),
+            Mark::Hidden => None,
+        })
+        .collect();
+    (points.len() >= 2).then(|| Rect::from_points(&points))
+}
+
 /// Shows the face at one size in both views: a view just `framed` is
-/// zoomed out until the features both views have span as many screen
-/// pixels, from top to bottom, as in the other view (the face's height is
-/// the same in both photos; its width is not). Never zoomed in: the framing
-/// shows the whole face. `rect`: the views' size.
+/// zoomed until the features both views have span as many screen pixels,
+/// from top to bottom, as in the other view (the face's height is the same
+/// in both photos; its width is not): in, as far as all its marks stay in
+/// sight; out, no further than the whole photo. Where both were just
+/// framed the smaller face is brought to the larger, then the larger to
+/// where the smaller could come. A view framed before is left as it is.
+/// `rect`: the views' size.
 pub fn match_framing(
     states: &mut [PhotoState; 2],
     rect: Rect,
@@ -205,23 +212,44 @@ pub fn match_framing(
         .keys()
         .filter_map(|n| Some([at(marks[0], n)?, at(marks[1], n)?]))
         .collect();
-    if shared.len() < 3 {
+    if shared.len() < 3 || !framed.iter().any(|f| *f) || states.iter().any(|s| s.centre.is_none()) {
         return;
     }
     let extent = |k: usize| {
         let ys = shared.iter().map(|y| y[k]);
         ys.clone().fold(f32::MIN, f32::max) - ys.fold(f32::MAX, f32::min)
     };
-    let screen: [f32; 2] =
-        std::array::from_fn(|k| extent(k) * mapping(&states[k], rect, sizes[k]).1);
-    if screen.iter().any(|h| h.is_nan() || *h <= 1.0) {
+    let fit = |k: usize| {
+        let [w, h] = sizes[k].map(|v| v.max(1) as f32);
+        (rect.width() / w).min(rect.height() / h)
+    };
+    // Screen pixels from the shared features' top to bottom at zoom 1.
+    let unit: [f32; 2] = std::array::from_fn(|k| extent(k) * fit(k));
+    if unit.iter().any(|h| h.is_nan() || *h <= 0.0) {
         return;
     }
-    for k in 0..2 {
-        let other = 1 - k;
-        if framed[k] && states[other].centre.is_some() && screen[k] > screen[other] {
-            states[k].zoom = (states[k].zoom * screen[other] / screen[k]).max(1.0);
-        }
+    // The most zoom at which all of a view's marks stay in sight, with a
+    // margin.
+    let most = |k: usize| {
+        marks_box(marks[k]).map_or(1.0, |b| {
+            let z = (rect.width() / (1.15 * b.width().max(1.0)))
+                .min(rect.height() / (1.15 * b.height().max(1.0)))
+                / fit(k);
+            z.clamp(1.0, 40.0)
+        })
+    };
+    let screen = |states: &[PhotoState; 2], k: usize| unit[k] * states[k].zoom;
+    let set = |states: &mut [PhotoState; 2], k: usize, target: f32| {
+        let z = target / unit[k];
+        states[k].zoom = z.min(most(k).max(states[k].zoom)).max(1.0);
+    };
+    if framed == [true, true] {
+        let larger = (screen(states, 0) < screen(states, 1)) as usize;
+        set(states, 1 - larger, screen(states, larger));
+        set(states, larger, screen(states, 1 - larger));
+    } else {
+        let k = framed[1] as usize;
+        set(states, k, screen(states, 1 - k));
     }
 }
 
@@ -682,11 +710,20 @@ mod tests {
         let height = |k: usize, extent: f32| extent * mapping(&states[k], rect, sizes[k]).1;
         let (f, p) = (height(0, 600.0), height(1, 700.0));
         assert!((f - p).abs() < 0.5, "front {f} px, profile {p} px");
-        // Neither zoomed in past its own framing.
+        // The profile's face came up as far as its marks stay in sight (the
+        // back of the head near the view's edge), the front's down to it.
         assert!(
-            (0..2).all(|k| states[k].zoom <= own[k] + 1e-6),
+            states[1].zoom > own[1] && states[0].zoom < own[0],
             "{own:?} {states:?}"
         );
+        for (k, m) in [&front, &profile].into_iter().enumerate() {
+            let (origin, scale) = mapping(&states[k], rect, sizes[k]);
+            for mark in m.values() {
+                let Mark::At(q) = mark else { continue };
+                let on = origin + Vec2::new(q.x as f32, q.y as f32) * scale;
+                assert!(rect.contains(on), "view {k}: {on:?} out of sight");
+            }
+        }
         // A view the user framed long ago is left as it is.
         let mut again = [states[0].clone(), PhotoState::default()];
         again[0].zoom *= 0.8;
