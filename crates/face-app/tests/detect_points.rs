@@ -274,9 +274,11 @@ fn a_found_point_the_user_moves_is_followed_however_far() {
     // Down by about 4 % of the eye span (38 px of this photo), a
     // correction of the detector's size, then to four and eight times that
     // in all.
-    for (by, least) in [(4.0, 30.0), (12.0, 140.0), (16.0, 290.0)] {
+    // (Image pixels, as the view is framed.)
+    for (by, least) in [(38.0, 30.0), (115.0, 140.0), (153.0, 290.0)] {
         let at = h.state().mark_on_screen(View::Front, "chin").unwrap();
-        drag(&mut h, at, vec2(0.0, by));
+        let (_, scale) = h.state().ui.photos[0].mapping.unwrap();
+        drag(&mut h, at, vec2(0.0, by * scale));
         h.run_steps(3);
         let moved = {
             let doc = &h.state().history.doc;
