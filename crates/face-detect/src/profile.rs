@@ -367,9 +367,10 @@ impl Outline {
     /// forward row near where the layout put it (`laid`, work rows), the
     /// nasion the deepest behind the line from there to the nose tip near
     /// where the layout put it; below the nose tip, each found from the
-    /// one before: the subnasale the least forward, then the upper lip
-    /// the most, the mouth's corner the least, the lower lip the most; and
-    /// the chin.
+    /// one before: the least forward row, then the upper lip the most
+    /// forward, the mouth's corner the least, the lower lip the most; the
+    /// subnasale the row deepest behind the line from the nose tip to the
+    /// upper lip (the least forward where no lip is found); and the chin.
     fn midline(&self, depth: f64, laid: [Option<f64>; 2]) -> Vec<(&'static str, usize)> {
         let n = self.nose as f64;
         let d = |k: f64| k * depth;
@@ -403,10 +404,18 @@ impl Outline {
         let Some(sn) = below(self.nose, 0.12, false) else {
             return out;
         };
-        out.push(("subnasale", sn));
         let Some(ul) = below(sn, 0.1, true) else {
+            out.push(("subnasale", sn));
             return out;
         };
+        // The subnasale is the corner where the nose's underside meets the
+        // upper lip: the row deepest behind the line from the nose tip to
+        // the lip, not the least forward (on a lip that slopes back, its
+        // hollow lower down).
+        let sn = self
+            .deepest(self.nose, ul, n + 1.0, ul as f64 - 1.0)
+            .unwrap_or(sn);
+        out.push(("subnasale", sn));
         out.push(("lip_upper", ul));
         let Some(st) = below(ul, 0.08, false) else {
             return out;
