@@ -147,7 +147,7 @@ fn synthetic_people_get_their_points_within_the_measured_errors() {
         );
     }
     // The measured medians (docs/accuracy.md) are 1.5 to 4.4 % frontal and
-    // 1.4 to 2.2 % for the profile's nose tip, subnasale and chin.
+    // 1.2 to 2.2 % for the profile's nose tip, subnasale and chin.
     // The landmarks' measured median is 2.1 %.
     let (f, p, l) = (median(front_err), median(profile_err), median(landmark_err));
     assert!(
