@@ -721,3 +721,48 @@ fn a_found_point_left_behind_by_a_correction_is_said() {
         vec![("chin".to_string(), View::Profile)]
     );
 }
+
+#[test]
+fn a_profile_marked_on_its_midline_alone_says_the_turn_is_uncertain() {
+    let Some(fx) = fixture() else { return };
+    let mut rng = Rng::new(31);
+    let mut tried = 0;
+    while tried < 5 {
+        let scene = phone_scene(&fx.data, &mut rng, &PhoneParams::default());
+        // The face's midline, as the profile's outline finds it.
+        let midline: BTreeMap<String, Point2<f64>> = scene
+            .views
+            .profile
+            .iter()
+            .filter(|(n, _)| {
+                let f = &fx.model.features[fx.model.feature_index(n.as_str()).unwrap()];
+                f.side == face_core::model::Side::Mid && n.as_str() != "head_back"
+            })
+            .map(|(n, p)| (n.clone(), *p))
+            .collect();
+        if !markable(&scene) || midline.len() < 6 {
+            continue;
+        }
+        tried += 1;
+        let uncertain = |e: &face_core::calibrate::RigEstimate| {
+            e.warnings
+                .iter()
+                .any(|w| matches!(w, EstimateWarning::UncertainTurn { .. }))
+        };
+        let options = EstimateOptions::default();
+        let full = estimate_rig(
+            &fx.model,
+            &input(&scene, marks(&scene), None, true),
+            &options,
+        );
+        let full = full.unwrap();
+        let few = [&scene.views.front, &midline];
+        let few = estimate_rig(&fx.model, &input(&scene, few, None, true), &options).unwrap();
+        eprintln!(
+            "turn sd: all marks {:.1} degrees, midline {:.1}",
+            full.angle_sd_deg, few.angle_sd_deg
+        );
+        assert!(!uncertain(&full), "{:?}", full.warnings);
+        assert!(uncertain(&few), "{:?}", few.warnings);
+    }
+}

@@ -194,6 +194,13 @@ pub enum EstimateWarning {
         /// The angle between them, degrees.
         degrees: f64,
     },
+    /// The angle between the views is poorly determined by the marks
+    /// (the profile's marks nearly all on the face's midline, which leaves
+    /// the side camera's turn to perspective alone).
+    UncertainTurn {
+        /// Its standard deviation, degrees.
+        sd_deg: f64,
+    },
     /// The known length makes the head far larger or smaller than the
     /// marks' shape says a head of its kind is.
     ImplausibleLength {
@@ -238,6 +245,10 @@ impl std::fmt::Display for EstimateWarning {
             EstimateWarning::NarrowViews { degrees } => write!(
                 f,
                 "the photos are only {degrees:.0} degrees apart: the depth of the face is poorly measured (a side view near 90 degrees is best)"
+            ),
+            EstimateWarning::UncertainTurn { sd_deg } => write!(
+                f,
+                "the angle between the photos is poorly determined by the points (uncertain by {sd_deg:.0} degrees): place points off the face's midline in the profile (the eye's outer corner, the brow's outer end, the jaw's angle, the back of the head)"
             ),
             EstimateWarning::ImplausibleLength { size } => write!(
                 f,

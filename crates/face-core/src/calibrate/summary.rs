@@ -7,6 +7,12 @@ use super::{CameraEstimate, EstimateInput, EstimateWarning, RigEstimate, SizeSou
 use crate::camera::{Camera, Rig, View};
 use crate::model::{Model, rms_radius};
 
+/// Above this standard deviation of the angle between the views (degrees)
+/// the estimate says the angle is poorly determined: a full set of marks
+/// on the phone scenes gives 1 to 2 degrees, a profile whose marks are
+/// nearly all on the midline about 10.
+const MAX_TURN_SD_DEG: f64 = 5.0;
+
 pub(super) fn summarise(
     model: &Model,
     input: &EstimateInput<'_>,
@@ -219,8 +225,14 @@ pub(super) fn summarise(
             }
         }
     }
+    let angle_sd_deg = sd_of(&angle, &[0, 1, 2, PER_VIEW, PER_VIEW + 1, PER_VIEW + 2]);
     if seen == [true, true] && angle_deg < 45.0 {
         warnings.push(EstimateWarning::NarrowViews { degrees: angle_deg });
+    }
+    if seen == [true, true] && angle_sd_deg > MAX_TURN_SD_DEG {
+        warnings.push(EstimateWarning::UncertainTurn {
+            sd_deg: angle_sd_deg,
+        });
     }
     if size_from == SizeSource::Prior {
         warnings.push(EstimateWarning::SizeFromPrior { sd: size_sd });
@@ -231,7 +243,7 @@ pub(super) fn summarise(
         rig,
         cameras,
         angle_deg,
-        angle_sd_deg: sd_of(&angle, &[0, 1, 2, PER_VIEW, PER_VIEW + 1, PER_VIEW + 2]),
+        angle_sd_deg,
         size,
         size_sd,
         size_from,
