@@ -323,12 +323,18 @@ impl Outline {
         }
     }
 
+    /// How far the edge on row `y` lies behind the straight line from the
+    /// edge's point on row `from` to its point on row `to` (pixels).
+    fn behind(&self, from: usize, to: usize, y: usize) -> f64 {
+        let (f0, f1) = (self.forward[from], self.forward[to]);
+        let rows = (to as f64 - from as f64).max(1.0);
+        f0 + (f1 - f0) * (y as f64 - from as f64) / rows - self.forward[y]
+    }
+
     /// The row between rows `a` and `b` deepest behind the straight line
     /// from the edge's point on row `from` to its point on row `to`.
     fn deepest(&self, from: usize, to: usize, a: f64, b: f64) -> Option<usize> {
-        let (f0, f1) = (self.forward[from], self.forward[to]);
-        let rows = (to as f64 - from as f64).max(1.0);
-        let behind = |y: usize| f0 + (f1 - f0) * (y as f64 - from as f64) / rows - self.forward[y];
+        let behind = |y: usize| self.behind(from, to, y);
         let lo = a.max(0.0) as usize;
         let hi = (b.max(0.0) as usize).min(self.forward.len() - 1);
         (lo..=hi)
@@ -347,18 +353,14 @@ impl Outline {
         else {
             return c;
         };
-        let rows = || (top..=c).filter(|&y| self.edge[y].is_some());
-        let (f0, f1) = (self.forward[top], self.forward[c]);
-        let behind =
-            |y: usize| f0 + (f1 - f0) * (y - top) as f64 / (c - top) as f64 - self.forward[y];
-        let fold = rows()
-            .filter(|&y| behind(y) > 1.0)
-            .max_by(|&a, &b| behind(a).total_cmp(&behind(b)))
+        let fold = self
+            .deepest(top, c, top as f64, c as f64)
+            .filter(|&y| self.behind(top, c, y) > 1.0)
             .unwrap_or(top);
         let down = CHIN_TANGENT.to_radians().tan();
         let along = |y: usize| self.forward[y] + down * y as f64;
-        rows()
-            .filter(|&y| y >= fold)
+        (fold..=c)
+            .filter(|&y| self.edge[y].is_some())
             .max_by(|&a, &b| along(a).total_cmp(&along(b)))
             .unwrap_or(c)
     }
