@@ -88,25 +88,26 @@ impl FaceApp {
         let rect = egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(width, height));
         let doc = &self.history.doc;
         let sizes = VIEWS.map(|v| doc.size(v));
-        let anchoring = VIEWS.map(|v| self.next_anchor(v).is_some());
+        let anchors = VIEWS.map(|v| self.next_anchor(v));
         let framed = VIEWS.map(|view| {
             let k = slot(view);
             let state = &mut self.ui.photos[k];
             state.show((doc.photos[k].clone(), doc.sizes[k]));
-            !anchoring[k] && crate::photo_view::frame_marks(state, rect, sizes[k], &doc.marks[k])
+            anchors[k].is_none()
+                && crate::photo_view::frame_marks(state, rect, sizes[k], &doc.marks[k])
         });
         let marks = [&doc.marks[0], &doc.marks[1]];
         crate::photo_view::match_framing(&mut self.ui.photos, rect, sizes, marks, framed);
         ui.horizontal(|ui| {
             for view in VIEWS {
                 let k = slot(view);
-                let size = self.history.doc.size(view);
+                let size = sizes[k];
                 let texture = self.history.doc.photos[k]
                     .as_ref()
                     .and_then(|p| self.textures.get(p))
                     .map(|p| p.texture.clone());
                 let loading = self.loading_text(view);
-                let anchoring = self.next_anchor(view);
+                let anchoring = anchors[k];
                 ui.allocate_ui(egui::vec2(width, height), |ui| {
                     let state = &mut self.ui.photos[k];
                     let doc = &self.history.doc;
