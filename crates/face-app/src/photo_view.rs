@@ -439,13 +439,15 @@ pub fn photo_ui(
                 Some(e) => format!("{name}  {e:.1} px"),
                 None => name.to_string(),
             };
+            // What is said of the point on a second line: a narrow label
+            // hides fewer of its neighbours.
             let text = match found_here(overlay.found, marks, name) {
-                _ if suspect => format!("{text}  probably misplaced"),
+                _ if suspect => format!("{text}\nprobably misplaced"),
                 _ if overlay.left_behind.contains(*name) => {
-                    format!("{text}  left behind: the head follows your point in the other photo")
+                    format!("{text}\nleft behind: the head follows your point in the other photo")
                 }
                 Some(f) => format!(
-                    "{text}  found, {:.0} % sure, ±{:.0} px",
+                    "{text}\nfound, {:.0} % sure, ±{:.0} px",
                     100.0 * f.confidence,
                     f.expected_error_px
                 ),
