@@ -73,10 +73,62 @@ impl Default for Shot {
     }
 }
 
-/// The expected features of `head` (model frame: x to the subject's left,
-/// y up, z out of the face; `normals` its vertex normals) as `photo` shows
-/// them when taken as `shot`, through the photo's lens; a feature whose
-/// surface faces away from the camera is left out.
+/// How a photo taken as a shot sees the head: its camera's rotation from
+/// the model frame, the head's centre, its distance and the lens.
+struct Lens {
+    camera: Matrix3<f64>,
+    centre: Point3<f64>,
+    distance: f64,
+    focal_px: f64,
+    middle: Vector2<f64>,
+}
+
+impl Lens {
+    /// `photo` of `head` (model frame: x to the subject's left, y up, z out
+    /// of the face) taken as `shot`.
+    fn new(head: &[Point3<f64>], photo: &Photo, shot: Shot) -> Lens {
+        let (mut lo, mut hi) = (Point3::from([f64::MAX; 3]), Point3::from([f64::MIN; 3]));
+        for p in head {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        let [w, h] = photo.size.map(f64::from);
+        let focal_px = photo.focal_px;
+        // Camera axes (right, down, forward) in the model frame.
+        let (right, forward) = match (photo.view, photo.side) {
+            (View::Front, _) => (Vector3::x(), -Vector3::z()),
+            (View::Profile, ProfileSide::Right) => (Vector3::z(), Vector3::x()),
+            (View::Profile, ProfileSide::Left) => (-Vector3::z(), -Vector3::x()),
+        };
+        let turn = nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), shot.yaw);
+        Lens {
+            camera: Matrix3::from_rows(&[
+                right.transpose(),
+                -Vector3::y().transpose(),
+                forward.transpose(),
+            ]) * turn.matrix(),
+            centre: nalgebra::center(&lo, &hi),
+            distance: focal_px * (hi.y - lo.y).max(1e-9) / (shot.fill.max(1e-3) * h),
+            focal_px,
+            middle: Vector2::new(w / 2.0, h / 2.0),
+        }
+    }
+
+    /// A point of the head in the camera's frame.
+    fn in_camera(&self, p: &Point3<f64>) -> Vector3<f64> {
+        self.camera * (p - self.centre) + Vector3::z() * self.distance
+    }
+
+    /// A point of the head in the photo (pixels).
+    fn project(&self, p: &Point3<f64>) -> Point2<f64> {
+        let c = self.in_camera(p);
+        Point2::from(self.middle + self.focal_px * Vector2::new(c.x / c.z, c.y / c.z))
+    }
+}
+
+/// The expected features of `head` (model frame; `normals` its vertex
+/// normals) as `photo` shows them when taken as `shot`, through the photo's
+/// lens; a feature whose surface faces away from the camera is left out.
 pub fn photographed(
     model: &Model,
     head: &[Point3<f64>],
@@ -84,42 +136,20 @@ pub fn photographed(
     photo: &Photo,
     shot: Shot,
 ) -> Vec<(String, Point2<f64>)> {
-    let (mut lo, mut hi) = (Point3::from([f64::MAX; 3]), Point3::from([f64::MIN; 3]));
-    for p in head {
-        lo = lo.inf(p);
-        hi = hi.sup(p);
-    }
-    let centre = nalgebra::center(&lo, &hi);
-    let [w, h] = photo.size.map(f64::from);
-    let f = photo.focal_px;
-    let distance = f * (hi.y - lo.y).max(1e-9) / (shot.fill.max(1e-3) * h);
-    // Camera axes (right, down, forward) in the model frame.
-    let (right, forward) = match (photo.view, photo.side) {
-        (View::Front, _) => (Vector3::x(), -Vector3::z()),
-        (View::Profile, ProfileSide::Right) => (Vector3::z(), Vector3::x()),
-        (View::Profile, ProfileSide::Left) => (-Vector3::z(), -Vector3::x()),
-    };
-    let turn = nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), shot.yaw);
-    let camera = Matrix3::from_rows(&[
-        right.transpose(),
-        -Vector3::y().transpose(),
-        forward.transpose(),
-    ]) * turn.matrix();
+    let lens = Lens::new(head, photo, shot);
     expected(model, photo.view, photo.side)
         .filter_map(|i| {
             let feature = &model.features[i];
             let v = feature.vertex as usize;
-            let c = camera * (head[v] - centre) + Vector3::z() * distance;
             // Facing away: the ray to the camera leaves the surface's back.
-            let to_camera = -c.normalize();
+            let to_camera = -lens.in_camera(&head[v]).normalize();
             if normals
                 .get(v)
-                .is_some_and(|n| (camera * n).dot(&to_camera) < -0.1)
+                .is_some_and(|n| (lens.camera * n).dot(&to_camera) < -0.1)
             {
                 return None;
             }
-            let p = Point2::new(f * c.x / c.z + w / 2.0, f * c.y / c.z + h / 2.0);
-            Some((feature.name.clone(), p))
+            Some((feature.name.clone(), lens.project(&head[v])))
         })
         .collect()
 }
@@ -234,10 +264,29 @@ pub fn laid_out(
     photo: &Photo,
     to: &[(String, Point2<f64>)],
 ) -> Option<Vec<(String, Point2<f64>)>> {
+    laid_out_with(model, head, photo, to, &[])
+}
+
+/// [`laid_out`], with `also` placed beside the features: points of `head`
+/// (model frame) that are no feature, and where the photo shows them (a
+/// detector's find, such as the ear in a profile).
+pub fn laid_out_with(
+    model: &Model,
+    head: &[Point3<f64>],
+    photo: &Photo,
+    to: &[(String, Point2<f64>)],
+    also: &[(Point3<f64>, Point2<f64>)],
+) -> Option<Vec<(String, Point2<f64>)>> {
     let turn = may_turn(photo.view);
     // Fitted on every expected feature (the placed ones are seen, whatever
-    // the generic head's surface says); laid out only where it faces the camera.
-    let shoot = |shot: Shot| photographed(model, head, &[], photo, shot);
+    // the generic head's surface says) and on `also`; laid out only where
+    // it faces the camera.
+    let matches = |shot: Shot| {
+        let lens = Lens::new(head, photo, shot);
+        let mut p = pairs(&photographed(model, head, &[], photo, shot), to);
+        p.extend(also.iter().map(|(a, b)| (lens.project(a), *b)));
+        p
+    };
     // The shot whose size matches the placed points, and its miss.
     let sized = |yaw: f64| -> Option<(f64, Shot)> {
         let mut shot = Shot {
@@ -246,14 +295,14 @@ pub fn laid_out(
         };
         let mut miss = f64::INFINITY;
         for _ in 0..3 {
-            let (map, m) = Similarity::fit(&pairs(&shoot(shot), to), turn)?;
+            let (map, m) = Similarity::fit(&matches(shot), turn)?;
             shot.fill *= map.c.hypot(map.s);
             miss = m;
         }
         Some((miss, shot))
     };
     // Three matches fix a yaw (6 equations); two fix a similarity only.
-    let steps = if photo.view == View::Profile && pairs(&shoot(Shot::default()), to).len() >= 3 {
+    let steps = if photo.view == View::Profile && matches(Shot::default()).len() >= 3 {
         24
     } else {
         0
@@ -262,7 +311,7 @@ pub fn laid_out(
         .filter_map(|k| sized(YAW_RANGE * f64::from(k) / f64::from(steps.max(1))))
         .min_by(|a, b| a.0.total_cmp(&b.0))?;
     let normals = crate::io::export::vertex_normals(head, &model.mesh.triangles);
-    let (map, _) = Similarity::fit(&pairs(&shoot(shot), to), turn)?;
+    let (map, _) = Similarity::fit(&matches(shot), turn)?;
     let seen = photographed(model, head, &normals, photo, shot);
     Some(onto(seen, &map, to))
 }
@@ -380,5 +429,50 @@ mod tests {
         let moved = moved_by(&three, true).unwrap();
         assert_eq!(get(&moved, "p2"), Point2::new(81.0, 49.0));
         assert!((get(&moved, "p3") - Point2::new(90.0, 60.0)).norm() < 1.0);
+    }
+
+    #[test]
+    fn a_point_off_the_midline_turns_the_profile_layout() {
+        let head = shipped_head().unwrap();
+        let m = &head.model;
+        let g = &m.mesh.positions;
+        let photo = Photo {
+            view: View::Profile,
+            size: [1500, 2000],
+            focal_px: 2400.0,
+            side: ProfileSide::Right,
+        };
+        let normals = crate::io::export::vertex_normals(g, &m.mesh.triangles);
+        // The generic head photographed 0.31 radians (18 degrees) round from
+        // its side towards its front; the subject's right ear: the point farthest to the right
+        // at the eyes' height.
+        let shot = Shot {
+            yaw: -0.31,
+            ..Shot::default()
+        };
+        let truth = photographed(m, g, &[], &photo, shot);
+        let seen = photographed(m, g, &normals, &photo, shot);
+        let ear = (0..g.len())
+            .filter(|&i| (0.0..5.0).contains(&g[i].y))
+            .min_by(|&a, &b| g[a].x.total_cmp(&g[b].x))
+            .unwrap();
+        let at_ear = Lens::new(g, &photo, shot).project(&g[ear]);
+        let anchors: Vec<(String, Point2<f64>)> = ["nose_tip", "chin"]
+            .iter()
+            .map(|n| (n.to_string(), get(&truth, n)))
+            .collect();
+        // How far a laid-out point is from the truth (a point left out as
+        // facing away is missed).
+        let miss = |laid: &[(String, Point2<f64>)], n: &str| {
+            let at = laid.iter().find(|(k, _)| k == n);
+            at.map_or(f64::INFINITY, |(_, p)| (p - get(&truth, n)).norm())
+        };
+        let turned = laid_out_with(m, g, &photo, &anchors, &[(g[ear], at_ear)]).unwrap();
+        let square = laid_out(m, g, &photo, &anchors).unwrap();
+        for n in ["eye_r_outer", "jaw_r_angle", "mouth_r"] {
+            assert!(seen.iter().any(|(k, _)| k == n), "{n} faces the camera");
+            assert!(miss(&turned, n) < 2.0, "{n}: {} px", miss(&turned, n));
+            assert!(miss(&square, n) > 10.0, "{n}: {} px", miss(&square, n));
+        }
     }
 }
