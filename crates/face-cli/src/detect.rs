@@ -74,8 +74,15 @@ pub(crate) fn detect(
     let focal = focal_from_exif(profile, sizes[1])
         .map_or_else(|| focal_px_of_lens(43.267, sizes[1]), |f| f.focal_px);
     let head = &model.model.mesh.positions;
-    let side_found = face_detect::profile(profile_img, &model.model, head, focal, side)
-        .map_err(|e| Failure::Input(anyhow!("{}: {e}", profile.display())))?;
+    let side_found = face_detect::profile(
+        profile_img,
+        &model.model,
+        head,
+        focal,
+        side,
+        model.is_shipped_head(),
+    )
+    .map_err(|e| Failure::Input(anyhow!("{}: {e}", profile.display())))?;
     let mut warnings: Vec<String> = found
         .warnings
         .iter()
@@ -89,6 +96,12 @@ pub(crate) fn detect(
             .collect()
     };
     let (front_points, profile_points) = (keep(&found.points), keep(&side_found.points));
+    if !side_found.turned_by_ear && model.is_shipped_head() {
+        warnings.push(format!(
+            "{}: no ear found (hair over it, or flat light?): the profile's points off its midline are laid out as for a photo taken square from the side, so check them and the angle between the views",
+            profile.display()
+        ));
+    }
     let weak: Vec<&str> = front_points
         .iter()
         .filter(|(_, p)| p.confidence < 0.3)
@@ -134,7 +147,7 @@ pub(crate) fn detect(
         profile: ViewReport {
             image: profile.display().to_string(),
             size_px: sizes[1],
-            method: "the silhouette: nose tip and chin anchor the generic head's layout, midline points on the outline",
+            method: "the silhouette: nose tip and chin anchor the generic head's layout, the ear turns it, midline points on the outline",
             points: profile_points,
         },
         warnings: std::mem::take(&mut warnings),

@@ -36,7 +36,7 @@ fn bench(c: &mut Criterion) {
     g.bench_function("profile 3024x4032", |b| {
         b.iter_batched(
             || profile.clone(),
-            |p| face_detect::profile(p, m, &m.mesh.positions, 3000.0, None).expect("a head"),
+            |p| face_detect::profile(p, m, &m.mesh.positions, 3000.0, None, true).expect("a head"),
             BatchSize::LargeInput,
         )
     });

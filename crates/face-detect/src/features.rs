@@ -30,6 +30,25 @@ pub struct Mapping {
     /// The other landmarks, each tied to a vertex of the shipped head.
     #[serde(default)]
     pub ties: Vec<Tie>,
+    /// The profile's ear, tied to a vertex of the shipped head.
+    #[serde(default)]
+    pub ear: Option<EarTie>,
+}
+
+/// The ear that a profile shows ([`crate::ear`]), tied to the shipped
+/// head's vertex it lands nearest to (the smallest median distance on the
+/// people that choose), one per side, with its measured error (eye spans).
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct EarTie {
+    /// The vertex for a right profile (the subject's right ear).
+    pub right: u32,
+    /// The vertex for a left profile.
+    pub left: u32,
+    /// Median distance from the vertex on the held-out photos.
+    pub median: f64,
+    /// 95th-percentile distance on the held-out photos.
+    pub p95: f64,
 }
 
 /// A landmark tied to the shipped head's vertex it lands nearest to, with

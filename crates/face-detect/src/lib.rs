@@ -17,6 +17,7 @@ use image::RgbImage;
 use nalgebra::{Point2, Point3};
 
 pub mod detector;
+pub mod ear;
 pub mod face;
 pub mod features;
 pub mod network;
@@ -89,18 +90,20 @@ pub fn front(photo: RgbImage) -> Result<FrontPoints, FaceError> {
 }
 
 /// The profile points of `model` (its generic head `head`, model frame) in
-/// a profile `photo` taken with a lens of `focal_px`; `side` if known. Only
-/// the points whose measured 95th-percentile error is within
-/// [`features::MAX_P95`] are kept.
+/// a profile `photo` taken with a lens of `focal_px`; `side` if known;
+/// `shipped` where `model` is the shipped head (the ear found then turns
+/// the layout: [`profile::profile_points`]). Only the points whose measured
+/// 95th-percentile error is within [`features::MAX_P95`] are kept.
 pub fn profile(
     photo: RgbImage,
     model: &Model,
     head: &[Point3<f64>],
     focal_px: f64,
     side: Option<ProfileSide>,
+    shipped: bool,
 ) -> Result<ProfilePoints, ProfileError> {
-    let mut found =
-        profile::profile_points(&sampling::Pyramid::new(photo), model, head, focal_px, side)?;
+    let pyramid = sampling::Pyramid::new(photo);
+    let mut found = profile::profile_points(&pyramid, model, head, focal_px, side, shipped)?;
     let reliable = |name: &String| {
         let measured = features::mapping().profile.iter().find(|m| &m.name == name);
         measured.is_none_or(|m| m.p95 <= features::MAX_P95)

@@ -7,10 +7,11 @@
 use std::collections::BTreeMap;
 
 use face_core::camera::{ProfileSide, View};
-use face_core::initial_marks::{Photo, laid_out};
+use face_core::initial_marks::{Photo, laid_out_with};
 use face_core::model::Model;
 use nalgebra::{Point2, Point3, Vector2};
 
+use crate::ear::{Ear, find_ear};
 use crate::features::{Found, confidence, mapping};
 use crate::sampling::Pyramid;
 use crate::silhouette::Silhouette;
@@ -46,21 +47,37 @@ pub struct ProfilePoints {
     pub points: BTreeMap<String, Found>,
     /// The features placed on the outline (the rest are laid out).
     pub on_outline: Vec<String>,
+    /// The ear's centre (photo pixels) and its contrast, where one was
+    /// searched for.
+    pub ear: Option<Ear>,
+    /// Whether the ear turned the layout: it stood out of the head's side
+    /// ([`MIN_EAR_CONTRAST`]) and the head is the shipped one (its vertex
+    /// is measured).
+    pub turned_by_ear: bool,
     /// The eye span in the photo's pixels that the outline's head depth
     /// gives (through the generic head's proportions): the unit of the
     /// measured errors and offsets.
     pub eye_span_px: f64,
 }
 
+/// An ear shaded this much more than the head's side around it
+/// ([`Ear::contrast`]) is taken for one: twice the median of the boxes
+/// searched. Below it (hair over the ear, a blurred or flat-lit photo) the
+/// profile is laid out from the nose tip and chin alone.
+pub const MIN_EAR_CONTRAST: f64 = 2.0;
+
 /// The profile points of `model`'s generic head `head` in `pyramid`'s
 /// photo, taken with a lens of `focal_px`; `side` if known, else the side
-/// the outline's nose points to.
+/// the outline's nose points to. Where `model` is the shipped head (its
+/// vertices are those the measured ear is tied to), the ear found turns
+/// the layout to how far round the side the photo was taken.
 pub fn profile_points(
     pyramid: &Pyramid,
     model: &Model,
     head: &[Point3<f64>],
     focal_px: f64,
     side: Option<ProfileSide>,
+    shipped: bool,
 ) -> Result<ProfilePoints, ProfileError> {
     let (img, scale) = pyramid.at_least(WORK_ROWS);
     let shape = Silhouette::of(img);
@@ -98,6 +115,14 @@ pub fn profile_points(
         None => return Err(ProfileError::NoNose),
     };
     let photo_px = |p: Point2<f64>| p / scale;
+    let forward = match outline.side {
+        ProfileSide::Right => 1.0,
+        ProfileSide::Left => -1.0,
+    };
+    let ear = find_ear(img, &shape, outline.point(outline.nose), forward, depth).map(|e| Ear {
+        at: photo_px(e.at),
+        ..e
+    });
     let anchors = vec![
         (
             "nose_tip".to_string(),
@@ -111,7 +136,17 @@ pub fn profile_points(
         focal_px,
         side: outline.side,
     };
-    let laid = laid_out(model, head, &photo, &anchors).ok_or(ProfileError::Layout)?;
+    let ear_vertex = mapping().ear.as_ref().map(|t| match outline.side {
+        ProfileSide::Right => t.right,
+        ProfileSide::Left => t.left,
+    });
+    let also: Vec<(Point3<f64>, Point2<f64>)> = ear
+        .filter(|e| shipped && e.contrast >= MIN_EAR_CONTRAST)
+        .zip(ear_vertex.and_then(|v| head.get(v as usize)))
+        .map(|(e, p)| (*p, e.at))
+        .into_iter()
+        .collect();
+    let laid = laid_out_with(model, head, &photo, &anchors, &also).ok_or(ProfileError::Layout)?;
     // Where the generic head's proportions put a feature's row, from the
     // nose tip's and the chin's.
     let (nose_row, chin_row) = (outline.nose as f64, outline.chin as f64);
@@ -133,11 +168,6 @@ pub fn profile_points(
         }
     }
     let span = ratios.eye_span_per_depth * depth / scale;
-    // Towards the face's front in the photo.
-    let forward = match outline.side {
-        ProfileSide::Right => 1.0,
-        ProfileSide::Left => -1.0,
-    };
     for (name, at) in all {
         let snapped = midline
             .iter()
@@ -168,6 +198,8 @@ pub fn profile_points(
         side: outline.side,
         points,
         on_outline,
+        ear,
+        turned_by_ear: !also.is_empty(),
         eye_span_px: span,
     })
 }

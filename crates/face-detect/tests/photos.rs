@@ -65,6 +65,7 @@ fn synthetic_people_get_their_points_within_the_measured_errors() {
     let head = shipped_head().unwrap();
     let model = &head.model;
     let (mut front_err, mut profile_err, mut landmark_err) = (Vec::new(), Vec::new(), Vec::new());
+    let mut ear_err = Vec::new();
     // People outside the ones the table was measured on (seeds 9000..9047).
     for seed in 9100..9103u64 {
         let mut rng = Rng::new(seed);
@@ -118,10 +119,30 @@ fn synthetic_people_get_their_points_within_the_measured_errors() {
             params.size_px,
             &look,
         );
-        let found = face_detect::profile(photo, model, &model.mesh.positions, rig.profile.fx, None)
-            .unwrap();
+        let found = face_detect::profile(
+            photo,
+            model,
+            &model.mesh.positions,
+            rig.profile.fx,
+            None,
+            true,
+        )
+        .unwrap();
         assert_eq!(found.side, side, "seed {seed}: the side the nose points to");
         let eyes = span(&rig.profile);
+        // The ear, against the vertex it is tied to.
+        let tie = face_detect::features::mapping().ear.clone().unwrap();
+        let vertex = if side == ProfileSide::Right {
+            tie.right
+        } else {
+            tie.left
+        };
+        let ear = found.ear.expect("an ear on a bald synthetic head");
+        let t = rig
+            .profile
+            .project(&scene.truth_in_rig[vertex as usize])
+            .unwrap();
+        ear_err.push((ear.at - t).norm() / eyes);
         // The lips are placed only where they are measured reliable
         // (mapping.json's p95 under face_detect's limit): not today.
         for name in ["nose_tip", "subnasale", "chin", "lip_upper", "lip_lower"] {
@@ -149,10 +170,12 @@ fn synthetic_people_get_their_points_within_the_measured_errors() {
     // The measured medians (docs/accuracy.md) are 1.5 to 4.4 % frontal and
     // 1.2 to 2.2 % for the profile's nose tip, subnasale and chin.
     // The landmarks' measured median is 2.1 %.
+    // The ear's measured median is 4.5 %.
     let (f, p, l) = (median(front_err), median(profile_err), median(landmark_err));
+    let e = median(ear_err);
     assert!(
-        f < 0.04 && p < 0.05 && l < 0.04,
-        "median errors: frontal {f:.3}, profile {p:.3}, landmarks {l:.3} eye spans"
+        f < 0.04 && p < 0.05 && l < 0.04 && e < 0.08,
+        "median errors: frontal {f:.3}, profile {p:.3}, landmarks {l:.3}, ear {e:.3} eye spans"
     );
 }
 
@@ -226,6 +249,6 @@ fn a_profile_photo_without_a_person_says_so() {
     let head = shipped_head().unwrap();
     let m = &head.model;
     let grey = RgbImage::from_pixel(800, 1000, Rgb([128, 128, 128]));
-    let e = face_detect::profile(grey, m, &m.mesh.positions, 1000.0, None).unwrap_err();
+    let e = face_detect::profile(grey, m, &m.mesh.positions, 1000.0, None, true).unwrap_err();
     assert!(e.to_string().contains("no head found"), "{e}");
 }

@@ -51,6 +51,7 @@ pub fn run() -> Result<(), String> {
     let mut shape: [[Vec<f64>; 2]; ROWS] = Default::default();
     let mut size: [[Vec<f64>; 2]; ROWS] = Default::default();
     let mut focals: [[Vec<f64>; 2]; ROWS] = Default::default();
+    let mut turns: [[Vec<f64>; 2]; ROWS] = Default::default();
     let mut failed = Vec::new();
     let mut counts = Vec::new();
     let mut guess_rng = Rng::new(77);
@@ -106,8 +107,9 @@ pub fn run() -> Result<(), String> {
             ];
             for (row, (marks, side)) in rows.into_iter().enumerate() {
                 match head_error(model, &p, &index, marks, side, focal) {
-                    Ok((e, s, f)) => {
+                    Ok((e, s, f, t)) => {
                         focals[row][g].push(100.0 * f);
+                        turns[row][g].push(t);
                         shape[row][g].push(10.0 * e);
                         size[row][g].push(100.0 * (s - 1.0).abs());
                     }
@@ -124,16 +126,18 @@ pub fn run() -> Result<(), String> {
         "every point a careful user places, marked exactly",
     ];
     println!(
-        "| marks | EXIF focal: shape median | p95 | size error median | front focal error median | no EXIF: shape median | p95 | size error median | front focal error median |\n|---|---|---|---|---|---|---|---|---|"
+        "| marks | EXIF focal: shape median | p95 | size error median | front focal error median | angle error median | p95 | no EXIF: shape median | p95 | size error median | front focal error median | angle error median | p95 |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for (r, name) in rows.iter().enumerate() {
         let cell = |g: usize| {
             format!(
-                "{:.2} mm | {:.2} mm | {:.1} % | {:.1} % |",
+                "{:.2} mm | {:.2} mm | {:.1} % | {:.1} % | {:.1}° | {:.1}° |",
                 median(shape[r][g].clone()),
                 p95(shape[r][g].clone()),
                 median(size[r][g].clone()),
-                median(focals[r][g].clone())
+                median(focals[r][g].clone()),
+                median(turns[r][g].clone()),
+                p95(turns[r][g].clone())
             )
         };
         println!("| {name} | {} {}", cell(0), cell(1));
@@ -177,6 +181,7 @@ fn found_marks(
         &model.mesh.positions,
         profile_focal,
         None,
+        true,
     )
     .map_err(|e| format!("profile: {e}"))?;
     Ok((
@@ -228,8 +233,9 @@ fn exact<'a>(
         .collect()
 }
 
-/// The shape error (cm), size ratio and front focal length's log error of
-/// the head adapted to `marks`, both cameras estimated from them.
+/// The shape error (cm), size ratio, front focal length's log error and
+/// the angle between the views' error (degrees) of the head adapted to
+/// `marks`, both cameras estimated from them.
 fn head_error(
     model: &Model,
     p: &Person,
@@ -237,7 +243,7 @@ fn head_error(
     marks: FileMarks<'_>,
     side: ProfileSide,
     focal: Option<[f64; 2]>,
-) -> Result<(f64, f64, f64), String> {
+) -> Result<(f64, f64, f64, f64), String> {
     let input = EstimateInput {
         marks: marks.points,
         mark_sd_px: marks.point_sd,
@@ -267,5 +273,5 @@ fn head_error(
     let a = adapt_with(model, &views, &options).map_err(|e| e.to_string())?;
     let (e, s) = similarity_error(&p.scene.truth_in_model, index, &a.vertices, FACE);
     let focal = (est.rig.front.fx / p.cameras()[0].fx).ln().abs();
-    Ok((e, s, focal))
+    Ok((e, s, focal, (est.angle_deg - p.views_deg).abs()))
 }

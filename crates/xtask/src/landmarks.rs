@@ -13,7 +13,9 @@ use face_core::camera::{ProfileSide, View};
 use face_core::io::ict::{IctData, locate};
 use face_core::io::output::shipped_head;
 use face_core::io::write::write_atomic;
-use face_detect::features::{Blend, FeatureMap, MAX_P95, Mapping, Measured, Tie};
+use face_core::model::Model;
+use face_detect::features::{Blend, EarTie, FeatureMap, MAX_P95, Mapping, Measured, Tie};
+use face_detect::profile::MIN_EAR_CONTRAST;
 use face_detect::sampling::Pyramid;
 use nalgebra::{Point2, Point3, Vector3};
 
@@ -33,6 +35,15 @@ struct Sample {
     /// The 468 landmarks and the face's vertices ([`FACE`]) as the frontal
     /// photo shows them, in the detected face's frame (eye spans).
     dense: Option<[Vec<[f64; 2]>; 2]>,
+    /// The ear the profile shows, where one was found.
+    ear: Option<EarSample>,
+}
+
+/// The ear found in a profile photo.
+struct EarSample {
+    side: ProfileSide,
+    /// Its distance from each of [`ear_vertices`] of its side, true eye spans.
+    distances: Vec<f64>,
 }
 
 /// A profile feature as the outline and layout place it.
@@ -142,14 +153,29 @@ pub fn run() -> Result<(), String> {
             (Some(a), Some(b)) => profile_cam.fx * (b - a).norm() / depth,
             _ => 1.0,
         };
+        let mut ear = None;
         let profile: Vec<ProfileSample> = face_detect::profile::profile_points(
             &Pyramid::new(person.profile_photo.clone()),
             model,
             &model.mesh.positions,
             profile_cam.fx,
             Some(side),
+            true,
         )
         .map(|found| {
+            ear = found
+                .ear
+                .filter(|e| e.contrast >= MIN_EAR_CONTRAST)
+                .map(|e| {
+                    let distances = ear_vertices(model, side)
+                        .iter()
+                        .map(|&v| {
+                            let t = profile_cam.project(&scene.truth_in_rig[v as usize]);
+                            t.map_or(f64::INFINITY, |t| (t - e.at).norm() / eye_span_px)
+                        })
+                        .collect();
+                    EarSample { side, distances }
+                });
             if std::env::var_os("FACEADAPT_SAVE_PHOTOS").is_some() {
                 let mut img = person.profile_photo.clone();
                 for (name, p) in &found.points {
@@ -220,6 +246,7 @@ pub fn run() -> Result<(), String> {
             front,
             profile,
             dense,
+            ear,
         });
     }
     let (choose, measure) = samples.split_at(samples.len() / 2);
@@ -312,6 +339,19 @@ pub fn run() -> Result<(), String> {
     }
     let feature_vertices: Vec<u32> = model.features.iter().map(|f| f.vertex).collect();
     let ties = ties(choose, measure, &feature_vertices);
+    let ear = ear_tie(model, choose, measure);
+    if let Some(t) = &ear {
+        let found = samples.iter().filter(|s| s.ear.is_some()).count();
+        let _ = writeln!(
+            table,
+            "\nthe ear, tied to vertices {} (right) and {} (left): found on {found} of {} profiles; median error {:.1} %, 95th percentile {:.1} % of the eye span",
+            t.right,
+            t.left,
+            samples.len(),
+            100.0 * t.median,
+            100.0 * t.p95
+        );
+    }
     let _ = writeln!(
         table,
         "\nlandmarks tied to a vertex: {}; their median error: median {:.1} %, 95th percentile {:.1} % of the eye span",
@@ -328,6 +368,7 @@ pub fn run() -> Result<(), String> {
         features,
         profile,
         ties,
+        ear,
     };
     let json = serde_json::to_string_pretty(&mapping).map_err(|e| e.to_string())? + "\n";
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
@@ -338,6 +379,50 @@ pub fn run() -> Result<(), String> {
     .map_err(|e| e.to_string())?;
     println!("{table}\nfrontal faces missed: {missed} of {PEOPLE}");
     Ok(())
+}
+
+/// The ear's vertices on `side` of the shipped head: those more than
+/// 7.8 cm from its midline between 2 cm below and 7 cm above the nose
+/// tip's height, 5 cm behind to 3 cm before the ear's middle (its pinna).
+fn ear_vertices(model: &Model, side: ProfileSide) -> Vec<u32> {
+    let out = match side {
+        ProfileSide::Right => -1.0,
+        ProfileSide::Left => 1.0,
+    };
+    let g = &model.mesh.positions;
+    (0..g.len() as u32)
+        .filter(|&i| {
+            let p = g[i as usize];
+            out * p.x > 7.8 && (-2.0..7.0).contains(&p.y) && (-5.0..3.0).contains(&p.z)
+        })
+        .collect()
+}
+
+/// The ear's tie: per side, of [`ear_vertices`], the one nearest the ear
+/// found (the smallest median distance on the people of `choose`), and
+/// the errors that leaves on `measure`.
+fn ear_tie(model: &Model, choose: &[Sample], measure: &[Sample]) -> Option<EarTie> {
+    let on = |set: &[Sample], side: ProfileSide, k: usize| -> Vec<f64> {
+        set.iter()
+            .filter_map(|s| s.ear.as_ref().filter(|e| e.side == side))
+            .map(|e| e.distances[k])
+            .collect()
+    };
+    let pick = |side: ProfileSide| {
+        let n = ear_vertices(model, side).len();
+        let k = (0..n)
+            .min_by(|&a, &b| median(on(choose, side, a)).total_cmp(&median(on(choose, side, b))))?;
+        Some((ear_vertices(model, side)[k], on(measure, side, k)))
+    };
+    let (right, mut held) = pick(ProfileSide::Right)?;
+    let (left, more) = pick(ProfileSide::Left)?;
+    held.extend(more);
+    (!held.is_empty()).then(|| EarTie {
+        right,
+        left,
+        median: round(median(held.clone())),
+        p95: round(p95(held)),
+    })
 }
 
 /// Landmarks a feature may be blended from: of those within [`NEAR`] of

@@ -7,7 +7,7 @@ use face_core::io::ict::IctData;
 use face_core::synthetic::photo::{Look, render_with};
 use face_core::synthetic::{PhoneParams, PhoneScene, Rng, phone_scene};
 use image::RgbImage;
-use nalgebra::{Point3, Rotation3, Unit, Vector3};
+use nalgebra::{Point3, Unit, UnitQuaternion, Vector3};
 
 /// Photo sizes drawn from (width, height).
 const SIZES: [[u32; 2]; 3] = [[1200, 1600], [2000, 3000], [3024, 4032]];
@@ -29,6 +29,9 @@ pub struct Person {
     pub side: ProfileSide,
     /// The person's vertices as the frontal photo shows them (turned).
     pub turned: Vec<Point3<f64>>,
+    /// The angle between the two photos' views of the head (degrees): the
+    /// cameras' angle with the frontal head's turn.
+    pub views_deg: f64,
     pub front_photo: RgbImage,
     pub profile_photo: RgbImage,
 }
@@ -73,7 +76,11 @@ pub fn person(data: &IctData, k: u64) -> Person {
     // The head turned up to 15 degrees about the front camera's vertical.
     let yaw = rng.range(-15.0, 15.0).to_radians();
     let [front_cam, profile_cam] = [scene.views.rig.front, scene.views.rig.profile];
-    let turned = turn(&scene.truth_in_rig, &front_cam, yaw);
+    let (turned, turn) = turned(&scene.truth_in_rig, &front_cam, yaw);
+    let front_rotation = front_cam.camera_from_rig.rotation * turn;
+    let views_deg = (profile_cam.camera_from_rig.rotation * front_rotation.inverse())
+        .angle()
+        .to_degrees();
     let triangles = &data.neutral.triangles;
     let front_photo = render_with(&front_cam, &turned, triangles, size, &look);
     let profile_photo = render_with(&profile_cam, &scene.truth_in_rig, triangles, size, &look);
@@ -81,18 +88,25 @@ pub fn person(data: &IctData, k: u64) -> Person {
         scene,
         side,
         turned,
+        views_deg,
         front_photo,
         profile_photo,
     }
 }
 
-/// `points` turned by `yaw` about the camera's vertical through their centre.
-fn turn(points: &[Point3<f64>], camera: &Camera, yaw: f64) -> Vec<Point3<f64>> {
+/// `points` turned by `yaw` about the camera's vertical through their
+/// centre, and that turn.
+fn turned(
+    points: &[Point3<f64>],
+    camera: &Camera,
+    yaw: f64,
+) -> (Vec<Point3<f64>>, UnitQuaternion<f64>) {
     let c = points.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / points.len() as f64;
     let down = camera.camera_from_rig.rotation.inverse() * Vector3::y();
-    let r = Rotation3::from_axis_angle(&Unit::new_normalize(down), yaw);
-    points
+    let r = UnitQuaternion::from_axis_angle(&Unit::new_normalize(down), yaw);
+    let turned = points
         .iter()
         .map(|p| Point3::from(c + r * (p.coords - c)))
-        .collect()
+        .collect();
+    (turned, r)
 }

@@ -98,8 +98,15 @@ fn find(photo: &RgbaImage, view: View, focal_px: f64, head: &LoadedModel) -> Res
             (found.points, None, found.landmarks)
         }
         View::Profile => {
-            let found = face_detect::profile(rgb, model, &model.mesh.positions, focal_px, None)
-                .map_err(|e| e.to_string())?;
+            let found = face_detect::profile(
+                rgb,
+                model,
+                &model.mesh.positions,
+                focal_px,
+                None,
+                head.is_shipped_head(),
+            )
+            .map_err(|e| e.to_string())?;
             (found.points, Some(found.side), Vec::new())
         }
     };

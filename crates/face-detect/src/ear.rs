@@ -1,0 +1,180 @@
+//! The ear in a profile photo: the one part of the head's side whose folds
+//! shade it in many small steps, where the cheek, temple and skull around
+//! it are smooth. It lies well off the face's midline, so where it is
+//! tells how far round the side the photo was taken, which the midline's
+//! bumps and hollows cannot.
+use image::RgbImage;
+use nalgebra::Point2;
+
+use crate::silhouette::Silhouette;
+
+/// The ear's box, head depths (the nose tip to the back of the head): its
+/// width and height.
+const EAR_SIZE: [f64; 2] = [0.14, 0.28];
+
+/// Where the ear's centre is searched, head depths from the nose tip: how
+/// far behind it, and how far each way of that (the photos of a phone
+/// user's side view, 70 to 110 degrees from the front, move it by about
+/// 0.2); how far above it, and each way of that.
+const BEHIND: (f64, f64) = (0.62, 0.25);
+const ABOVE: (f64, f64) = (0.07, 0.15);
+
+/// Pixels this close to the person's outline (head depths) are left out:
+/// the outline's own step against the background is not a fold.
+const RIM: f64 = 0.04;
+
+/// An ear found: its centre (pixels of the image searched) and how much
+/// more it is shaded in steps than the head's side around it (its box's
+/// mean gradient over the search window's median box).
+#[derive(Clone, Copy, Debug)]
+pub struct Ear {
+    pub at: Point2<f64>,
+    pub contrast: f64,
+}
+
+/// The ear of the head in `img` (`shape` its silhouette) whose nose tip is
+/// at `nose`, facing `+x` (`forward` 1) or `-x` (-1), `depth` pixels from
+/// nose tip to the back of the head. None where the window falls outside
+/// the photo.
+pub fn find_ear(
+    img: &RgbImage,
+    shape: &Silhouette,
+    nose: Point2<f64>,
+    forward: f64,
+    depth: f64,
+) -> Option<Ear> {
+    let (w, h) = (shape.width, shape.height);
+    let px = |k: f64| (k * depth).round().max(1.0) as usize;
+    let [bw, bh] = EAR_SIZE.map(px);
+    let rim = px(RIM);
+    // The window of box centres.
+    let cx = nose.x - forward * BEHIND.0 * depth;
+    let cy = nose.y - ABOVE.0 * depth;
+    let (rx, ry) = (BEHIND.1 * depth, ABOVE.1 * depth);
+    let x0 = (cx - rx - bw as f64 / 2.0).max(0.0) as usize;
+    let y0 = (cy - ry - bh as f64 / 2.0).max(0.0) as usize;
+    let x1 = ((cx + rx + bw as f64 / 2.0) as usize).min(w.saturating_sub(1));
+    let y1 = ((cy + ry + bh as f64 / 2.0) as usize).min(h.saturating_sub(1));
+    if x1 <= x0 + bw + 2 || y1 <= y0 + bh + 2 {
+        return None;
+    }
+    let inside = |x: usize, y: usize| {
+        x >= rim
+            && y >= rim
+            && x + rim < w
+            && y + rim < h
+            && [
+                (x, y),
+                (x - rim, y),
+                (x + rim, y),
+                (x, y - rim),
+                (x, y + rim),
+            ]
+            .iter()
+            .all(|&(a, b)| shape.inside[b * w + a])
+    };
+    let luma = |x: usize, y: usize| {
+        let p = img.get_pixel(x as u32, y as u32).0;
+        0.299 * f64::from(p[0]) + 0.587 * f64::from(p[1]) + 0.114 * f64::from(p[2])
+    };
+    // The gradient's size on each pixel of the window (inside the person,
+    // off the rim), summed into an integral image.
+    let (ww, wh) = (x1 - x0 + 1, y1 - y0 + 1);
+    let mut sum = vec![0f64; (ww + 1) * (wh + 1)];
+    let mut grad = vec![0f64; ww * wh];
+    for y in 0..wh {
+        for x in 0..ww {
+            let (a, b) = (x0 + x, y0 + y);
+            if a > 0 && b > 0 && a + 1 < w && b + 1 < h && inside(a, b) {
+                grad[y * ww + x] =
+                    (luma(a + 1, b) - luma(a - 1, b)).hypot(luma(a, b + 1) - luma(a, b - 1));
+            }
+        }
+    }
+    for y in 0..wh {
+        let mut row = 0.0;
+        for x in 0..ww {
+            row += grad[y * ww + x];
+            sum[(y + 1) * (ww + 1) + x + 1] = sum[y * (ww + 1) + x + 1] + row;
+        }
+    }
+    let boxed = |x: usize, y: usize| {
+        // The box with top left (x, y), window pixels.
+        let at = |a: usize, b: usize| sum[b * (ww + 1) + a];
+        at(x + bw, y + bh) - at(x, y + bh) - at(x + bw, y) + at(x, y)
+    };
+    let mut scores = Vec::new();
+    let mut best = (f64::MIN, 0, 0);
+    for y in 0..wh - bh {
+        for x in 0..ww - bw {
+            let s = boxed(x, y);
+            scores.push(s);
+            if s > best.0 {
+                best = (s, x, y);
+            }
+        }
+    }
+    let (score, bx, by) = best;
+    if score <= 0.0 {
+        return None;
+    }
+    // The box's centre of shading steps.
+    let (mut mx, mut my, mut m) = (0.0, 0.0, 0.0);
+    for y in by..by + bh {
+        for x in bx..bx + bw {
+            let g = grad[y * ww + x];
+            mx += g * (x as f64 + 0.5);
+            my += g * (y as f64 + 0.5);
+            m += g;
+        }
+    }
+    let mid = scores.len() / 2;
+    let median = *scores.select_nth_unstable_by(mid, f64::total_cmp).1;
+    Some(Ear {
+        at: Point2::new(x0 as f64 + mx / m, y0 as f64 + my / m),
+        contrast: score / median.max(1e-9),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A head facing `+x`: a grey disc whose shading falls smoothly from
+    /// left to right, its nose tip at (700, 400), 500 pixels deep; with
+    /// `folds`, a patch of dark and light stripes centred at `ear`.
+    fn head(folds: bool, ear: Point2<f64>) -> (RgbImage, Silhouette) {
+        let (w, h) = (800usize, 800usize);
+        let inside: Vec<bool> = (0..w * h)
+            .map(|i| {
+                let (x, y) = ((i % w) as f64, (i / w) as f64);
+                (x - 450.0).hypot(y - 400.0) < 260.0
+            })
+            .collect();
+        let img = RgbImage::from_fn(w as u32, h as u32, |x, y| {
+            let (fx, fy) = (f64::from(x), f64::from(y));
+            let mut v = 120.0 + 0.1 * fx;
+            let d = Point2::new(fx, fy) - ear;
+            if folds && d.x.abs() < 30.0 && d.y.abs() < 60.0 && (y / 6) % 2 == 0 {
+                v -= 50.0;
+            }
+            image::Rgb([v as u8; 3])
+        });
+        (img, Silhouette { width: w, height: h, inside })
+    }
+
+    #[test]
+    fn the_ear_is_where_the_side_of_the_head_is_shaded_in_steps() {
+        let nose = Point2::new(700.0, 400.0);
+        // 0.6 head depths behind the nose tip, 0.05 above it.
+        let at = Point2::new(400.0, 375.0);
+        let (img, shape) = head(true, at);
+        let ear = find_ear(&img, &shape, nose, 1.0, 500.0).unwrap();
+        assert!((ear.at - at).norm() < 8.0, "{} against {at}", ear.at);
+        assert!(ear.contrast > 10.0, "{}", ear.contrast);
+        // A smooth side (hair-free but earless): nothing stands out.
+        let (img, shape) = head(false, at);
+        let none = find_ear(&img, &shape, nose, 1.0, 500.0).unwrap();
+        assert!(none.contrast < 2.0, "{}", none.contrast);
+    }
+}
