@@ -160,7 +160,14 @@ mod tests {
             }
             image::Rgb([v as u8; 3])
         });
-        (img, Silhouette { width: w, height: h, inside })
+        (
+            img,
+            Silhouette {
+                width: w,
+                height: h,
+                inside,
+            },
+        )
     }
 
     #[test]
