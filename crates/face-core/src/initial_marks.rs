@@ -73,6 +73,24 @@ impl Default for Shot {
     }
 }
 
+/// A head's bounding box (model frame).
+#[derive(Clone, Copy)]
+struct Bounds {
+    lo: Point3<f64>,
+    hi: Point3<f64>,
+}
+
+impl Bounds {
+    fn of(head: &[Point3<f64>]) -> Bounds {
+        let (mut lo, mut hi) = (Point3::from([f64::MAX; 3]), Point3::from([f64::MIN; 3]));
+        for p in head {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        Bounds { lo, hi }
+    }
+}
+
 /// How a photo taken as a shot sees the head: its camera's rotation from
 /// the model frame, the head's centre, its distance and the lens.
 struct Lens {
@@ -84,14 +102,10 @@ struct Lens {
 }
 
 impl Lens {
-    /// `photo` of `head` (model frame: x to the subject's left, y up, z out
-    /// of the face) taken as `shot`.
-    fn new(head: &[Point3<f64>], photo: &Photo, shot: Shot) -> Lens {
-        let (mut lo, mut hi) = (Point3::from([f64::MAX; 3]), Point3::from([f64::MIN; 3]));
-        for p in head {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
-        }
+    /// `photo` of a head (model frame: x to the subject's left, y up, z out
+    /// of the face) whose bounding box is `bounds`, taken as `shot`.
+    fn new(bounds: &Bounds, photo: &Photo, shot: Shot) -> Lens {
+        let Bounds { lo, hi } = *bounds;
         let [w, h] = photo.size.map(f64::from);
         let focal_px = photo.focal_px;
         // Camera axes (right, down, forward) in the model frame.
@@ -136,7 +150,23 @@ pub fn photographed(
     photo: &Photo,
     shot: Shot,
 ) -> Vec<(String, Point2<f64>)> {
-    let lens = Lens::new(head, photo, shot);
+    through(
+        &Lens::new(&Bounds::of(head), photo, shot),
+        model,
+        head,
+        normals,
+        photo,
+    )
+}
+
+/// [`photographed`], through `lens`.
+fn through(
+    lens: &Lens,
+    model: &Model,
+    head: &[Point3<f64>],
+    normals: &[Vector3<f64>],
+    photo: &Photo,
+) -> Vec<(String, Point2<f64>)> {
     expected(model, photo.view, photo.side)
         .filter_map(|i| {
             let feature = &model.features[i];
@@ -281,9 +311,10 @@ pub fn laid_out_with(
     // Fitted on every expected feature (the placed ones are seen, whatever
     // the generic head's surface says) and on `also`; laid out only where
     // it faces the camera.
+    let bounds = Bounds::of(head);
     let matches = |shot: Shot| {
-        let lens = Lens::new(head, photo, shot);
-        let mut p = pairs(&photographed(model, head, &[], photo, shot), to);
+        let lens = Lens::new(&bounds, photo, shot);
+        let mut p = pairs(&through(&lens, model, head, &[], photo), to);
         p.extend(also.iter().map(|(a, b)| (lens.project(a), *b)));
         p
     };
@@ -456,7 +487,7 @@ mod tests {
             .filter(|&i| (0.0..5.0).contains(&g[i].y))
             .min_by(|&a, &b| g[a].x.total_cmp(&g[b].x))
             .unwrap();
-        let at_ear = Lens::new(g, &photo, shot).project(&g[ear]);
+        let at_ear = Lens::new(&Bounds::of(g), &photo, shot).project(&g[ear]);
         let anchors: Vec<(String, Point2<f64>)> = ["nose_tip", "chin"]
             .iter()
             .map(|n| (n.to_string(), get(&truth, n)))
