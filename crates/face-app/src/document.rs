@@ -36,9 +36,10 @@ pub struct Document {
     pub camera: PairCamera,
     /// Per view, feature name -> mark.
     pub marks: [BTreeMap<String, Mark>; 2],
-    /// The frontal photo's landmarks, tied to the head's vertices, from its
-    /// last detection: the prior fits them beside the marks.
-    pub landmarks: Vec<VertexMark>,
+    /// Per view, the landmarks tied to the head's vertices from the photo's
+    /// last detection (the frontal photo's MediaPipe landmarks, the
+    /// profile's ear): the estimate and the prior fit them beside the marks.
+    pub landmarks: [Vec<VertexMark>; 2],
     /// Feature -> where a detection (or the file read) put the point and
     /// its standard deviation there, pixels. It holds while the point stays
     /// there ([`Document::point_sd`]): a point the user moves has none.
@@ -65,7 +66,7 @@ impl Default for Document {
             estimate: EstimateSetup::default(),
             camera: default_camera([None, None]),
             marks: [BTreeMap::new(), BTreeMap::new()],
-            landmarks: Vec::new(),
+            landmarks: Default::default(),
             found_sd: [BTreeMap::new(), BTreeMap::new()],
         }
     }
@@ -165,7 +166,7 @@ impl Document {
             rig,
             front: self.placed(View::Front),
             profile: self.placed(View::Profile),
-            front_landmarks: self.landmarks.clone(),
+            landmarks: self.landmarks.clone(),
             point_sd: [self.point_sd(View::Front), self.point_sd(View::Profile)],
         }
     }

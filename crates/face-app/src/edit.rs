@@ -57,8 +57,13 @@ pub enum Edit {
         /// Its size in pixels.
         size: [u32; 2],
     },
-    /// The frontal photo's landmarks, from its detection.
-    Landmarks(Vec<VertexMark>),
+    /// A photo's landmarks, from its detection.
+    Landmarks {
+        /// The photo.
+        view: View,
+        /// Its landmarks.
+        landmarks: Vec<VertexMark>,
+    },
     /// Where a detection put a photo's points, and their deviations there.
     FoundSd {
         /// The photo.
@@ -101,13 +106,11 @@ impl Edit {
                 let k = slot(view);
                 doc.photos[k] = Some(path);
                 doc.sizes[k] = Some(size);
-                // Another frontal photo: the old one's landmarks are not on it.
-                if view == View::Front {
-                    doc.landmarks.clear();
-                }
+                // Another photo: the old one's landmarks are not on it.
+                doc.landmarks[k].clear();
                 doc.found_sd[k].clear();
             }
-            Edit::Landmarks(landmarks) => doc.landmarks = landmarks,
+            Edit::Landmarks { view, landmarks } => doc.landmarks[slot(view)] = landmarks,
             Edit::FoundSd { view, sd } => doc.found_sd[slot(view)] = sd,
             Edit::Layout { view, marks } => place(doc, view, marks),
         }

@@ -182,7 +182,7 @@ pub fn views_file_json(doc: &Document, path: &Path) -> String {
         Marks {
             points: [&doc.placed(VIEWS[0]), &doc.placed(VIEWS[1])],
             point_sd: [&doc.point_sd(VIEWS[0]), &doc.point_sd(VIEWS[1])],
-            landmarks: &doc.landmarks,
+            landmarks: [&doc.landmarks[0], &doc.landmarks[1]],
         },
         doc.sizes,
         [names[0].as_deref(), names[1].as_deref()],

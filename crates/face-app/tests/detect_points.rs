@@ -37,10 +37,12 @@ fn two_new_photos_get_their_points_found() {
     assert!(profile.len() >= 6, "{} profile points", profile.len());
     assert!(front.contains_key("nose_tip") && profile.contains_key("nose_tip"));
     assert!(
-        doc.landmarks.len() > 400,
+        doc.landmarks[0].len() > 400,
         "{} landmarks",
-        doc.landmarks.len()
+        doc.landmarks[0].len()
     );
+    // The profile's ear, tied to its vertex.
+    assert_eq!(doc.landmarks[1].len(), 1, "the profile's ear");
     // They are saved with the project and read back.
     let saved = face_app::project::views_file_json(doc, &dir.join("p.json"));
     let back = face_core::io::views::parse_views(&saved, &dir.join("p.json")).unwrap();
@@ -270,7 +272,7 @@ fn a_new_photo_s_points_replace_the_found_ones_and_ask_before_the_users_own() {
 fn a_found_point_the_user_moves_is_followed_however_far() {
     let dir = scratch("detect-move-found");
     let mut h = phone_photos_found(&dir);
-    assert!(h.state().history.doc.landmarks.len() > 400);
+    assert!(h.state().history.doc.landmarks[0].len() > 400);
     // Down by about 4 % of the eye span (38 px of this photo), a
     // correction of the detector's size, then to four and eight times that
     // in all.

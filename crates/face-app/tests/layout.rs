@@ -80,7 +80,7 @@ fn anchors_lay_out_phone_photos_near_the_truth() {
         let input = EstimateInput {
             mark_sd_px: [NO_OWN_SD; 2],
             marks: [&layouts[0], &layouts[1]],
-            front_landmarks: &[],
+            landmarks: [&[], &[]],
             cameras: [scene.views.rig.front.fx, scene.views.rig.profile.fx].map(|f| CameraGuess {
                 size_px: scene.size_px,
                 focal_px: Some(f),

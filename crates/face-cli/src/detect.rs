@@ -96,7 +96,7 @@ pub(crate) fn detect(
             .collect()
     };
     let (front_points, profile_points) = (keep(&found.points), keep(&side_found.points));
-    if !side_found.turned_by_ear && model.is_shipped_head() {
+    if side_found.landmarks.is_empty() && model.is_shipped_head() {
         warnings.push(format!(
             "{}: no ear found (hair over it, or flat light?): the profile's points off its midline are laid out as for a photo taken square from the side, so check them and the angle between the views",
             profile.display()
@@ -131,9 +131,9 @@ pub(crate) fn detect(
         pts: [None, None],
         // Tied to the shipped head's vertices: of no use to another model.
         landmarks: if model.is_shipped_head() {
-            found.landmarks.clone()
+            [found.landmarks.clone(), side_found.landmarks.clone()]
         } else {
-            Vec::new()
+            Default::default()
         },
     };
     let report = DetectReport {
@@ -211,11 +211,16 @@ pub(crate) fn run(args: &DetectArgs) -> Result<(), Failure> {
     }
     write_files(&files)?;
     eprintln!(
-        "wrote {}: {} frontal and {} profile points, {} frontal landmarks (the profile shows the {} side)",
+        "wrote {}: {} frontal and {} profile points, {} frontal landmarks{} (the profile shows the {} side)",
         args.out.display(),
         views.points[0].len(),
         views.points[1].len(),
-        views.landmarks.len(),
+        views.landmarks[0].len(),
+        if views.landmarks[1].is_empty() {
+            ""
+        } else {
+            " and the ear"
+        },
         match views.side {
             ProfileSide::Right => "right",
             ProfileSide::Left => "left",

@@ -46,10 +46,15 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
                 crate::detect::detect(&model, front, profile, args.side.map(Into::into))?;
             let found = [&views.points[0], &views.points[1]].map(|p| p.len());
             eprintln!(
-                "found {} frontal and {} profile points and {} frontal landmarks (face-cli detect writes them for checking)",
+                "found {} frontal and {} profile points, {} frontal landmarks{} (face-cli detect writes them for checking)",
                 found[0],
                 found[1],
-                views.landmarks.len()
+                views.landmarks[0].len(),
+                if views.landmarks[1].is_empty() {
+                    ""
+                } else {
+                    " and the ear"
+                }
             );
             (views, report.warnings, front.clone())
         }
@@ -245,7 +250,7 @@ pub(crate) fn load_views(
     let mut warnings = views
         .keep_features_of(&model.model, path)
         .map_err(|e| Failure::Input(anyhow!(e)))?;
-    if !model.is_shipped_head() && !views.landmarks.is_empty() {
+    if !model.is_shipped_head() && views.landmarks.iter().any(|l| !l.is_empty()) {
         warnings.push(views.drop_landmarks(path, "the model is another"));
     }
     warnings.extend(views.drop_landmarks_near_own(&model.model, path));

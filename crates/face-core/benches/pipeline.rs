@@ -155,7 +155,7 @@ fn stages(c: &mut Criterion) {
     let input = EstimateInput {
         mark_sd_px: [NO_OWN_SD; 2],
         marks: [&phone.views.front, &phone.views.profile],
-        front_landmarks: &[],
+        landmarks: [&[], &[]],
         cameras: [guess(None), guess(None)],
         side: ProfileSide::Right,
         known_length: None,
@@ -200,7 +200,7 @@ fn stages(c: &mut Criterion) {
         })
         .collect();
     let with_landmarks = EstimateInput {
-        front_landmarks: &landmarks,
+        landmarks: [&landmarks, &[]],
         ..moved.clone()
     };
     let first_with = estimate_rig(&with_prior, &with_landmarks, &estimate_options).expect("ok");
@@ -225,7 +225,7 @@ fn stages(c: &mut Criterion) {
     );
     let landmark_views = face_core::adapt::Views {
         rig: first_with.rig,
-        front_landmarks: landmarks.clone(),
+        landmarks: [landmarks.clone(), Vec::new()],
         point_sd: Default::default(),
         ..phone.views.clone()
     };
@@ -261,7 +261,7 @@ fn stages(c: &mut Criterion) {
                     rig: e.rig,
                     front: phone.views.front.clone(),
                     profile: empty.clone(),
-                    front_landmarks: Vec::new(),
+                    landmarks: Default::default(),
                     point_sd: Default::default(),
                 };
                 let options = AdaptOptions {

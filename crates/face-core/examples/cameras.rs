@@ -102,7 +102,7 @@ fn main() {
             let input = EstimateInput {
                 mark_sd_px: [NO_OWN_SD; 2],
                 marks: [&scene.views.front, &scene.views.profile],
-                front_landmarks: &[],
+                landmarks: [&[], &[]],
                 cameras,
                 side: params.side,
                 known_length: length.then(|| KnownLength {
@@ -146,7 +146,7 @@ fn main() {
                 rig: est.rig,
                 front: scene.views.front.clone(),
                 profile: scene.views.profile.clone(),
-                front_landmarks: Vec::new(),
+                landmarks: Default::default(),
                 point_sd: Default::default(),
             };
             measure(k + 1, &views);

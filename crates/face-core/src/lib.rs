@@ -31,7 +31,7 @@
 //! // The paper's rig, and the model seen 10% larger, moved in front of both cameras.
 //! let rig = Rig::orthogonal_pair(2000.0, 100.0, [1000.0, 1000.0], [1000.0, 1000.0], ProfileSide::Right);
 //! let place = |p: &Point3<f64>| Point3::new(100.0 + 1.1 * p.x, 1.1 * p.y, 100.0 + 1.1 * p.z);
-//! let mut views = Views { rig, front: Default::default(), profile: Default::default(), front_landmarks: Vec::new(), point_sd: Default::default() };
+//! let mut views = Views { rig, front: Default::default(), profile: Default::default(), landmarks: Default::default(), point_sd: Default::default() };
 //! for (i, p) in model.mesh.positions.iter().enumerate() {
 //!     views.front.insert(format!("f{i}"), rig.front.project(&place(p)).unwrap());
 //!     views.profile.insert(format!("f{i}"), rig.profile.project(&place(p)).unwrap());

@@ -67,7 +67,7 @@ fn input<'a>(
     EstimateInput {
         mark_sd_px: [NO_OWN_SD; 2],
         marks,
-        front_landmarks: &[],
+        landmarks: [&[], &[]],
         cameras: std::array::from_fn(|k| CameraGuess {
             size_px: scene.size_px,
             focal_px: guesses[k],
@@ -504,7 +504,7 @@ fn one_photo_against_two(fx: &Fixture, off_span_cm: f64) {
                 rig,
                 front: scene.views.front.clone(),
                 profile: profile.clone(),
-                front_landmarks: Vec::new(),
+                landmarks: Default::default(),
                 point_sd: Default::default(),
             };
             let options = AdaptOptions {
@@ -520,7 +520,7 @@ fn one_photo_against_two(fx: &Fixture, off_span_cm: f64) {
             rig: one.rig,
             front: scene.views.front.clone(),
             profile: empty.clone(),
-            front_landmarks: Vec::new(),
+            landmarks: Default::default(),
             point_sd: Default::default(),
         };
         assert!(adapt_with(&fx.model, &views, &AdaptOptions::default()).is_err());
@@ -567,7 +567,7 @@ fn frontal_landmarks_sharpen_the_head() {
         assert!(dense.len() > 400, "{} landmarks", dense.len());
         for (k, front_landmarks) in [&[][..], &dense[..]].into_iter().enumerate() {
             let i = EstimateInput {
-                front_landmarks,
+                landmarks: [front_landmarks, &[]],
                 ..input(&scene, marks(&scene), None, false)
             };
             let est = estimate_rig(&fx.model, &i, &EstimateOptions::default()).unwrap();
@@ -575,7 +575,7 @@ fn frontal_landmarks_sharpen_the_head() {
             assert_eq!(est.cameras[0].marks, scene.views.front.len());
             let views = Views {
                 rig: est.rig,
-                front_landmarks: front_landmarks.to_vec(),
+                landmarks: [front_landmarks.to_vec(), Vec::new()],
                 point_sd: Default::default(),
                 ..scene.views.clone()
             };
@@ -601,13 +601,13 @@ fn a_landmark_on_no_vertex_is_refused() {
         sd_px: 1.0,
     }];
     let i = EstimateInput {
-        front_landmarks: &bad,
+        landmarks: [&bad, &[]],
         ..input(&scene, marks(&scene), None, false)
     };
     let e = estimate_rig(&fx.model, &i, &EstimateOptions::default()).unwrap_err();
     assert!(e.to_string().contains("landmark 0"), "{e}");
     let views = Views {
-        front_landmarks: bad.to_vec(),
+        landmarks: [bad.to_vec(), Vec::new()],
         point_sd: Default::default(),
         ..scene.views.clone()
     };
@@ -646,7 +646,7 @@ fn adapted(
         rig,
         front: points[0].clone(),
         profile: points[1].clone(),
-        front_landmarks: Vec::new(),
+        landmarks: Default::default(),
         point_sd: sd.clone(),
     };
     adapt_with(model, &views, &AdaptOptions::default()).unwrap()
@@ -723,7 +723,7 @@ fn a_found_point_left_behind_by_a_correction_is_said() {
 }
 
 #[test]
-fn a_profile_marked_on_its_midline_alone_says_the_turn_is_uncertain() {
+fn a_profile_marked_on_its_midline_alone_says_the_turn_is_uncertain_and_an_ear_narrows_it() {
     let Some(fx) = fixture() else { return };
     let mut rng = Rng::new(31);
     let mut tried = 0;
@@ -757,12 +757,49 @@ fn a_profile_marked_on_its_midline_alone_says_the_turn_is_uncertain() {
         );
         let full = full.unwrap();
         let few = [&scene.views.front, &midline];
+        // The midline and the ear (a vertex off it, as face_detect ties
+        // the ear it finds): the point farthest out on the profile's side
+        // at the eyes' height.
+        let g = &fx.model.mesh.positions;
+        let out = match PhoneParams::default().side {
+            face_core::camera::ProfileSide::Right => -1.0,
+            face_core::camera::ProfileSide::Left => 1.0,
+        };
+        let ear = (0..g.len())
+            .filter(|&i| (0.0..5.0).contains(&g[i].y))
+            .max_by(|&a, &b| (out * g[a].x).total_cmp(&(out * g[b].x)))
+            .unwrap();
+        let profile = scene.views.rig.profile;
+        let ear = [VertexMark {
+            vertex: ear as u32,
+            px: profile.project(&scene.truth_in_rig[ear]).unwrap(),
+            sd_px: 3.0,
+        }];
+        let with_ear = EstimateInput {
+            landmarks: [&[], &ear],
+            ..input(&scene, few, None, true)
+        };
+        let eared = estimate_rig(&fx.model, &with_ear, &options).unwrap();
+        let rig = scene.views.rig;
+        let truth = (rig.profile.camera_from_rig.rotation
+            * rig.front.camera_from_rig.rotation.inverse())
+        .angle()
+        .to_degrees();
         let few = estimate_rig(&fx.model, &input(&scene, few, None, true), &options).unwrap();
         eprintln!(
-            "turn sd: all marks {:.1} degrees, midline {:.1}",
-            full.angle_sd_deg, few.angle_sd_deg
+            "turn sd: all marks {:.1} degrees, midline {:.1}, midline and ear {:.1} ({:.1} off)",
+            full.angle_sd_deg,
+            few.angle_sd_deg,
+            eared.angle_sd_deg,
+            eared.angle_deg - truth
         );
         assert!(!uncertain(&full), "{:?}", full.warnings);
         assert!(uncertain(&few), "{:?}", few.warnings);
+        // The ear narrows the angle, and the truth lies within its
+        // deviation; alone beside the midline it does not always pin it
+        // (how far back the ear sits is the person's too): 2.9 to 11.3
+        // degrees on these five.
+        assert!(eared.angle_sd_deg < few.angle_sd_deg);
+        assert!((eared.angle_deg - truth).abs() < eared.angle_sd_deg);
     }
 }

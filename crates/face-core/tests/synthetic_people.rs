@@ -53,7 +53,7 @@ fn all_seen(model: &Model, rig: Rig, in_rig: impl Fn(usize) -> Point3<f64>) -> V
         rig,
         front: BTreeMap::new(),
         profile: BTreeMap::new(),
-        front_landmarks: Vec::new(),
+        landmarks: Default::default(),
         point_sd: Default::default(),
     };
     for f in &model.features {

@@ -188,7 +188,7 @@ pub fn front_points(face: &Face, mapping: &Mapping) -> BTreeMap<String, Found> {
 
 /// The median distance of a 2D Gaussian's points from its centre over its
 /// per-axis standard deviation (`sqrt(2 ln 2)`).
-const MEDIAN_OVER_SD: f64 = 1.1774;
+pub const MEDIAN_OVER_SD: f64 = 1.1774;
 
 /// The landmarks of `face` tied to the shipped head's vertices by
 /// `mapping`, each with its measured per-axis deviation in pixels.

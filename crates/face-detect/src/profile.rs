@@ -6,13 +6,14 @@
 //! nearest to where the layout put them.
 use std::collections::BTreeMap;
 
+use face_core::adapt::VertexMark;
 use face_core::camera::{ProfileSide, View};
 use face_core::initial_marks::{Photo, laid_out_with};
 use face_core::model::Model;
 use nalgebra::{Point2, Point3, Vector2};
 
 use crate::ear::{Ear, find_ear};
-use crate::features::{Found, confidence, mapping};
+use crate::features::{Found, MEDIAN_OVER_SD, confidence, mapping};
 use crate::sampling::Pyramid;
 use crate::silhouette::Silhouette;
 
@@ -50,10 +51,12 @@ pub struct ProfilePoints {
     /// The ear's centre (photo pixels) and its contrast, where one was
     /// searched for.
     pub ear: Option<Ear>,
-    /// Whether the ear turned the layout: it stood out of the head's side
-    /// ([`MIN_EAR_CONTRAST`]) and the head is the shipped one (its vertex
-    /// is measured).
-    pub turned_by_ear: bool,
+    /// The ear tied to the shipped head's vertex (`mapping.json`'s `ear`),
+    /// with its measured per-axis deviation in pixels, where it turned the
+    /// layout: it stood out of the head's side ([`MIN_EAR_CONTRAST`]) and
+    /// the head is the shipped one. The camera estimate and the identity
+    /// prior fit it beside the points, as the frontal landmarks.
+    pub landmarks: Vec<VertexMark>,
     /// The eye span in the photo's pixels that the outline's head depth
     /// gives (through the generic head's proportions): the unit of the
     /// measured errors and offsets.
@@ -140,11 +143,12 @@ pub fn profile_points(
         ProfileSide::Right => t.right,
         ProfileSide::Left => t.left,
     });
-    let also: Vec<(Point3<f64>, Point2<f64>)> = ear
+    let tied = ear
         .filter(|e| shipped && e.contrast >= MIN_EAR_CONTRAST)
-        .zip(ear_vertex.and_then(|v| head.get(v as usize)))
-        .map(|(e, p)| (*p, e.at))
-        .into_iter()
+        .zip(ear_vertex.filter(|&v| (v as usize) < head.len()));
+    let also: Vec<(Point3<f64>, Point2<f64>)> = tied
+        .iter()
+        .map(|(e, v)| (head[*v as usize], e.at))
         .collect();
     let laid = laid_out_with(model, head, &photo, &anchors, &also).ok_or(ProfileError::Layout)?;
     // Where the generic head's proportions put a feature's row, from the
@@ -199,7 +203,15 @@ pub fn profile_points(
         points,
         on_outline,
         ear,
-        turned_by_ear: !also.is_empty(),
+        landmarks: tied
+            .iter()
+            .zip(&mapping().ear)
+            .map(|((e, v), t)| VertexMark {
+                vertex: *v,
+                px: e.at,
+                sd_px: t.median / MEDIAN_OVER_SD * span,
+            })
+            .collect(),
         eye_span_px: span,
     })
 }

@@ -8,7 +8,7 @@
 //! saw them).
 use std::collections::BTreeMap;
 
-use face_core::adapt::{AdaptOptions, Views, adapt_with};
+use face_core::adapt::{AdaptOptions, VertexMark, Views, adapt_with};
 use face_core::calibrate::{CameraGuess, EstimateInput, EstimateOptions, estimate_rig};
 use face_core::camera::{Camera, ProfileSide, View};
 use face_core::io::exif::focal_px_of_lens;
@@ -70,7 +70,12 @@ pub fn run() -> Result<(), String> {
         for (g, focal) in [Some(exif), None].into_iter().enumerate() {
             let profile_focal =
                 focal.map_or_else(|| focal_px_of_lens(43.267, p.scene.size_px), |f| f[1]);
-            let (found, found_sd, side) = match found_marks(&p, &front, model, profile_focal) {
+            let Found {
+                marks: found,
+                sds: found_sd,
+                side,
+                ear,
+            } = match found_marks(&p, &front, model, profile_focal) {
                 Ok(found) => found,
                 Err(e) => {
                     failed.push(format!("person {}: {e}", FIRST_SEED + k));
@@ -97,7 +102,7 @@ pub fn run() -> Result<(), String> {
                 (
                     FileMarks {
                         point_sd: found_sd,
-                        landmarks: &front.landmarks,
+                        landmarks: [&front.landmarks, &ear],
                         ..points(&found)
                     },
                     side,
@@ -160,14 +165,25 @@ pub fn run() -> Result<(), String> {
     Ok(())
 }
 
-/// The points `face_detect` finds in both photos (`front` in the frontal
-/// one), their deviations, and the side it finds.
+/// What `face_detect` finds in both photos.
+struct Found {
+    /// The points.
+    marks: [Marks; 2],
+    /// Their deviations.
+    sds: [Sds; 2],
+    /// The side the profile shows.
+    side: ProfileSide,
+    /// The profile's landmarks (the ear).
+    ear: Vec<VertexMark>,
+}
+
+/// What `face_detect` finds in both photos (`front` in the frontal one).
 fn found_marks(
     p: &Person,
     front: &FrontPoints,
     model: &Model,
     profile_focal: f64,
-) -> Result<([Marks; 2], [Sds; 2], ProfileSide), String> {
+) -> Result<Found, String> {
     let known = |m: &BTreeMap<String, face_detect::Found>| -> Vec<(String, face_detect::Found)> {
         (m.iter().filter(|(n, _)| model.feature_index(n).is_some()))
             .map(|(n, f)| (n.clone(), *f))
@@ -184,11 +200,12 @@ fn found_marks(
         true,
     )
     .map_err(|e| format!("profile: {e}"))?;
-    Ok((
-        [pixels(&front.points), pixels(&profile.points)],
-        [sds(&front.points), sds(&profile.points)],
-        profile.side,
-    ))
+    Ok(Found {
+        marks: [pixels(&front.points), pixels(&profile.points)],
+        sds: [sds(&front.points), sds(&profile.points)],
+        side: profile.side,
+        ear: profile.landmarks,
+    })
 }
 
 /// The marks of both photos, with no deviations of their own.
@@ -247,7 +264,7 @@ fn head_error(
     let input = EstimateInput {
         marks: marks.points,
         mark_sd_px: marks.point_sd,
-        front_landmarks: marks.landmarks,
+        landmarks: marks.landmarks,
         cameras: std::array::from_fn(|v| CameraGuess {
             size_px: p.scene.size_px,
             focal_px: focal.map(|f| f[v]),
@@ -263,7 +280,7 @@ fn head_error(
         rig: est.rig,
         front: marks.points[0].clone(),
         profile: marks.points[1].clone(),
-        front_landmarks: marks.landmarks.to_vec(),
+        landmarks: marks.landmarks.map(<[_]>::to_vec),
         point_sd: [marks.point_sd[0].clone(), marks.point_sd[1].clone()],
     };
     let options = AdaptOptions {

@@ -161,13 +161,13 @@ impl FaceApp {
                 one_photo_head,
                 ..Default::default()
             };
-            let front_landmarks = self.landmarks(&front);
+            let landmarks = self.landmarks([&front, &profile]);
             let result = rig.and_then(|rig| {
                 let views = face_core::adapt::Views {
                     rig,
                     front,
                     profile,
-                    front_landmarks,
+                    landmarks,
                     point_sd: VIEWS.map(|v| self.history.doc.point_sd(v)),
                 };
                 adapt_with(&self.model.model, &views, &options).map_err(|e| e.to_string())
@@ -204,21 +204,29 @@ impl FaceApp {
         }
     }
 
-    /// The frontal landmarks; none while the frontal photo has no settled
-    /// marks (`front`), nor during a drag: a fit with hundreds of them
-    /// takes a hundred milliseconds where the marks alone take a few, so
-    /// the head follows the pointer on the marks and takes the landmarks
-    /// in when the point is let go.
-    /// Those near a point of the user's own give way to it
-    /// ([`landmarks_beside`]), as `face-cli` does with the saved file.
-    fn landmarks(&self, front: &BTreeMap<String, Point2<f64>>) -> Vec<VertexMark> {
+    /// Each view's landmarks; none while the view has no settled marks
+    /// (`marks`), nor during a drag: a fit with hundreds of them takes a
+    /// hundred milliseconds where the marks alone take a few, so the head
+    /// follows the pointer on the marks and takes the landmarks in when
+    /// the point is let go. The frontal ones near a point of the user's own
+    /// give way to it ([`landmarks_beside`]), as `face-cli` does with the
+    /// saved file.
+    fn landmarks(&self, marks: [&BTreeMap<String, Point2<f64>>; 2]) -> [Vec<VertexMark>; 2] {
         let doc = &self.history.doc;
-        if front.is_empty() || self.history.dragging() || doc.landmarks.is_empty() {
-            return Vec::new();
+        let [front, profile] = marks;
+        let mut out: [Vec<VertexMark>; 2] = Default::default();
+        if self.history.dragging() {
+            return out;
         }
-        let found = doc.point_sd(face_core::camera::View::Front);
-        let own = users_own(front.keys(), &found);
-        landmarks_beside(&self.model.model, &doc.landmarks, own)
+        if !front.is_empty() && !doc.landmarks[0].is_empty() {
+            let found = doc.point_sd(face_core::camera::View::Front);
+            let own = users_own(front.keys(), &found);
+            out[0] = landmarks_beside(&self.model.model, &doc.landmarks[0], own);
+        }
+        if !profile.is_empty() {
+            out[1] = doc.landmarks[1].clone();
+        }
+        out
     }
 
     /// Both cameras estimated from the marks ([`CameraMode::Estimate`]),
@@ -240,7 +248,7 @@ impl FaceApp {
         }
         let t = Instant::now();
         let sizes = VIEWS.map(|v| doc.size(v));
-        let landmarks = self.landmarks(marks[0]);
+        let landmarks = self.landmarks(marks);
         let key = EstimateKey {
             setup: doc.estimate.clone(),
             sizes,
@@ -251,7 +259,7 @@ impl FaceApp {
         let input = EstimateInput {
             mark_sd_px: [&point_sd[0], &point_sd[1]],
             marks,
-            front_landmarks: &landmarks,
+            landmarks: [&landmarks[0], &landmarks[1]],
             cameras: std::array::from_fn(|k| CameraGuess {
                 size_px: sizes[k],
                 focal_px: setup.focal_px[k],

@@ -147,8 +147,10 @@ impl FaceApp {
             "Found {} {view} points automatically: drag any that miss.",
             found.points.len()
         );
-        if !found.landmarks.is_empty() {
-            said += &format!(" {} more landmarks shape the head.", found.landmarks.len());
+        match (view, found.landmarks.len()) {
+            (_, 0) => {}
+            (View::Front, n) => said += &format!(" {n} more landmarks shape the head."),
+            (View::Profile, _) => said += " The ear tells how far round the side it was taken.",
         }
         let camera = &self.history.doc.camera;
         if let Some(side) = found.side.filter(|s| *s != camera.side) {
@@ -166,10 +168,9 @@ impl FaceApp {
             true => Edit::MoveMany { view, marks },
             false => Edit::Layout { view, marks },
         };
-        if view == View::Front {
-            self.history
-                .apply(Edit::Landmarks(found.landmarks), Some(group.clone()));
-        }
+        let landmarks = found.landmarks;
+        self.history
+            .apply(Edit::Landmarks { view, landmarks }, Some(group.clone()));
         let sd = (found.points.iter())
             .map(|(name, f)| (name.clone(), (f.at, f.sd_px())))
             .collect();

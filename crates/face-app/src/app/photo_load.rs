@@ -65,7 +65,8 @@ pub struct Found {
     pub points: BTreeMap<String, face_detect::Found>,
     /// The side a profile shows.
     pub side: Option<ProfileSide>,
-    /// A frontal photo's landmarks, tied to the head's vertices.
+    /// The photo's landmarks, tied to the head's vertices (the frontal
+    /// photo's MediaPipe landmarks, the profile's ear).
     pub landmarks: Vec<VertexMark>,
 }
 
@@ -107,7 +108,7 @@ fn find(photo: &RgbaImage, view: View, focal_px: f64, head: &LoadedModel) -> Res
                 head.is_shipped_head(),
             )
             .map_err(|e| e.to_string())?;
-            (found.points, Some(found.side), Vec::new())
+            (found.points, Some(found.side), found.landmarks)
         }
     };
     let points = points

@@ -3,11 +3,12 @@
 //! then act on what the prior leaves.
 use nalgebra::Point3;
 
+use super::VertexMark;
 use super::points::{Seen, ray_of};
 use super::{
     AdaptError, AdaptOptions, PlacedPoint, Placement, SUSPECT_WEIGHT, Stage, Views, Warning,
 };
-use crate::camera::View;
+use crate::camera::{Camera, View};
 use crate::model::Model;
 use crate::prior::{PriorData, PriorFit, fit_prior, typical_max};
 use crate::rigid::RigidFit;
@@ -37,8 +38,12 @@ pub(super) fn fit(
     }
     let ids: Vec<usize> = points.iter().map(|p| p.feature).collect();
     let m = modes.count().min(options.prior.max_modes);
-    let landmarks = &views.front_landmarks;
-    let vertices: Vec<u32> = landmarks.iter().map(|l| l.vertex).collect();
+    // The landmarks of both photos, each with the camera that saw it.
+    let landmarks: Vec<(&VertexMark, &Camera)> = (views.landmarks[0].iter())
+        .map(|l| (l, &views.rig.front))
+        .chain(views.landmarks[1].iter().map(|l| (l, &views.rig.profile)))
+        .collect();
+    let vertices: Vec<u32> = landmarks.iter().map(|(l, _)| l.vertex).collect();
     let mut blocks = model.node_blocks(&ids, m);
     blocks.extend(model.vertex_blocks(&vertices, m));
     let nodes: Vec<_> = (ids.iter().map(|&i| model.node(i)))
@@ -47,10 +52,9 @@ pub(super) fn fit(
     let sd = options.prior.point_sd * model.size() * rigid.pose.scale;
     // A landmark is a ray: its target is the point of the ray nearest its
     // node, first on the rigid head, then on the fitted face.
-    let front = &views.rig.front;
     let rays: Vec<Ray> = landmarks
         .iter()
-        .map(|l| Ray::through(front, l.px))
+        .map(|(l, camera)| Ray::through(camera, l.px))
         .collect();
     let on_rays = |at: &dyn Fn(usize) -> Point3<f64>| -> Vec<Point3<f64>> {
         rays.iter()
@@ -83,7 +87,7 @@ pub(super) fn fit(
         landmarks
             .iter()
             .zip(&targets[ids.len()..])
-            .map(|(l, t)| l.sd_px * front.point_in_camera(t).z.abs() / front.fx),
+            .map(|((l, camera), t)| l.sd_px * camera.point_in_camera(t).z.abs() / camera.fx),
     );
     let first = targets.clone();
     let data = PriorData {

@@ -31,9 +31,10 @@ pub struct Views {
     pub front: BTreeMap<String, Point2<f64>>,
     /// Feature name -> pixel in the profile photo.
     pub profile: BTreeMap<String, Point2<f64>>,
-    /// Points of the frontal photo tied to vertices rather than features
-    /// (the landmarks a detector finds beside them).
-    pub front_landmarks: Vec<VertexMark>,
+    /// Per view (front, profile), points tied to vertices rather than
+    /// features: the landmarks a detector finds beside them (MediaPipe's
+    /// in the frontal photo, the ear in the profile).
+    pub landmarks: [Vec<VertexMark>; 2],
     /// Per view (front, profile), the standard deviation in pixels of each
     /// point a detector found. A point without one is the user's own, of
     /// [`MARK_SD_PX`]: triangulation weighs each photo's mark by its
@@ -51,8 +52,8 @@ pub const MARK_SD_PX: f64 = 2.0;
 /// moves the point along the correction's ray alone.
 pub const HELD: f64 = 1e-3;
 
-/// A point of the frontal photo tied to a vertex of the model rather than
-/// to a feature: a landmark that a detector finds (`face_detect`). The
+/// A point of a photo tied to a vertex of the model rather than to a
+/// feature: a landmark that a detector finds (`face_detect`). The
 /// identity prior and the camera estimate fit these beside the features,
 /// each by its own uncertainty; the parts act on the features alone.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -592,9 +593,11 @@ pub enum AdaptError {
     },
     /// A landmark names a vertex the model lacks, or is not finite.
     #[error(
-        "front view: landmark {index} (vertex {vertex}) is not usable: the model has {vertices} vertices, and its pixel and deviation must be finite (the deviation positive)"
+        "{view} view: landmark {index} (vertex {vertex}) is not usable: the model has {vertices} vertices, and its pixel and deviation must be finite (the deviation positive)"
     )]
     BadLandmark {
+        /// The view whose landmark it is.
+        view: View,
         /// Its place in the list.
         index: usize,
         /// The vertex it names.
@@ -679,14 +682,20 @@ pub fn adapt_with(
     let mut warnings: Vec<Warning> = model.warnings.iter().cloned().map(Warning::Model).collect();
     let seen = points::marks(model, views)?;
     let vertices = model.mesh.positions.len();
-    if let Some((index, m)) =
-        (views.front_landmarks.iter().enumerate()).find(|(_, m)| !m.is_valid(vertices))
+    for (view, landmarks) in [View::Front, View::Profile]
+        .into_iter()
+        .zip(&views.landmarks)
     {
-        return Err(AdaptError::BadLandmark {
-            index,
-            vertex: m.vertex,
-            vertices,
-        });
+        if let Some((index, m)) =
+            (landmarks.iter().enumerate()).find(|(_, m)| !m.is_valid(vertices))
+        {
+            return Err(AdaptError::BadLandmark {
+                view,
+                index,
+                vertex: m.vertex,
+                vertices,
+            });
+        }
     }
 
     // 1-2. 3D points: triangulated, or placed by the face's symmetry.

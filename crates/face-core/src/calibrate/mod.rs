@@ -81,9 +81,9 @@ pub struct EstimateInput<'a> {
     /// is known (a found point's, from its measured error); the other marks
     /// have [`EstimateOptions::mark_sd_px`].
     pub mark_sd_px: [&'a BTreeMap<String, f64>; 2],
-    /// Points of the frontal photo tied to vertices
-    /// ([`crate::adapt::Views::front_landmarks`]).
-    pub front_landmarks: &'a [VertexMark],
+    /// Points of each photo (front, profile) tied to vertices
+    /// ([`crate::adapt::Views::landmarks`]).
+    pub landmarks: [&'a [VertexMark]; 2],
     /// The two cameras as far as they are known.
     pub cameras: [CameraGuess; 2],
     /// Which side the profile photo shows.
@@ -99,8 +99,9 @@ pub struct EstimateInput<'a> {
 pub struct EstimateOptions {
     /// Standard deviation of a mark whose input gives none, pixels.
     pub mark_sd_px: f64,
-    /// A landmark's standard deviation here, in units of its own
-    /// ([`VertexMark::sd_px`]). A detector's errors are shared by
+    /// A frontal landmark's standard deviation here, in units of its own
+    /// ([`VertexMark::sd_px`]; the profile's, its ear alone, keeps its
+    /// own). A detector's errors are shared by
     /// neighbouring landmarks (a bias of the whole face, not independent
     /// noise), and the cameras depend on the face as a whole: 3 counts the
     /// 468 landmarks as about 50 independent marks. Measured on 24
@@ -461,25 +462,33 @@ fn check_input(
                 trusted: crate::adapt::is_users_own(name, input.mark_sd_px[v]),
             });
         }
-        if v == 0 {
-            let vertices = model.mesh.positions.len();
-            for (j, l) in input.front_landmarks.iter().enumerate() {
-                if !l.is_valid(vertices) {
-                    let bad = AdaptError::BadLandmark {
-                        index: j,
-                        vertex: l.vertex,
-                        vertices,
-                    };
-                    return Err(EstimateError::Invalid(bad.to_string()));
-                }
-                marks.push(Mark {
-                    view: 0,
-                    node: model.features.len() + j,
-                    px: l.px,
-                    sd_px: Some(l.sd_px * options.landmark_sd_scale),
-                    trusted: false,
-                });
+        let vertices = model.mesh.positions.len();
+        // The landmarks' nodes follow the features', the front's first.
+        let first = model.features.len() + if v == 0 { 0 } else { input.landmarks[0].len() };
+        for (j, l) in input.landmarks[v].iter().enumerate() {
+            if !l.is_valid(vertices) {
+                let bad = AdaptError::BadLandmark {
+                    view,
+                    index: j,
+                    vertex: l.vertex,
+                    vertices,
+                };
+                return Err(EstimateError::Invalid(bad.to_string()));
             }
+            marks.push(Mark {
+                view: v,
+                node: first + j,
+                px: l.px,
+                sd_px: Some(
+                    l.sd_px
+                        * if v == 0 {
+                            options.landmark_sd_scale
+                        } else {
+                            1.0
+                        },
+                ),
+                trusted: false,
+            });
         }
         let own: Vec<Point2<f64>> = marks.iter().filter(|m| m.view == v).map(|m| m.px).collect();
         const NEED: usize = 6;
@@ -597,7 +606,9 @@ fn solve_once(
     let all_modes = model.modes().map_or(0, |m| m.count());
     let modes = all_modes.min(options.max_modes);
     let ids: Vec<usize> = (0..model.features.len()).collect();
-    let vertices: Vec<u32> = input.front_landmarks.iter().map(|l| l.vertex).collect();
+    let vertices: Vec<u32> = (input.landmarks.iter().flat_map(|l| l.iter()))
+        .map(|l| l.vertex)
+        .collect();
     let nodes: Vec<Point3<f64>> = (ids.iter().map(|&i| model.node(i)))
         .chain(vertices.iter().map(|&v| model.mesh.positions[v as usize]))
         .collect();

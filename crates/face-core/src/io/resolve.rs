@@ -94,7 +94,7 @@ pub fn resolve(
     let input = EstimateInput {
         marks: [&file.points[0], &file.points[1]],
         mark_sd_px: [&file.point_sd[0], &file.point_sd[1]],
-        front_landmarks: &file.landmarks,
+        landmarks: [&file.landmarks[0], &file.landmarks[1]],
         cameras,
         side: file.side,
         known_length: spec.known_length.clone(),

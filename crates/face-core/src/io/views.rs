@@ -76,9 +76,10 @@ pub struct ViewsFile {
     pub sizes: [Option<[u32; 2]>; 2],
     /// The `.pts` files the marks were read from, resolved like the photos.
     pub pts: [Option<PathBuf>; 2],
-    /// The frontal photo's landmarks, tied to the shipped head's vertices
-    /// (`front.landmarks`: what `face-cli detect` finds beside the points).
-    pub landmarks: Vec<VertexMark>,
+    /// Per view (front, profile), the landmarks tied to the shipped head's
+    /// vertices (`front.landmarks`, `profile.landmarks`: what `face-cli
+    /// detect` finds beside the points).
+    pub landmarks: [Vec<VertexMark>; 2],
 }
 
 /// How a views file describes its cameras.
@@ -122,7 +123,7 @@ impl ViewsFile {
             rig,
             front,
             profile,
-            front_landmarks: self.landmarks.clone(),
+            landmarks: self.landmarks.clone(),
             point_sd: self.point_sd.clone(),
         }
     }
@@ -167,7 +168,7 @@ impl ViewsFile {
             sd.retain(|name, _| points.contains_key(name));
         }
         let vertices = model.mesh.positions.len();
-        if self.landmarks.iter().any(|l| l.vertex as usize >= vertices) {
+        if (self.landmarks.iter().flatten()).any(|l| l.vertex as usize >= vertices) {
             warnings.push(
                 self.drop_landmarks(path, &format!("the model has only {vertices} vertices")),
             );
@@ -179,10 +180,16 @@ impl ViewsFile {
     /// nothing on another model), returning the warning that says so and
     /// `why`.
     pub fn drop_landmarks(&mut self, path: &Path, why: &str) -> String {
-        let n = std::mem::take(&mut self.landmarks).len();
+        let [front, profile] = std::mem::take(&mut self.landmarks).map(|l| l.len());
+        let fields = match (front, profile) {
+            (_, 0) => "front.landmarks",
+            (0, _) => "profile.landmarks",
+            _ => "front.landmarks and profile.landmarks",
+        };
         format!(
-            "{}: front.landmarks: {n} landmarks are tied to the shipped head's vertices and {why}; they are ignored",
-            path.display()
+            "{}: {fields}: {} landmarks are tied to the shipped head's vertices and {why}; they are ignored",
+            path.display(),
+            front + profile
         )
     }
 
@@ -193,18 +200,16 @@ impl ViewsFile {
     /// says how many, and near which points, where any.
     pub fn drop_landmarks_near_own(&mut self, model: &Model, path: &Path) -> Option<String> {
         let own = crate::adapt::users_own(self.points[0].keys(), &self.point_sd[0]);
-        let kept = crate::adapt::landmarks_beside(model, &self.landmarks, own.iter().copied());
-        let dropped = self.landmarks.len() - kept.len();
+        let front = &self.landmarks[0];
+        let kept = crate::adapt::landmarks_beside(model, front, own.iter().copied());
+        let dropped = front.len() - kept.len();
         if dropped == 0 {
             return None;
         }
         let near: Vec<&str> = (own.iter().copied())
-            .filter(|&n| {
-                crate::adapt::landmarks_beside(model, &self.landmarks, [n]).len()
-                    < self.landmarks.len()
-            })
+            .filter(|&n| crate::adapt::landmarks_beside(model, front, [n]).len() < front.len())
             .collect();
-        self.landmarks = kept;
+        self.landmarks[0] = kept;
         Some(format!(
             "{}: front.landmarks: the {dropped} near your own points ({}) are not fitted: a point you placed outweighs the detector there",
             path.display(),
@@ -625,18 +630,14 @@ pub fn parse_views(text: &str, path: &Path) -> Result<ViewsFile, IoError> {
             }
         }
     }
-    if raw.profile.landmarks.is_some() {
-        return Err(bad(
-            "profile.landmarks",
-            "only the frontal photo has landmarks".into(),
-        ));
-    }
-    let landmarks = match &raw.front.landmarks {
-        Some(value) => {
-            landmarks_of(value, raw.front.size_px).map_err(|(field, m)| bad(&field, m))?
-        }
-        None => Vec::new(),
+    let landmarks_in = |view: &RawView, name: &str| match &view.landmarks {
+        Some(value) => landmarks_of(value, name, view.size_px).map_err(|(field, m)| bad(&field, m)),
+        None => Ok(Vec::new()),
     };
+    let landmarks = [
+        landmarks_in(&raw.front, "front")?,
+        landmarks_in(&raw.profile, "profile")?,
+    ];
     Ok(ViewsFile {
         camera,
         points,
@@ -666,22 +667,23 @@ fn near_image(px: [f64; 2], size_px: Option<[u32; 2]>) -> bool {
     (-0.5 * w..=1.5 * w).contains(&px[0]) && (-0.5 * h..=1.5 * h).contains(&px[1])
 }
 
-/// The `front.landmarks` of a views file: `[vertex, x, y, sd_px]` rows,
-/// the pixels within the photo of `size_px` give or take half of it. An
-/// error is the field and what is wrong.
+/// The `landmarks` of a views file's view `name`: `[vertex, x, y, sd_px]`
+/// rows, the pixels within the photo of `size_px` give or take half of it.
+/// An error is the field and what is wrong.
 fn landmarks_of(
     value: &serde_json::Value,
+    name: &str,
     size_px: Option<[u32; 2]>,
 ) -> Result<Vec<VertexMark>, (String, String)> {
     let rows = value.as_array().ok_or_else(|| {
         let m = "expected an array of [vertex, x, y, sd_px] rows".to_string();
-        ("front.landmarks".to_string(), m)
+        (format!("{name}.landmarks"), m)
     })?;
     let [w, h] = image_extent(size_px);
     rows.iter()
         .enumerate()
         .map(|(j, row)| {
-            let field = format!("front.landmarks[{j}]");
+            let field = format!("{name}.landmarks[{j}]");
             let numbers: Option<Vec<f64>> = row
                 .as_array()
                 .map(|r| r.iter().map(serde_json::Value::as_f64).collect())
@@ -770,7 +772,7 @@ pub struct Marks<'a> {
     /// Feature name -> standard deviation, pixels ([`ViewsFile::point_sd`]).
     pub point_sd: [&'a BTreeMap<String, f64>; 2],
     /// [`ViewsFile::landmarks`].
-    pub landmarks: &'a [VertexMark],
+    pub landmarks: [&'a [VertexMark]; 2],
 }
 
 impl<'a> Marks<'a> {
@@ -779,7 +781,7 @@ impl<'a> Marks<'a> {
         Marks {
             points,
             point_sd: [NO_OWN_SD; 2],
-            landmarks: &[],
+            landmarks: [&[], &[]],
         }
     }
 }
@@ -790,7 +792,7 @@ impl ViewsFile {
         Marks {
             points: [&self.points[0], &self.points[1]],
             point_sd: [&self.point_sd[0], &self.point_sd[1]],
-            landmarks: &self.landmarks,
+            landmarks: [&self.landmarks[0], &self.landmarks[1]],
         }
     }
 }
@@ -833,9 +835,8 @@ pub fn views_json(
             })
             .collect();
         v.insert("points".into(), serde_json::Value::Object(points));
-        if k == 0 && !marks.landmarks.is_empty() {
-            let rows = marks
-                .landmarks
+        if !marks.landmarks[k].is_empty() {
+            let rows = marks.landmarks[k]
                 .iter()
                 .map(|l| serde_json::json!([l.vertex, l.px.x, l.px.y, l.sd_px]))
                 .collect();
@@ -952,12 +953,12 @@ mod tests {
                 ),
             );
         let mut v = parse_views(&text, Path::new("v.json")).unwrap();
-        assert_eq!(v.landmarks.len(), 2);
+        assert_eq!(v.landmarks[0].len(), 2);
         let said = v
             .drop_landmarks_near_own(model, Path::new("v.json"))
             .unwrap();
-        assert_eq!(v.landmarks.len(), 1);
-        assert_eq!(v.landmarks[0].vertex, vertex("chin"));
+        assert_eq!(v.landmarks[0].len(), 1);
+        assert_eq!(v.landmarks[0][0].vertex, vertex("chin"));
         assert!(
             said.contains("the 1 near your own points (nose_tip)"),
             "{said}"
@@ -968,7 +969,7 @@ mod tests {
         // are the user's: its landmarks stay.
         let mut v = parse_views(&text.replace(", 12.0]", "]"), Path::new("v.json")).unwrap();
         assert_eq!(v.drop_landmarks_near_own(model, Path::new("v.json")), None);
-        assert_eq!(v.landmarks.len(), 2);
+        assert_eq!(v.landmarks[0].len(), 2);
     }
 
     #[test]
@@ -1118,16 +1119,18 @@ mod tests {
     #[test]
     fn landmarks_read_back_and_bad_ones_name_their_field() {
         let mut v = parse_views(EXAMPLE, Path::new("v.json")).unwrap();
-        assert!(v.landmarks.is_empty());
-        v.landmarks = vec![VertexMark {
-            vertex: 4021,
+        assert!(v.landmarks.iter().all(Vec::is_empty));
+        let mark = |vertex: u32| VertexMark {
+            vertex,
             px: Point2::new(1000.25, 1490.5),
             sd_px: 2.75,
-        }];
+        };
+        // Both photos' landmarks (the profile's: its ear).
+        v.landmarks = [vec![mark(4021)], vec![mark(7904)]];
         let text = views_json(&v.camera, v.units, v.side, v.marks(), v.sizes, [None, None]);
         let back = parse_views(&text, Path::new("v.json")).unwrap();
         assert_eq!(back.landmarks, v.landmarks);
-        assert_eq!(back.views().unwrap().front_landmarks, v.landmarks);
+        assert_eq!(back.views().unwrap().landmarks, v.landmarks);
         // The row inserted before the view's points.
         let landmarks = |view: &str, row: &str| {
             let at = match view {
@@ -1159,7 +1162,7 @@ mod tests {
                 "not a pixel",
             ),
             ("front", "[7, 10, 10]", "front.landmarks", ""),
-            ("profile", "[7, 10, 10, 1]", "profile.landmarks", "frontal"),
+            ("profile", "[7, 10, 10, 0]", "profile.landmarks[0]", "sd_px"),
         ] {
             let e = parse_views(&landmarks(view, row), Path::new("v.json"))
                 .map(|_| ())
