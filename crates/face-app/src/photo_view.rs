@@ -78,6 +78,8 @@ enum Grab {
     Point(String, Vec2),
     /// All placed points (Shift), as they were when the drag began.
     All(Pos2, Vec<(String, Point2<f64>)>),
+    /// The ear, with its offset from the pointer (screen).
+    Ear(Vec2),
 }
 
 /// What the photo shows besides the marks.
@@ -110,7 +112,13 @@ pub struct Overlay<'a> {
     /// The next anchor to click, and where to find it, while the view is
     /// waiting for its anchors.
     pub anchor: Option<(&'a str, &'a str)>,
+    /// The profile's ear, where its detection found one (image pixels): no
+    /// feature, but fitted beside them, and dragged like one.
+    pub ear: Option<Point2<f64>>,
 }
+
+/// The ear's marker.
+const EAR: Color32 = Color32::from_rgb(90, 200, 235);
 
 const PICK_RADIUS: f32 = 10.0;
 
@@ -322,6 +330,7 @@ pub fn photo_ui(
             .min_by(|a, b| a.2.total_cmp(&b.2))
     };
     let pointer = response.interact_pointer_pos().or(response.hover_pos());
+    let ear = overlay.ear.and_then(|e| state.to_screen(e));
 
     let pressed_at = ui.input(|i| i.pointer.press_origin()).or(pointer);
     if response.drag_started_by(egui::PointerButton::Primary)
@@ -332,6 +341,8 @@ pub fn photo_ui(
         } else if let Some((name, p, _)) = nearest(q) {
             state.drag = Some(Grab::Point(name.clone(), p - q));
             out.push(Command::Select(Some((view, name.clone()))));
+        } else if let Some(e) = ear.filter(|e| e.distance(q) <= PICK_RADIUS) {
+            state.drag = Some(Grab::Ear(e - q));
         }
     }
     if response.dragged() {
@@ -344,6 +355,11 @@ pub fn photo_ui(
                         name: name.clone(),
                         to,
                     });
+                }
+            }
+            (Some(Grab::Ear(offset)), Some(q)) if primary => {
+                if let Some(to) = state.to_image(q + *offset) {
+                    out.push(Command::DragEar { view, to });
                 }
             }
             (Some(Grab::All(from, start)), Some(q)) if primary => {
@@ -492,6 +508,32 @@ pub fn photo_ui(
             painter.circle_stroke(*p, 7.0, Stroke::new(1.5, confidence_colour(f.confidence)));
         }
         painter.circle(*p, 4.5, colour, Stroke::new(1.0, Color32::BLACK));
+    }
+    if let Some(e) = ear {
+        let d = 6.0;
+        let corners = [
+            Vec2::new(0.0, -d),
+            Vec2::new(d, 0.0),
+            Vec2::new(0.0, d),
+            Vec2::new(-d, 0.0),
+        ];
+        let outline: Vec<Pos2> = corners.iter().map(|c| e + *c).collect();
+        painter.add(Shape::closed_line(outline, Stroke::new(2.0, EAR)));
+        let near = response
+            .hover_pos()
+            .is_some_and(|q| q.distance(e) <= PICK_RADIUS);
+        if near || matches!(state.drag, Some(Grab::Ear(_))) {
+            let text = "ear, found\nit tells how far round the side the photo was taken";
+            let galley = painter.layout_no_wrap(
+                text.into(),
+                egui::FontId::proportional(13.0),
+                Color32::WHITE,
+            );
+            let others: Vec<Pos2> = placed.iter().map(|(_, q)| *q).collect();
+            if let Some(at) = label_place(e, galley.size(), rect, &others, &drawn, 8) {
+                labels.push((true, at, galley));
+            }
+        }
     }
     for (_, at, galley) in labels.into_iter().filter(|(top, _, _)| *top) {
         label(&painter, at, galley);

@@ -300,3 +300,35 @@ fn a_found_point_the_user_moves_is_followed_however_far() {
         );
     }
 }
+
+#[test]
+fn the_profile_s_ear_is_dragged_like_a_point_and_moves_the_angle() {
+    let dir = scratch("detect-ear");
+    let mut h = phone_photos_found(&dir);
+    let angle = |h: &Harness<'_, FaceApp>| match &h.state().derived.estimate {
+        Some(Ok(e)) => e.angle_deg,
+        other => panic!("no estimate: {other:?}"),
+    };
+    let found = h.state().history.doc.landmarks[1][0].px;
+    let before = angle(&h);
+    // Back by 150 image pixels (about 6 mm on this photo's face).
+    let at = h.state().ui.photos[1].to_screen(found).unwrap();
+    let (_, scale) = h.state().ui.photos[1].mapping.unwrap();
+    drag(&mut h, at, vec2(-150.0 * scale, 0.0));
+    settle(&mut h);
+    let moved = h.state().history.doc.landmarks[1][0].px;
+    assert!(
+        (moved - found - nalgebra::Vector2::new(-150.0, 0.0)).norm() < 5.0,
+        "the ear at {moved}, found at {found}"
+    );
+    let after = angle(&h);
+    assert!(
+        (after - before).abs() > 0.5,
+        "{before:.1} -> {after:.1} degrees"
+    );
+    // The drag is one undo step.
+    let ctx = h.ctx.clone();
+    h.state_mut().run(&ctx, Command::Undo);
+    settle(&mut h);
+    assert_eq!(h.state().history.doc.landmarks[1][0].px, found);
+}

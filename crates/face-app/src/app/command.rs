@@ -31,6 +31,13 @@ pub enum Command {
         /// From the wheel (else a drag).
         scaling: bool,
     },
+    /// Move a view's ear (its one landmark) during a drag.
+    DragEar {
+        /// The photo.
+        view: View,
+        /// Where, in image pixels.
+        to: Point2<f64>,
+    },
     /// The drag ended.
     EndDrag,
     /// New camera settings (changes in one drag of a number are one undo step).

@@ -46,6 +46,15 @@ impl FaceApp {
                 self.history
                     .apply(Edit::MoveMany { view, marks }, Some(group));
             }
+            Command::DragEar { view, to } => {
+                let group = Group::Drag(self.next_group);
+                let mut landmarks = self.history.doc.landmarks[slot(view)].clone();
+                for l in &mut landmarks {
+                    l.px = to;
+                }
+                self.history
+                    .apply(Edit::Landmarks { view, landmarks }, Some(group));
+            }
             Command::EndDrag => {
                 self.history.end_group();
                 self.next_group += 1;

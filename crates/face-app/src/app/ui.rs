@@ -160,6 +160,10 @@ impl FaceApp {
                         found: &self.ui.found[k],
                         names: self.settings.names,
                         anchor: anchoring,
+                        ear: match (view, self.history.doc.landmarks[k].as_slice()) {
+                            (face_core::camera::View::Profile, [ear]) => Some(ear.px),
+                            _ => None,
+                        },
                     };
                     out.extend(photo_ui(
                         ui,
