@@ -142,8 +142,9 @@ mod tests {
 
     /// A head facing `+x`: a grey disc whose shading falls smoothly from
     /// left to right, its nose tip at (700, 400), 500 pixels deep; with
-    /// `folds`, a patch of dark and light stripes centred at `ear`.
-    fn head(folds: bool, ear: Point2<f64>) -> (RgbImage, Silhouette) {
+    /// `folds`, a patch of dark and light stripes centred at `ear`; with
+    /// `hair`, speckled all over.
+    fn head(folds: bool, hair: bool, ear: Point2<f64>) -> (RgbImage, Silhouette) {
         let (w, h) = (800usize, 800usize);
         let inside: Vec<bool> = (0..w * h)
             .map(|i| {
@@ -156,6 +157,10 @@ mod tests {
             let mut v = 120.0 + 0.1 * fx;
             let d = Point2::new(fx, fy) - ear;
             if folds && d.x.abs() < 30.0 && d.y.abs() < 60.0 && (y / 6) % 2 == 0 {
+                v -= 50.0;
+            }
+            // Strands: a hash of the pixel, dark or light.
+            if hair && (x.wrapping_mul(7919) ^ y.wrapping_mul(104_729)) % 5 < 2 {
                 v -= 50.0;
             }
             image::Rgb([v as u8; 3])
@@ -175,13 +180,20 @@ mod tests {
         let nose = Point2::new(700.0, 400.0);
         // 0.6 head depths behind the nose tip, 0.05 above it.
         let at = Point2::new(400.0, 375.0);
-        let (img, shape) = head(true, at);
+        let (img, shape) = head(true, false, at);
         let ear = find_ear(&img, &shape, nose, 1.0, 500.0).unwrap();
         assert!((ear.at - at).norm() < 8.0, "{} against {at}", ear.at);
         assert!(ear.contrast > 10.0, "{}", ear.contrast);
-        // A smooth side (hair-free but earless): nothing stands out.
-        let (img, shape) = head(false, at);
-        let none = find_ear(&img, &shape, nose, 1.0, 500.0).unwrap();
-        assert!(none.contrast < 2.0, "{}", none.contrast);
+        // A smooth side (hair-free but earless), or hair over the ear and
+        // all round it: nothing stands out, and the ear is not taken.
+        for hair in [false, true] {
+            let (img, shape) = head(hair, hair, at);
+            let none = find_ear(&img, &shape, nose, 1.0, 500.0).unwrap();
+            assert!(
+                none.contrast < crate::profile::MIN_EAR_CONTRAST,
+                "hair {hair}: {}",
+                none.contrast
+            );
+        }
     }
 }
