@@ -5,7 +5,7 @@ use egui::Color32;
 
 use super::files::is_photo;
 use super::{Command, FaceApp, Leaving};
-use crate::document::{VIEWS, slot};
+use crate::document::{Mark, VIEWS, slot};
 use crate::photo_view::{Overlay, photo_ui};
 use crate::project::Shown;
 use crate::wireframe::wireframe;
@@ -89,14 +89,18 @@ impl FaceApp {
         let doc = &self.history.doc;
         let sizes = VIEWS.map(|v| doc.size(v));
         let anchors = VIEWS.map(|v| self.next_anchor(v));
+        // What a view frames: its marks, and the profile's ear with them.
+        let mut seen = [doc.marks[0].clone(), doc.marks[1].clone()];
+        if let [ear] = doc.landmarks[1].as_slice() {
+            seen[1].insert("ear".into(), Mark::At(ear.px));
+        }
         let framed = VIEWS.map(|view| {
             let k = slot(view);
             let state = &mut self.ui.photos[k];
             state.show((doc.photos[k].clone(), doc.sizes[k]));
-            anchors[k].is_none()
-                && crate::photo_view::frame_marks(state, rect, sizes[k], &doc.marks[k])
+            anchors[k].is_none() && crate::photo_view::frame_marks(state, rect, sizes[k], &seen[k])
         });
-        let marks = [&doc.marks[0], &doc.marks[1]];
+        let marks = [&seen[0], &seen[1]];
         crate::photo_view::match_framing(&mut self.ui.photos, rect, sizes, marks, framed);
         ui.horizontal(|ui| {
             for view in VIEWS {
