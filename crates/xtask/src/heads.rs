@@ -2,7 +2,8 @@
 //! photos with no marks given, as `face-cli adapt --front --profile` makes
 //! them (points found by `face_detect`, both cameras estimated, the
 //! adaptation), against the true heads, in mm (and the front camera's focal
-//! length against the true one); beside them the heads made
+//! length and the angle between the views against the true ones); beside
+//! them the heads made
 //! from exact marks of the same points and of every point a careful user
 //! would place. On the people that `landmarks` holds out (its mapping never
 //! saw them).
