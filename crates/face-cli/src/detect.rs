@@ -155,6 +155,16 @@ pub(crate) fn detect(
     Ok((views, report))
 }
 
+/// " and the ear" where `views` hold the profile's ear, for the lines that
+/// count what was found.
+pub(crate) fn and_the_ear(views: &ViewsFile) -> &'static str {
+    if views.landmarks[1].is_empty() {
+        ""
+    } else {
+        " and the ear"
+    }
+}
+
 /// `face-cli detect`.
 pub(crate) fn run(args: &DetectArgs) -> Result<(), Failure> {
     check_output(&args.out, &["json"])?;
@@ -216,11 +226,7 @@ pub(crate) fn run(args: &DetectArgs) -> Result<(), Failure> {
         views.points[0].len(),
         views.points[1].len(),
         views.landmarks[0].len(),
-        if views.landmarks[1].is_empty() {
-            ""
-        } else {
-            " and the ear"
-        },
+        and_the_ear(&views),
         match views.side {
             ProfileSide::Right => "right",
             ProfileSide::Left => "left",

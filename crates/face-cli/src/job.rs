@@ -50,11 +50,7 @@ pub(crate) fn run_single(args: &AdaptArgs) -> Result<(), Failure> {
                 found[0],
                 found[1],
                 views.landmarks[0].len(),
-                if views.landmarks[1].is_empty() {
-                    ""
-                } else {
-                    " and the ear"
-                }
+                crate::detect::and_the_ear(&views)
             );
             (views, report.warnings, front.clone())
         }

@@ -343,7 +343,13 @@ pub fn laid_out_with(
         .min_by(|a, b| a.0.total_cmp(&b.0))?;
     let normals = crate::io::export::vertex_normals(head, &model.mesh.triangles);
     let (map, _) = Similarity::fit(&matches(shot), turn)?;
-    let seen = photographed(model, head, &normals, photo, shot);
+    let seen = through(
+        &Lens::new(&bounds, photo, shot),
+        model,
+        head,
+        &normals,
+        photo,
+    );
     Some(onto(seen, &map, to))
 }
 
@@ -475,8 +481,8 @@ mod tests {
         };
         let normals = crate::io::export::vertex_normals(g, &m.mesh.triangles);
         // The generic head photographed 0.31 radians (18 degrees) round from
-        // its side towards its front; the subject's right ear: the point farthest to the right
-        // at the eyes' height.
+        // its side towards its front; the subject's right ear: the point
+        // farthest to the right at the eyes' height.
         let shot = Shot {
             yaw: -0.31,
             ..Shot::default()

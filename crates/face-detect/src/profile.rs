@@ -139,16 +139,17 @@ pub fn profile_points(
         focal_px,
         side: outline.side,
     };
-    let ear_vertex = mapping().ear.as_ref().map(|t| match outline.side {
-        ProfileSide::Right => t.right,
-        ProfileSide::Left => t.left,
+    // The ear found, its vertex and that tie's measured median error.
+    let tie = mapping().ear.as_ref().map(|t| match outline.side {
+        ProfileSide::Right => (t.right, t.median),
+        ProfileSide::Left => (t.left, t.median),
     });
     let tied = ear
         .filter(|e| shipped && e.contrast >= MIN_EAR_CONTRAST)
-        .zip(ear_vertex.filter(|&v| (v as usize) < head.len()));
+        .zip(tie.filter(|&(v, _)| (v as usize) < head.len()));
     let also: Vec<(Point3<f64>, Point2<f64>)> = tied
         .iter()
-        .map(|(e, v)| (head[*v as usize], e.at))
+        .map(|(e, (v, _))| (head[*v as usize], e.at))
         .collect();
     let laid = laid_out_with(model, head, &photo, &anchors, &also).ok_or(ProfileError::Layout)?;
     // Where the generic head's proportions put a feature's row, from the
@@ -205,11 +206,10 @@ pub fn profile_points(
         ear,
         landmarks: tied
             .iter()
-            .zip(&mapping().ear)
-            .map(|((e, v), t)| VertexMark {
-                vertex: *v,
+            .map(|(e, (vertex, median))| VertexMark {
+                vertex: *vertex,
                 px: e.at,
-                sd_px: t.median / MEDIAN_OVER_SD * span,
+                sd_px: median / MEDIAN_OVER_SD * span,
             })
             .collect(),
         eye_span_px: span,

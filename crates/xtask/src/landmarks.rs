@@ -79,6 +79,7 @@ pub fn run() -> Result<(), String> {
         .filter(|&i| model.features[i].visible(View::Front, ProfileSide::Right))
         .collect();
     let mut samples = Vec::new();
+    let ears = [ProfileSide::Right, ProfileSide::Left].map(|side| ear_vertices(model, side));
     let people = std::env::var("FACEADAPT_PEOPLE")
         .ok()
         .and_then(|v| v.parse().ok())
@@ -167,7 +168,7 @@ pub fn run() -> Result<(), String> {
                 .ear
                 .filter(|e| e.contrast >= MIN_EAR_CONTRAST)
                 .map(|e| {
-                    let distances = ear_vertices(model, side)
+                    let distances = ears[(side == ProfileSide::Left) as usize]
                         .iter()
                         .map(|&v| {
                             let t = profile_cam.project(&scene.truth_in_rig[v as usize]);
@@ -409,10 +410,10 @@ fn ear_tie(model: &Model, choose: &[Sample], measure: &[Sample]) -> Option<EarTi
             .collect()
     };
     let pick = |side: ProfileSide| {
-        let n = ear_vertices(model, side).len();
-        let k = (0..n)
+        let vertices = ear_vertices(model, side);
+        let k = (0..vertices.len())
             .min_by(|&a, &b| median(on(choose, side, a)).total_cmp(&median(on(choose, side, b))))?;
-        Some((ear_vertices(model, side)[k], on(measure, side, k)))
+        Some((vertices[k], on(measure, side, k)))
     };
     let (right, mut held) = pick(ProfileSide::Right)?;
     let (left, more) = pick(ProfileSide::Left)?;

@@ -89,10 +89,15 @@ impl FaceApp {
         let doc = &self.history.doc;
         let sizes = VIEWS.map(|v| doc.size(v));
         let anchors = VIEWS.map(|v| self.next_anchor(v));
+        // The profile's ear: its one landmark, where its detection found it.
+        let ear = match doc.landmarks[1].as_slice() {
+            [ear] => Some(ear.px),
+            _ => None,
+        };
         // What a view frames: its marks, and the profile's ear with them.
         let mut seen = [doc.marks[0].clone(), doc.marks[1].clone()];
-        if let [ear] = doc.landmarks[1].as_slice() {
-            seen[1].insert("ear".into(), Mark::At(ear.px));
+        if let Some(ear) = ear {
+            seen[1].insert("ear".into(), Mark::At(ear));
         }
         let framed = VIEWS.map(|view| {
             let k = slot(view);
@@ -164,10 +169,7 @@ impl FaceApp {
                         found: &self.ui.found[k],
                         names: self.settings.names,
                         anchor: anchoring,
-                        ear: match (view, self.history.doc.landmarks[k].as_slice()) {
-                            (face_core::camera::View::Profile, [ear]) => Some(ear.px),
-                            _ => None,
-                        },
+                        ear: ear.filter(|_| view == face_core::camera::View::Profile),
                     };
                     out.extend(photo_ui(
                         ui,
