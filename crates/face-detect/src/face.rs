@@ -3,10 +3,13 @@
 //! on the photo turned by quarter turns for one saved without its EXIF
 //! orientation), the largest face's square enlarged 1.5 times and turned
 //! upright by its eye line, the landmark network on that crop, and once more
-//! on the square the landmarks themselves give.
+//! on the square the landmarks themselves give, there on the crop and on
+//! its mirror image at once, averaged (each landmark with its mirror
+//! twin's: the measured table's `mirror`).
 use nalgebra::{Point2, Point3, Vector2};
 
 use crate::detector::{self, Detection};
+use crate::features;
 use crate::network::{self, NetworkError};
 use crate::sampling::{Pyramid, Square, crop};
 
@@ -137,9 +140,9 @@ pub fn find_face(pyramid: &Pyramid) -> Result<Face, FaceError> {
                 .try_normalize(1e-12)
                 .unwrap_or(square.x_axis),
         };
-        let (rough, _) = landmarks(pyramid, &first)?;
+        let (rough, _) = landmarks(pyramid, &first, false)?;
         let second = square_of(&rough);
-        let (points, presence) = landmarks(pyramid, &second)?;
+        let (points, presence) = both_ways(pyramid, &second, &features::mapping().mirror)?;
         return Ok(Face {
             score: detection.score,
             presence,
@@ -199,19 +202,60 @@ fn turned(square: Square, turns: u8) -> Square {
 }
 
 /// The 468 landmarks found in `square`, in photo pixels, and the face
-/// presence.
-fn landmarks(pyramid: &Pyramid, square: &Square) -> Result<(Vec<Point3<f64>>, f64), NetworkError> {
+/// presence; `mirrored`: found on the crop's mirror image and put back in
+/// the photo, so that index `k` is where the mirror twin of `k` is.
+pub fn landmarks(
+    pyramid: &Pyramid,
+    square: &Square,
+    mirrored: bool,
+) -> Result<(Vec<Point3<f64>>, f64), NetworkError> {
     let net = network::landmarks()?;
-    let n = LANDMARK_SIDE as f64;
-    let out = net.run(crop(pyramid, square, LANDMARK_SIDE, 1.0 / 255.0, 0.0))?;
+    let side = LANDMARK_SIDE;
+    let mut input = crop(pyramid, square, side, 1.0 / 255.0, 0.0);
+    if mirrored {
+        for row in input.chunks_exact_mut(3 * side) {
+            for u in 0..side / 2 {
+                for c in 0..3 {
+                    row.swap(3 * u + c, 3 * (side - 1 - u) + c);
+                }
+            }
+        }
+    }
+    let out = net.run(input)?;
+    let n = side as f64;
     let points = out[0]
         .chunks_exact(3)
         .map(|c| {
-            let p = square.to_photo(f64::from(c[0]), f64::from(c[1]), n);
+            let u = f64::from(c[0]);
+            let p = square.to_photo(if mirrored { n - u } else { u }, f64::from(c[1]), n);
             Point3::new(p.x, p.y, f64::from(c[2]) * square.side / n)
         })
         .collect();
     let presence = 1.0 / (1.0 + (-f64::from(out[1][0])).exp());
+    Ok((points, presence))
+}
+
+/// The landmarks in `square` found on the crop and on its mirror image, each
+/// averaged with its twin (`mirror[k]`, the landmark that the mirror image
+/// puts where `k` is); the two run at once. With no such table (or one of
+/// another length), the crop alone.
+fn both_ways(
+    pyramid: &Pyramid,
+    square: &Square,
+    mirror: &[usize],
+) -> Result<(Vec<Point3<f64>>, f64), NetworkError> {
+    let (direct, mirrored) = rayon::join(
+        || landmarks(pyramid, square, false),
+        || (!mirror.is_empty()).then(|| landmarks(pyramid, square, true)),
+    );
+    let (mut points, presence) = direct?;
+    if let Some((mirrored, _)) = mirrored.transpose()?
+        && mirror.len() == points.len()
+    {
+        for (p, &twin) in points.iter_mut().zip(mirror) {
+            *p = Point3::from((p.coords + mirrored[twin].coords) / 2.0);
+        }
+    }
     Ok((points, presence))
 }
 

@@ -33,6 +33,12 @@ pub struct Mapping {
     /// The profile's ear, tied to a vertex of the shipped head.
     #[serde(default)]
     pub ear: Option<EarTie>,
+    /// Each landmark's mirror twin (the landmark at the same place on the
+    /// face's other side; its own on the midline): the second landmark run
+    /// averages a mirrored crop's with the direct one's by it. Empty: no
+    /// mirrored run.
+    #[serde(default)]
+    pub mirror: Vec<usize>,
 }
 
 /// The ear that a profile shows ([`crate::ear`]), tied to the shipped
@@ -232,5 +238,19 @@ mod tests {
                 f.name
             );
         }
+    }
+
+    #[test]
+    fn the_landmarks_mirror_twins_pair_off_the_eye_corners_with_each_other() {
+        let m = mapping();
+        assert_eq!(m.mirror.len(), 468);
+        for (k, &twin) in m.mirror.iter().enumerate() {
+            assert_eq!(m.mirror[twin], k, "{k}'s twin {twin}");
+        }
+        let [right, left] = crate::face::EYE_OUTER;
+        assert_eq!(m.mirror[right], left);
+        // The mesh's midline (nose, lips, chin, forehead): a few dozen.
+        let midline = (0..468).filter(|&k| m.mirror[k] == k).count();
+        assert!((10..60).contains(&midline), "{midline} on the midline");
     }
 }

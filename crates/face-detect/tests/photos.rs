@@ -252,3 +252,38 @@ fn a_profile_photo_without_a_person_says_so() {
     let e = face_detect::profile(grey, m, &m.mesh.positions, 1000.0, None, true).unwrap_err();
     assert!(e.to_string().contains("no head found"), "{e}");
 }
+
+#[test]
+fn a_photo_seen_in_a_mirror_gives_the_same_landmarks_mirrored() {
+    // The landmarks are found on the crop and on its mirror image, each
+    // averaged with its twin's: the photo's mirror image then gives the
+    // same face, which one network run alone does not (it is not
+    // symmetric).
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/examples/phone-1/front.jpg");
+    let photo = image::open(&path).unwrap().to_rgb8();
+    let photo = imageops::resize(&photo, 756, 1008, imageops::FilterType::Triangle);
+    let w = f64::from(photo.width());
+    let pyramid = |p: &RgbImage| face_detect::sampling::Pyramid::new(p.clone());
+    let direct = face_detect::face::find_face(&pyramid(&photo)).unwrap();
+    let mirrored =
+        face_detect::face::find_face(&pyramid(&imageops::flip_horizontal(&photo))).unwrap();
+    let twin = &face_detect::features::mapping().mirror;
+    let span = direct.eye_span();
+    let misses: Vec<f64> = (0..468)
+        .map(|k| {
+            let m = mirrored.at(twin[k]);
+            (direct.at(k) - Point2::new(w - m.x, m.y)).norm() / span
+        })
+        .collect();
+    let (mid, worst) = (
+        median(misses.clone()),
+        misses.iter().cloned().fold(0.0, f64::max),
+    );
+    eprintln!(
+        "mirror: median {:.2} %, worst {:.2} % of the eye span",
+        100.0 * mid,
+        100.0 * worst
+    );
+    assert!(mid < 0.007 && worst < 0.03, "median {mid}, worst {worst}");
+}

@@ -37,6 +37,9 @@ struct Sample {
     dense: Option<[Vec<[f64; 2]>; 2]>,
     /// The ear the profile shows, where one was found.
     ear: Option<EarSample>,
+    /// The 468 landmarks found directly and on the mirrored crop (put
+    /// back), in eye spans: where a landmark's mirror twin is.
+    twins: Option<[Vec<[f64; 2]>; 2]>,
 }
 
 /// The ear found in a profile photo.
@@ -89,7 +92,17 @@ pub fn run() -> Result<(), String> {
         let (scene, side, turned) = (&person.scene, person.side, &person.turned);
         let [front_cam, profile_cam] = person.cameras();
         let size = scene.size_px;
-        let face = face_detect::face::find_face(&Pyramid::new(person.front_photo.clone())).ok();
+        let pyramid = Pyramid::new(person.front_photo.clone());
+        let face = face_detect::face::find_face(&pyramid).ok();
+        let twins = face.as_ref().and_then(|face| {
+            let (mirrored, _) = face_detect::face::landmarks(&pyramid, &face.square, true).ok()?;
+            let span = face.eye_span();
+            let at = |p: &Point3<f64>| [p.x / span, p.y / span];
+            Some([
+                face.landmarks.iter().map(at).collect(),
+                mirrored.iter().map(at).collect(),
+            ])
+        });
         let dense = face.as_ref().map(|face| {
             let (x, y) = face.axes();
             let span = face.eye_span();
@@ -248,6 +261,7 @@ pub fn run() -> Result<(), String> {
             profile,
             dense,
             ear,
+            twins,
         });
     }
     let (choose, measure) = samples.split_at(samples.len() / 2);
@@ -341,6 +355,16 @@ pub fn run() -> Result<(), String> {
     let feature_vertices: Vec<u32> = model.features.iter().map(|f| f.vertex).collect();
     let ties = ties(choose, measure, &feature_vertices);
     let ear = ear_tie(model, choose, measure);
+    let mirror = mirror(choose);
+    let built = &face_detect::features::mapping().mirror;
+    if &mirror != built {
+        eprintln!(
+            "the landmarks' mirror twins differ from the build's in {} places: build and run again",
+            (0..mirror.len())
+                .filter(|&k| built.get(k) != Some(&mirror[k]))
+                .count()
+        );
+    }
     if let Some(t) = &ear {
         let found = samples.iter().filter(|s| s.ear.is_some()).count();
         let _ = writeln!(
@@ -370,6 +394,7 @@ pub fn run() -> Result<(), String> {
         profile,
         ties,
         ear,
+        mirror,
     };
     let json = serde_json::to_string_pretty(&mapping).map_err(|e| e.to_string())? + "\n";
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
@@ -385,6 +410,33 @@ pub fn run() -> Result<(), String> {
 /// The ear's vertices on `side` of the shipped head: those more than
 /// 7.8 cm from its midline between 2 cm below and 7 cm above the nose
 /// tip's height, 5 cm behind to 3 cm before the ear's middle (its pinna).
+/// Each landmark's mirror twin: the landmarks paired off (a midline one
+/// with itself) greedily by how near, summed over the choosing faces, each
+/// is to where the mirrored crop puts the other (both ways), nearest first.
+fn mirror(choose: &[Sample]) -> Vec<usize> {
+    let runs: Vec<&[Vec<[f64; 2]>; 2]> = choose.iter().filter_map(|s| s.twins.as_ref()).collect();
+    let n = runs.first().map_or(0, |r| r[0].len());
+    let cost = |k: usize, j: usize| -> f64 {
+        runs.iter()
+            .map(|[direct, mirrored]| {
+                dist(direct[k], mirrored[j]).powi(2) + dist(direct[j], mirrored[k]).powi(2)
+            })
+            .sum()
+    };
+    let mut pairs: Vec<(f64, usize, usize)> = (0..n)
+        .flat_map(|k| (k..n).map(move |j| (k, j)))
+        .map(|(k, j)| (cost(k, j), k, j))
+        .collect();
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut twin = vec![usize::MAX; n];
+    for (_, k, j) in pairs {
+        if twin[k] == usize::MAX && twin[j] == usize::MAX {
+            (twin[k], twin[j]) = (j, k);
+        }
+    }
+    twin
+}
+
 fn ear_vertices(model: &Model, side: ProfileSide) -> Vec<u32> {
     let out = match side {
         ProfileSide::Right => -1.0,
