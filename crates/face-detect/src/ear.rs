@@ -171,6 +171,7 @@ mod tests {
                 width: w,
                 height: h,
                 inside,
+                stray: 0.0,
             },
         )
     }

@@ -28,6 +28,14 @@ pub enum ProfileError {
         "no head found against the background of the profile photo (the person should stand out from a plain or smooth background)"
     )]
     NoHead,
+    /// Other things stand out of the background beside the person.
+    #[error(
+        "the profile photo's background is not plain: things beside the person stand out of it ({share:.0} % of the person's area), so the head's outline cannot be told from them; take the side photo against a plain wall, or mark the profile's points yourself"
+    )]
+    Cluttered {
+        /// What stands out beside the person, % of the person's area.
+        share: f64,
+    },
     /// The outline has no nose.
     #[error("the profile's outline shows no nose: is it a side view?")]
     NoNose,
@@ -69,6 +77,14 @@ pub struct ProfilePoints {
 /// profile is laid out from the nose tip and chin alone.
 pub const MIN_EAR_CONTRAST: f64 = 2.0;
 
+/// More of the photo than this share of the person's area standing out of
+/// the background beside them ([`Silhouette::stray`]) is a room's things,
+/// not a plain background: the outline found among them is not the head's
+/// (on rendered people in front of coloured blocks, 30 to 97 %, and the
+/// points were off by one to four eye spans; against a smooth background,
+/// none). A picture frame or a light switch on the wall stays below it.
+pub const MAX_STRAY: f64 = 0.2;
+
 /// The profile points of `model`'s generic head `head` in `pyramid`'s
 /// photo, taken with a lens of `focal_px`; `side` if known, else the side
 /// the outline's nose points to. Where `model` is the shipped head (its
@@ -86,6 +102,11 @@ pub fn profile_points(
     let shape = Silhouette::of(img);
     if shape.area() < shape.width * shape.height / 50 {
         return Err(ProfileError::NoHead);
+    }
+    if shape.stray > MAX_STRAY {
+        return Err(ProfileError::Cluttered {
+            share: 100.0 * shape.stray,
+        });
     }
     let top = shape.top().ok_or(ProfileError::NoHead)?;
     let depth = head_depth(&shape, top);

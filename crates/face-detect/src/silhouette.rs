@@ -17,6 +17,10 @@ pub struct Silhouette {
     pub height: usize,
     /// Whether each pixel is the person.
     pub inside: Vec<bool>,
+    /// What else stands out of the background (pixels unlike it outside
+    /// the person's region), as a share of the person's area: about 0
+    /// against a plain wall, a third and more in front of a room's things.
+    pub stray: f64,
 }
 
 impl Silhouette {
@@ -85,6 +89,7 @@ impl Silhouette {
             }
             next += 1;
         }
+        let standing_out = foreground.iter().filter(|&&f| f).count();
         Silhouette {
             width: w,
             height: h,
@@ -92,6 +97,7 @@ impl Silhouette {
                 .iter()
                 .map(|&l| best != u32::MAX && l == best)
                 .collect(),
+            stray: (standing_out - best_size) as f64 / best_size.max(1) as f64,
         }
     }
 

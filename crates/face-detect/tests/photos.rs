@@ -287,3 +287,94 @@ fn a_photo_seen_in_a_mirror_gives_the_same_landmarks_mirrored() {
     );
     assert!(mid < 0.007 && worst < 0.03, "median {mid}, worst {worst}");
 }
+
+#[test]
+fn a_profile_in_front_of_a_room_s_things_is_refused_and_a_frame_on_the_wall_is_not() {
+    let Some(dir) = locate() else {
+        eprintln!("skipped: ICT-FaceKit data not found");
+        return;
+    };
+    let data = IctData::load(&dir).unwrap();
+    let head = shipped_head().unwrap();
+    let model = &head.model;
+    let key = Rgb([0, 255, 0]);
+    for seed in 9100..9104u64 {
+        let mut rng = Rng::new(seed);
+        let params = PhoneParams::whole_head([1500, 2000], ProfileSide::Right);
+        let scene = phone_scene(&data, &mut rng, &params);
+        let rig = scene.views.rig;
+        let look = Look {
+            background: Some(key.0),
+            ..Look::default()
+        };
+        let tris = &data.neutral.triangles;
+        let photo = render_with(
+            &rig.profile,
+            &scene.truth_in_rig,
+            tris,
+            params.size_px,
+            &look,
+        );
+        // The keyed background replaced by a grey wall with `blocks` on it
+        // (x, y, width, height, colour; the last one drawn on top).
+        let on_wall = |blocks: &[([u32; 4], [u8; 3])]| {
+            let mut out = photo.clone();
+            for (x, y, p) in out.enumerate_pixels_mut() {
+                if p.0[1] > 200 && p.0[0] < 60 && p.0[2] < 60 {
+                    let inside =
+                        |b: &[u32; 4]| x >= b[0] && x < b[0] + b[2] && y >= b[1] && y < b[1] + b[3];
+                    p.0 = blocks
+                        .iter()
+                        .rev()
+                        .find(|(b, _)| inside(b))
+                        .map_or([120, 120, 120], |(_, c)| *c);
+                }
+            }
+            out
+        };
+        let found = |photo: RgbImage| {
+            face_detect::profile(
+                photo,
+                model,
+                &model.mesh.positions,
+                rig.profile.fx,
+                None,
+                true,
+            )
+        };
+        // A room's things: 60 blocks of random colours, 20 to 320 px.
+        let mut r = Rng::new(seed + 77);
+        let room: Vec<([u32; 4], [u8; 3])> = (0..60)
+            .map(|_| {
+                let mut u = |scale: f64| (r.uniform() * scale) as u32;
+                let b = [u(1500.0), u(2000.0), 20 + u(300.0), 20 + u(300.0)];
+                (b, [u(255.0), u(255.0), u(255.0)].map(|v| v as u8))
+            })
+            .collect();
+        match found(on_wall(&room)) {
+            Err(e @ face_detect::ProfileError::Cluttered { .. }) => {
+                assert!(e.to_string().contains("plain wall"), "{e}")
+            }
+            other => panic!("person {seed} in front of a room: {other:?}"),
+        }
+        // One frame on the wall, clear of the head: the points are found.
+        let frame = [([60, 300, 250, 300], [90, 60, 40])];
+        let found = found(on_wall(&frame)).unwrap();
+        let t = rig
+            .profile
+            .project(
+                &scene.truth_in_rig[model
+                    .features
+                    .iter()
+                    .find(|f| f.name == "nose_tip")
+                    .unwrap()
+                    .vertex as usize],
+            )
+            .unwrap();
+        let miss = (found.points["nose_tip"].at - t).norm() / found.eye_span_px;
+        assert!(
+            miss < 0.1,
+            "person {seed}: the nose tip {miss:.2} eye spans off"
+        );
+    }
+}
