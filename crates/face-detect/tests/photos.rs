@@ -25,6 +25,15 @@ fn astronaut() -> Option<RgbImage> {
     }
 }
 
+/// The synthetic people's head model, or `None` (said) without ../shared.
+fn ict() -> Option<IctData> {
+    let Some(dir) = locate() else {
+        eprintln!("skipped: ICT-FaceKit data not found");
+        return None;
+    };
+    Some(IctData::load(&dir).unwrap())
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -57,11 +66,7 @@ fn the_astronauts_eyes_nose_and_mouth_are_found_on_them() {
 
 #[test]
 fn synthetic_people_get_their_points_within_the_measured_errors() {
-    let Some(dir) = locate() else {
-        eprintln!("skipped: ICT-FaceKit data not found");
-        return;
-    };
-    let data = IctData::load(&dir).unwrap();
+    let Some(data) = ict() else { return };
     let head = shipped_head().unwrap();
     let model = &head.model;
     let (mut front_err, mut profile_err, mut landmark_err) = (Vec::new(), Vec::new(), Vec::new());
@@ -290,11 +295,7 @@ fn a_photo_seen_in_a_mirror_gives_the_same_landmarks_mirrored() {
 
 #[test]
 fn a_profile_in_front_of_a_room_s_things_is_refused_and_a_frame_on_the_wall_is_not() {
-    let Some(dir) = locate() else {
-        eprintln!("skipped: ICT-FaceKit data not found");
-        return;
-    };
-    let data = IctData::load(&dir).unwrap();
+    let Some(data) = ict() else { return };
     let head = shipped_head().unwrap();
     let model = &head.model;
     let key = Rgb([0, 255, 0]);
