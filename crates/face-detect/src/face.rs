@@ -20,6 +20,10 @@ const ENLARGE: f64 = 1.5;
 /// Landmarks of the outer eye corners, on the image's left and right
 /// (MediaPipe's canonical face mesh): they turn the second square upright.
 pub const EYE_OUTER: [usize; 2] = [33, 263];
+/// The landmark network's face presence below which its landmarks are not a
+/// face's (MediaPipe's own threshold): 0.02 on a side view that the
+/// detector took for a face, 1.00 on the frontal photos.
+pub const MIN_PRESENCE: f64 = 0.5;
 /// A face smaller than this (its box's side, photo pixels) is too small to
 /// place feature points on.
 pub const MIN_FACE_PX: f64 = 48.0;
@@ -80,6 +84,15 @@ pub enum FaceError {
         /// The face's box side in pixels.
         px: f64,
     },
+    /// A face was detected, but the landmark network does not see one in
+    /// it: a side view, or a face turned too far.
+    #[error(
+        "the face found is not seen from the front (the landmark network's face presence is {presence:.2}, at least {MIN_PRESENCE} needed): the frontal photo must face the camera; if this is the side photo, the two photos are the wrong way round"
+    )]
+    NotFacing {
+        /// The landmark network's face presence, 0..1.
+        presence: f64,
+    },
     /// The networks could not run.
     #[error(transparent)]
     Network(#[from] NetworkError),
@@ -94,6 +107,7 @@ pub fn find_face(pyramid: &Pyramid) -> Result<Face, FaceError> {
     for turns in 1..4u8 {
         tries.push((turned(whole, turns), turns));
     }
+    let mut unfaced: Option<f64> = None;
     for (square, turns) in tries {
         let found = detect(pyramid, &square)?;
         let Some(largest) = found
@@ -143,6 +157,11 @@ pub fn find_face(pyramid: &Pyramid) -> Result<Face, FaceError> {
         let (rough, _) = landmarks(pyramid, &first, false)?;
         let second = square_of(&rough);
         let (points, presence) = both_ways(pyramid, &second, &features::mapping().mirror)?;
+        if presence < MIN_PRESENCE {
+            // Not a face the landmarks follow: perhaps a turned try does.
+            unfaced = Some(unfaced.map_or(presence, |p| p.max(presence)));
+            continue;
+        }
         return Ok(Face {
             score: detection.score,
             presence,
@@ -152,7 +171,11 @@ pub fn find_face(pyramid: &Pyramid) -> Result<Face, FaceError> {
             quarter_turns: turns,
         });
     }
-    Err(FaceError::NoFace)
+    Err(
+        unfaced.map_or(FaceError::NoFace, |presence| FaceError::NotFacing {
+            presence,
+        }),
+    )
 }
 
 /// The faces the detector finds in `square`, with that square.

@@ -379,3 +379,22 @@ fn a_profile_in_front_of_a_room_s_things_is_refused_and_a_frame_on_the_wall_is_n
         );
     }
 }
+
+#[test]
+fn the_side_photo_given_as_the_front_one_is_refused_as_the_wrong_way_round() {
+    // The detector takes the side view for a face; the landmark network
+    // says it sees none there (face presence 0.02; 1.00 on the front).
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/examples/phone-1/profile.jpg");
+    let side = image::open(&path).unwrap().to_rgb8();
+    let side = imageops::resize(&side, 756, 1008, imageops::FilterType::Triangle);
+    match face_detect::front(side) {
+        Err(e @ FaceError::NotFacing { .. }) => {
+            assert!(e.to_string().contains("wrong way round"), "{e}")
+        }
+        other => panic!(
+            "the side photo as the front: {:?}",
+            other.map(|f| f.face.presence)
+        ),
+    }
+}
