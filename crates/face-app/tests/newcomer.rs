@@ -494,3 +494,27 @@ fn a_path_typed_and_answered_in_one_frame_stays_whole_in_the_prompt() {
     assert!(prompt.note.is_some(), "no error shown");
     assert_eq!(prompt.text, missing, "the field lost what was typed last");
 }
+
+#[test]
+fn a_photo_opened_by_a_relative_name_offers_its_folder_whole() {
+    // Tests run in the crate's folder: this photo's name is relative, as a
+    // bare name on the command line is. The prompts then offered "/" (the
+    // empty parent) and a bare name that said no folder.
+    let relative = PathBuf::from("../../assets/examples/phone-1/front.jpg");
+    assert!(relative.exists());
+    let dir = scratch("relative");
+    let mut h = app(None, &dir);
+    let ctx = h.ctx.clone();
+    h.state_mut()
+        .run(&ctx, Command::OpenPhoto(View::Front, relative.clone()));
+    settle(&mut h);
+    let folder = std::path::absolute(&relative)
+        .unwrap()
+        .parent()
+        .unwrap()
+        .to_path_buf();
+    let open = h.state().default_path(Pick::Photo(View::Profile));
+    assert!(open.is_absolute() && open == folder, "{}", open.display());
+    let save = h.state().default_path(Pick::SaveAs);
+    assert_eq!(save, folder.join("front-head.faceproj.json"));
+}

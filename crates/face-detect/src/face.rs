@@ -21,7 +21,7 @@ const ENLARGE: f64 = 1.5;
 /// (MediaPipe's canonical face mesh): they turn the second square upright.
 pub const EYE_OUTER: [usize; 2] = [33, 263];
 /// The landmark network's face presence below which its landmarks are not a
-/// face's (MediaPipe's own threshold): 0.02 on a side view that the
+/// face's (MediaPipe's own threshold): 0.02 to 0.06 on a side view that the
 /// detector took for a face, 1.00 on the frontal photos.
 pub const MIN_PRESENCE: f64 = 0.5;
 /// A face smaller than this (its box's side, photo pixels) is too small to

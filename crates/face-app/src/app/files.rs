@@ -466,13 +466,19 @@ impl FaceApp {
         if let Some(photo) = &self.history.doc.photos[0]
             && let Some(stem) = photo.file_stem()
         {
+            let photo = std::path::absolute(photo).unwrap_or_else(|_| photo.clone());
             return photo.with_file_name(format!("{}-head", stem.to_string_lossy()));
         }
         self.last_dir().join("head")
     }
 
+    /// Remembers `path`'s folder, made absolute: a file named on the
+    /// command line by its bare name has the empty path for its parent,
+    /// which a prompt would show as "/".
     fn remember_dir(&mut self, path: &Path) {
-        self.ui.last_dir = path.parent().map(Path::to_path_buf);
+        self.ui.last_dir = std::path::absolute(path)
+            .ok()
+            .and_then(|p| p.parent().map(Path::to_path_buf));
     }
 
     /// The folder of the last file opened or written, else the current one.
