@@ -518,3 +518,18 @@ fn a_photo_opened_by_a_relative_name_offers_its_folder_whole() {
     let save = h.state().default_path(Pick::SaveAs);
     assert_eq!(save, folder.join("front-head.faceproj.json"));
 }
+
+#[test]
+fn an_obj_export_says_the_expressions_need_a_glb() {
+    let dir = scratch("obj");
+    let mut h = app(Some(example()), &dir);
+    let ctx = h.ctx.clone();
+    let path = dir.join("head.obj");
+    h.state_mut().run(&ctx, Command::ExportMesh(path.clone()));
+    assert!(path.exists());
+    let said = h.state().messages.last().unwrap().text.clone();
+    assert!(
+        said.contains("An OBJ holds no expressions: export a .glb for the 53"),
+        "{said}"
+    );
+}

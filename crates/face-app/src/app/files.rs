@@ -228,6 +228,9 @@ impl FaceApp {
         let units = self.history.doc.camera.units;
         let (texture, warnings) = self.texture_for_export(a);
         let expressions = self.derived.carried().filter(|_| glb);
+        let dropped = (!glb)
+            .then(|| self.model.model.expressions().map(|e| e.names().len()))
+            .flatten();
         match write_mesh(
             &self.model.model.mesh,
             a,
@@ -250,10 +253,13 @@ impl FaceApp {
                     (None, Some(e)) => format!(" with {} expressions", e.names.len()),
                     (None, None) => String::new(),
                 };
-                let note = warnings
+                let mut note = warnings
                     .iter()
                     .map(|w| format!(" ({w})"))
                     .collect::<String>();
+                if let Some(n) = dropped {
+                    note += &format!(" An OBJ holds no expressions: export a .glb for the {n}.");
+                }
                 self.say(
                     format!("Exported the head {}{with}.{note}", path.display()),
                     !warnings.is_empty(),
