@@ -56,6 +56,13 @@ fn two_new_photos_get_their_points_found() {
         said.iter().any(|m| m.contains("points automatically")),
         "{said:?}"
     );
+    // The profile's points not found are said to be the user's, and how.
+    assert!(
+        said.iter()
+            .any(|m| m.contains("profile points")
+                && m.contains("others are yours: \"Place missing\"")),
+        "{said:?}"
+    );
     // The adaptation runs on them: a head, and the next anchor is none.
     assert!(h.state().next_anchor(View::Front).is_none());
     assert!(h.state().adaptation().is_some());

@@ -163,6 +163,14 @@ impl FaceApp {
             };
             said += &format!(" It shows the {name} side of the face.");
         }
+        let side = self.history.doc.camera.side;
+        let model = &self.model.model;
+        let left = crate::initial_marks::expected(model, view, side)
+            .filter(|&i| !found.points.contains_key(&model.features[i].name))
+            .count();
+        if left > 0 {
+            said += &format!(" {left} others are yours: \"Place missing\" lays them out.");
+        }
         let marks = found.marks();
         let edit = match replace {
             true => Edit::MoveMany { view, marks },
