@@ -82,7 +82,14 @@ pub(crate) fn detect(
         side,
         model.is_shipped_head(),
     )
-    .map_err(|e| Failure::Input(anyhow!("{}: {e}", profile.display())))?;
+    .map_err(|e| {
+        Failure::Input(anyhow!(
+            "{}: {e} (face-app {} {} opens both photos to place the side photo's points by hand)",
+            profile.display(),
+            front.display(),
+            profile.display()
+        ))
+    })?;
     let mut warnings: Vec<String> = found
         .warnings
         .iter()
