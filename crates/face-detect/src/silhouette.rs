@@ -9,6 +9,10 @@ use image::RgbImage;
 /// background itself varies more about its fitted colour.
 const MIN_CONTRAST: f64 = 18.0;
 
+/// A region standing out of the background that is smaller than this share
+/// of the person's is a speck of the photo's grain, not a thing in the room.
+const MIN_THING: f64 = 0.002;
+
 /// A person's region: `inside[y * width + x]`.
 pub struct Silhouette {
     /// Width in pixels.
@@ -17,9 +21,10 @@ pub struct Silhouette {
     pub height: usize,
     /// Whether each pixel is the person.
     pub inside: Vec<bool>,
-    /// What else stands out of the background (pixels unlike it outside
-    /// the person's region), as a share of the person's area: about 0
-    /// against a plain wall, a third and more in front of a room's things.
+    /// What else stands out of the background (the regions unlike it
+    /// besides the person's, specks left out), as a share of the person's
+    /// area: about 0 against a plain wall, a third and more in front of a
+    /// room's things.
     pub stray: f64,
 }
 
@@ -62,6 +67,7 @@ impl Silhouette {
         let mut label = vec![u32::MAX; w * h];
         let mut stack = Vec::new();
         let (mut best, mut best_size) = (u32::MAX, 0usize);
+        let mut sizes = Vec::new();
         let mut next = 0u32;
         for start in 0..w * h {
             if !foreground[start] || label[start] != u32::MAX {
@@ -87,9 +93,13 @@ impl Silhouette {
             if size > best_size {
                 (best, best_size) = (next, size);
             }
+            sizes.push(size);
             next += 1;
         }
-        let standing_out = foreground.iter().filter(|&&f| f).count();
+        // A thing is a region of some size: the specks a noisy photo's
+        // grain leaves past the threshold are not.
+        let thing = (best_size as f64 * MIN_THING) as usize;
+        let stray: usize = sizes.iter().filter(|&&n| n >= thing.max(1)).sum::<usize>() - best_size;
         Silhouette {
             width: w,
             height: h,
@@ -97,7 +107,7 @@ impl Silhouette {
                 .iter()
                 .map(|&l| best != u32::MAX && l == best)
                 .collect(),
-            stray: (standing_out - best_size) as f64 / best_size.max(1) as f64,
+            stray: stray as f64 / best_size.max(1) as f64,
         }
     }
 

@@ -1,7 +1,9 @@
 //! The rendered synthetic people that `landmarks` and `heads` measure on:
 //! a person from the identity model, two phone photos of them (the frontal
 //! head turned up to 15 degrees more), varied skin, light, background and
-//! photo size.
+//! photo size. `FACEADAPT_NOISE=<sigma>` adds a phone's grain to both
+//! photos: Gaussian noise of that many grey levels a channel, then JPEG at
+//! quality 85.
 use face_core::camera::{Camera, ProfileSide};
 use face_core::io::ict::IctData;
 use face_core::synthetic::photo::{Look, render_with};
@@ -82,8 +84,15 @@ pub fn person(data: &IctData, k: u64) -> Person {
         .angle()
         .to_degrees();
     let triangles = &data.neutral.triangles;
-    let front_photo = render_with(&front_cam, &turned, triangles, size, &look);
-    let profile_photo = render_with(&profile_cam, &scene.truth_in_rig, triangles, size, &look);
+    let mut front_photo = render_with(&front_cam, &turned, triangles, size, &look);
+    let mut profile_photo = render_with(&profile_cam, &scene.truth_in_rig, triangles, size, &look);
+    let grain = std::env::var("FACEADAPT_NOISE").ok();
+    if let Some(sigma) = grain.and_then(|v| v.parse::<f64>().ok()) {
+        let mut r = Rng::new(FIRST_SEED + k + 5000);
+        for photo in [&mut front_photo, &mut profile_photo] {
+            *photo = grainy(photo, sigma, &mut r);
+        }
+    }
     Person {
         scene,
         side,
@@ -91,6 +100,27 @@ pub fn person(data: &IctData, k: u64) -> Person {
         views_deg,
         front_photo,
         profile_photo,
+    }
+}
+
+/// `photo` with Gaussian noise of `sigma` grey levels a channel, through a
+/// JPEG of quality 85, as a phone in dim light gives it.
+fn grainy(photo: &RgbImage, sigma: f64, rng: &mut Rng) -> RgbImage {
+    let mut noisy = photo.clone();
+    for c in noisy.iter_mut() {
+        *c = (f64::from(*c) + sigma * rng.normal())
+            .round()
+            .clamp(0.0, 255.0) as u8;
+    }
+    let mut jpeg = Vec::new();
+    let encoded =
+        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 85).encode_image(&noisy);
+    match encoded
+        .ok()
+        .and_then(|()| image::load_from_memory(&jpeg).ok())
+    {
+        Some(decoded) => decoded.to_rgb8(),
+        None => noisy,
     }
 }
 
