@@ -508,7 +508,7 @@ fn a_photo_opened_by_a_relative_name_offers_its_folder_whole() {
     h.state_mut()
         .run(&ctx, Command::OpenPhoto(View::Front, relative.clone()));
     settle(&mut h);
-    let folder = std::path::absolute(&relative)
+    let folder = std::fs::canonicalize(&relative)
         .unwrap()
         .parent()
         .unwrap()
@@ -529,7 +529,7 @@ fn an_obj_export_says_the_expressions_need_a_glb() {
     assert!(path.exists());
     let said = h.state().messages.last().unwrap().text.clone();
     assert!(
-        said.contains("An OBJ holds no expressions: export a .glb for the 53"),
+        said.contains("An OBJ holds no expressions: export a .glb for its 53"),
         "{said}"
     );
 }

@@ -83,11 +83,20 @@ pub(crate) fn detect(
         model.is_shipped_head(),
     )
     .map_err(|e| {
+        // Quoted where a shell would split it.
+        let arg = |p: &Path| {
+            let s = p.display().to_string();
+            if s.contains(char::is_whitespace) {
+                format!("'{s}'")
+            } else {
+                s
+            }
+        };
         Failure::Input(anyhow!(
             "{}: {e} (face-app {} {} opens both photos to place the side photo's points by hand)",
             profile.display(),
-            front.display(),
-            profile.display()
+            arg(front),
+            arg(profile)
         ))
     })?;
     let mut warnings: Vec<String> = found

@@ -31,7 +31,7 @@ fn ict() -> Option<IctData> {
         eprintln!("skipped: ICT-FaceKit data not found");
         return None;
     };
-    Some(IctData::load(&dir).unwrap())
+    Some(IctData::load(&dir).expect("ICT-FaceKit data"))
 }
 
 fn median(mut v: Vec<f64>) -> f64 {

@@ -39,7 +39,7 @@ struct Sample {
     ear: Option<EarSample>,
     /// The 468 landmarks found directly and on the mirrored crop (put
     /// back), in eye spans: where a landmark's mirror twin is.
-    twins: Option<[Vec<[f64; 2]>; 2]>,
+    twins: Option<[Vec<[f64; 3]>; 2]>,
 }
 
 /// The ear found in a profile photo.
@@ -94,12 +94,15 @@ pub fn run() -> Result<(), String> {
         let size = scene.size_px;
         let pyramid = Pyramid::new(person.front_photo.clone());
         let face = face_detect::face::find_face(&pyramid).ok();
+        // The twins from one direct and one mirrored run on the face's
+        // square (not its landmarks, which the built table averaged).
         let twins = face.as_ref().and_then(|face| {
-            let (mirrored, _) = face_detect::face::landmarks(&pyramid, &face.square, true).ok()?;
+            let run = |mirrored| face_detect::face::landmarks(&pyramid, &face.square, mirrored);
+            let ((direct, _), (mirrored, _)) = (run(false).ok()?, run(true).ok()?);
             let span = face.eye_span();
-            let at = |p: &Point3<f64>| [p.x / span, p.y / span];
+            let at = |p: &Point3<f64>| [p.x / span, p.y / span, p.z / span];
             Some([
-                face.landmarks.iter().map(at).collect(),
+                direct.iter().map(at).collect(),
                 mirrored.iter().map(at).collect(),
             ])
         });
@@ -398,28 +401,33 @@ pub fn run() -> Result<(), String> {
     };
     let json = serde_json::to_string_pretty(&mapping).map_err(|e| e.to_string())? + "\n";
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    write_atomic(
-        &root.join("crates/face-detect/src/mapping.json"),
-        json.as_bytes(),
-    )
-    .map_err(|e| e.to_string())?;
+    // The shipped table is measured on clean photos only.
+    if crate::people::grain().is_none() {
+        write_atomic(
+            &root.join("crates/face-detect/src/mapping.json"),
+            json.as_bytes(),
+        )
+        .map_err(|e| e.to_string())?;
+    } else {
+        eprintln!("with grain: the table is printed, mapping.json left as it is");
+    }
     println!("{table}\nfrontal faces missed: {missed} of {PEOPLE}");
     Ok(())
 }
 
-/// The ear's vertices on `side` of the shipped head: those more than
-/// 7.8 cm from its midline between 2 cm below and 7 cm above the nose
-/// tip's height, 5 cm behind to 3 cm before the ear's middle (its pinna).
 /// Each landmark's mirror twin: the landmarks paired off (a midline one
 /// with itself) greedily by how near, summed over the choosing faces, each
-/// is to where the mirrored crop puts the other (both ways), nearest first.
+/// is to where the mirrored crop puts the other (both ways, with the
+/// network's depth), nearest first.
 fn mirror(choose: &[Sample]) -> Vec<usize> {
-    let runs: Vec<&[Vec<[f64; 2]>; 2]> = choose.iter().filter_map(|s| s.twins.as_ref()).collect();
+    let runs: Vec<&[Vec<[f64; 3]>; 2]> = choose.iter().filter_map(|s| s.twins.as_ref()).collect();
     let n = runs.first().map_or(0, |r| r[0].len());
     let cost = |k: usize, j: usize| -> f64 {
         runs.iter()
             .map(|[direct, mirrored]| {
-                dist(direct[k], mirrored[j]).powi(2) + dist(direct[j], mirrored[k]).powi(2)
+                let d =
+                    |a: [f64; 3], b: [f64; 3]| (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>();
+                d(direct[k], mirrored[j]) + d(direct[j], mirrored[k])
             })
             .sum()
     };
@@ -437,6 +445,9 @@ fn mirror(choose: &[Sample]) -> Vec<usize> {
     twin
 }
 
+/// The ear's vertices on `side` of the shipped head: those more than
+/// 7.8 cm from its midline between 2 cm below and 7 cm above the nose
+/// tip's height, 5 cm behind to 3 cm before the ear's middle (its pinna).
 fn ear_vertices(model: &Model, side: ProfileSide) -> Vec<u32> {
     let out = match side {
         ProfileSide::Right => -1.0,

@@ -3,7 +3,8 @@
 //! head turned up to 15 degrees more), varied skin, light, background and
 //! photo size. `FACEADAPT_NOISE=<sigma>` adds a phone's grain to both
 //! photos: Gaussian noise of that many grey levels a channel, then JPEG at
-//! quality 85.
+//! quality 85 (`landmarks` then prints its table and leaves the shipped one
+//! as it is).
 use face_core::camera::{Camera, ProfileSide};
 use face_core::io::ict::IctData;
 use face_core::synthetic::photo::{Look, render_with};
@@ -86,8 +87,7 @@ pub fn person(data: &IctData, k: u64) -> Person {
     let triangles = &data.neutral.triangles;
     let mut front_photo = render_with(&front_cam, &turned, triangles, size, &look);
     let mut profile_photo = render_with(&profile_cam, &scene.truth_in_rig, triangles, size, &look);
-    let grain = std::env::var("FACEADAPT_NOISE").ok();
-    if let Some(sigma) = grain.and_then(|v| v.parse::<f64>().ok()) {
+    if let Some(sigma) = grain() {
         let mut r = Rng::new(FIRST_SEED + k + 5000);
         for photo in [&mut front_photo, &mut profile_photo] {
             *photo = grainy(photo, sigma, &mut r);
@@ -100,6 +100,19 @@ pub fn person(data: &IctData, k: u64) -> Person {
         views_deg,
         front_photo,
         profile_photo,
+    }
+}
+
+/// The grain `FACEADAPT_NOISE` asks for (grey levels), if any; a value that
+/// is not a number stops the run.
+pub fn grain() -> Option<f64> {
+    let v = std::env::var("FACEADAPT_NOISE").ok()?;
+    match v.parse::<f64>() {
+        Ok(sigma) if sigma >= 0.0 => Some(sigma),
+        _ => {
+            eprintln!("FACEADAPT_NOISE={v}: not a number of grey levels");
+            std::process::exit(2)
+        }
     }
 }
 

@@ -258,7 +258,7 @@ impl FaceApp {
                     .map(|w| format!(" ({w})"))
                     .collect::<String>();
                 if let Some(n) = dropped {
-                    note += &format!(" An OBJ holds no expressions: export a .glb for the {n}.");
+                    note += &format!(" An OBJ holds no expressions: export a .glb for its {n}.");
                 }
                 self.say(
                     format!("Exported the head {}{with}.{note}", path.display()),
@@ -472,19 +472,17 @@ impl FaceApp {
         if let Some(photo) = &self.history.doc.photos[0]
             && let Some(stem) = photo.file_stem()
         {
-            let photo = std::path::absolute(photo).unwrap_or_else(|_| photo.clone());
+            let photo = whole(photo);
             return photo.with_file_name(format!("{}-head", stem.to_string_lossy()));
         }
         self.last_dir().join("head")
     }
 
-    /// Remembers `path`'s folder, made absolute: a file named on the
-    /// command line by its bare name has the empty path for its parent,
+    /// Remembers `path`'s folder, made whole ([`whole`]): a file named on
+    /// the command line by its bare name has the empty path for its parent,
     /// which a prompt would show as "/".
     fn remember_dir(&mut self, path: &Path) {
-        self.ui.last_dir = std::path::absolute(path)
-            .ok()
-            .and_then(|p| p.parent().map(Path::to_path_buf));
+        self.ui.last_dir = whole(path).parent().map(Path::to_path_buf);
     }
 
     /// The folder of the last file opened or written, else the current one.
@@ -495,4 +493,12 @@ impl FaceApp {
             .or_else(|| std::env::current_dir().ok())
             .unwrap_or_default()
     }
+}
+
+/// `path` as a prompt should show it: absolute, without `..` (resolved
+/// where the file exists, else made absolute as it is).
+fn whole(path: &Path) -> PathBuf {
+    std::fs::canonicalize(path)
+        .or_else(|_| std::path::absolute(path))
+        .unwrap_or_else(|_| path.to_path_buf())
 }

@@ -163,13 +163,17 @@ impl FaceApp {
             };
             said += &format!(" It shows the {name} side of the face.");
         }
-        let side = self.history.doc.camera.side;
+        // The view's points neither found nor marked already.
+        let doc = &self.history.doc;
         let model = &self.model.model;
-        let left = crate::initial_marks::expected(model, view, side)
-            .filter(|&i| !found.points.contains_key(&model.features[i].name))
+        let left = crate::initial_marks::expected(model, view, doc.camera.side)
+            .map(|i| &model.features[i].name)
+            .filter(|n| !found.points.contains_key(*n) && !doc.marks[slot(view)].contains_key(*n))
             .count();
-        if left > 0 {
-            said += &format!(" {left} others are yours: \"Place missing\" lays them out.");
+        match left {
+            0 => {}
+            1 => said += " One other is yours: \"Place missing\" lays it out.",
+            n => said += &format!(" {n} others are yours: \"Place missing\" lays them out."),
         }
         let marks = found.marks();
         let edit = match replace {
