@@ -34,6 +34,16 @@ fn ict() -> Option<IctData> {
     Some(IctData::load(&dir).expect("ICT-FaceKit data"))
 }
 
+/// A photo of the phone example (assets, always there), shrunk to 756 x
+/// 1008.
+fn phone_example(name: &str) -> RgbImage {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../assets/examples/phone-1")
+        .join(name);
+    let photo = image::open(&path).expect("the example photo").to_rgb8();
+    imageops::resize(&photo, 756, 1008, imageops::FilterType::Triangle)
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -264,10 +274,7 @@ fn a_photo_seen_in_a_mirror_gives_the_same_landmarks_mirrored() {
     // averaged with its twin's: the photo's mirror image then gives the
     // same face, which one network run alone does not (it is not
     // symmetric).
-    let path =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/examples/phone-1/front.jpg");
-    let photo = image::open(&path).unwrap().to_rgb8();
-    let photo = imageops::resize(&photo, 756, 1008, imageops::FilterType::Triangle);
+    let photo = phone_example("front.jpg");
     let w = f64::from(photo.width());
     let pyramid = |p: &RgbImage| face_detect::sampling::Pyramid::new(p.clone());
     let direct = face_detect::face::find_face(&pyramid(&photo)).unwrap();
@@ -383,11 +390,8 @@ fn a_profile_in_front_of_a_room_s_things_is_refused_and_a_frame_on_the_wall_is_n
 #[test]
 fn the_side_photo_given_as_the_front_one_is_refused_as_the_wrong_way_round() {
     // The detector takes the side view for a face; the landmark network
-    // says it sees none there (face presence 0.02; 1.00 on the front).
-    let path =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/examples/phone-1/profile.jpg");
-    let side = image::open(&path).unwrap().to_rgb8();
-    let side = imageops::resize(&side, 756, 1008, imageops::FilterType::Triangle);
+    // says it sees none there (face presence 0.02 to 0.06; 1.00 on the front).
+    let side = phone_example("profile.jpg");
     match face_detect::front(side) {
         Err(e @ FaceError::NotFacing { .. }) => {
             assert!(e.to_string().contains("wrong way round"), "{e}")
