@@ -143,6 +143,11 @@ pub fn find_face(pyramid: &Pyramid) -> Result<Face, FaceError> {
         }
         let side = square.side * detection.size[0].max(detection.size[1]);
         if side < MIN_FACE_PX {
+            // After a face the landmarks did not see, a tile's small one
+            // is not the photo's face: that one's refusal stands.
+            if unfaced.is_some() {
+                continue;
+            }
             return Err(FaceError::TooSmall { px: side });
         }
         let photo = |p: Point2<f64>| square.to_photo(p.x, p.y, 1.0);
