@@ -78,6 +78,22 @@ impl VertexMark {
     }
 }
 
+/// The first of `view`'s `landmarks` not usable with a model of `vertices`
+/// vertices ([`VertexMark::is_valid`]), as the error that says so.
+pub(crate) fn bad_landmark(
+    view: View,
+    landmarks: &[VertexMark],
+    vertices: usize,
+) -> Option<AdaptError> {
+    let (index, m) = (landmarks.iter().enumerate()).find(|(_, m)| !m.is_valid(vertices))?;
+    Some(AdaptError::BadLandmark {
+        view,
+        index,
+        vertex: m.vertex,
+        vertices,
+    })
+}
+
 /// How near a landmark must lie to a point the user placed to give way to
 /// it, as a share of the model's eye span (between the outer corners).
 pub const GIVES_WAY_WITHIN: f64 = 0.25;
@@ -686,15 +702,8 @@ pub fn adapt_with(
         .into_iter()
         .zip(&views.landmarks)
     {
-        if let Some((index, m)) =
-            (landmarks.iter().enumerate()).find(|(_, m)| !m.is_valid(vertices))
-        {
-            return Err(AdaptError::BadLandmark {
-                view,
-                index,
-                vertex: m.vertex,
-                vertices,
-            });
+        if let Some(bad) = bad_landmark(view, landmarks, vertices) {
+            return Err(bad);
         }
     }
 
@@ -865,5 +874,37 @@ mod tests {
         );
         // A name the model lacks takes nothing away.
         assert_eq!(landmarks_beside(model, &landmarks, ["tail"]), landmarks);
+    }
+
+    #[test]
+    fn a_landmark_off_the_model_or_not_finite_is_named_with_its_view() {
+        let good = VertexMark {
+            vertex: 3,
+            px: Point2::new(10.0, 20.0),
+            sd_px: 1.5,
+        };
+        assert!(bad_landmark(View::Profile, &[good, good], 10).is_none());
+        for bad in [
+            VertexMark { vertex: 10, ..good },
+            VertexMark {
+                px: Point2::new(f64::NAN, 0.0),
+                ..good
+            },
+            VertexMark { sd_px: 0.0, ..good },
+        ] {
+            let e = bad_landmark(View::Profile, &[good, bad], 10).expect("refused");
+            assert!(
+                matches!(
+                    e,
+                    AdaptError::BadLandmark {
+                        view: View::Profile,
+                        index: 1,
+                        ..
+                    }
+                ),
+                "{e:?}"
+            );
+            assert!(e.to_string().starts_with("profile view: landmark 1"), "{e}");
+        }
     }
 }

@@ -33,7 +33,7 @@ mod summary;
 
 use nalgebra::{Matrix3, Point2, Point3, Vector3};
 
-use crate::adapt::{AdaptError, VertexMark};
+use crate::adapt::VertexMark;
 use crate::camera::{ProfileSide, Rig, View};
 use crate::model::Model;
 use problem::{Mark, PER_VIEW, Params, Problem, minimise, rebase, robust_weights};
@@ -465,16 +465,10 @@ fn check_input(
         let vertices = model.mesh.positions.len();
         // The landmarks' nodes follow the features', the front's first.
         let first = model.features.len() + if v == 0 { 0 } else { input.landmarks[0].len() };
+        if let Some(bad) = crate::adapt::bad_landmark(view, input.landmarks[v], vertices) {
+            return Err(EstimateError::Invalid(bad.to_string()));
+        }
         for (j, l) in input.landmarks[v].iter().enumerate() {
-            if !l.is_valid(vertices) {
-                let bad = AdaptError::BadLandmark {
-                    view,
-                    index: j,
-                    vertex: l.vertex,
-                    vertices,
-                };
-                return Err(EstimateError::Invalid(bad.to_string()));
-            }
             marks.push(Mark {
                 view: v,
                 node: first + j,
