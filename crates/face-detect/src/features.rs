@@ -194,7 +194,7 @@ pub fn front_points(face: &Face, mapping: &Mapping) -> BTreeMap<String, Found> {
 
 /// The median distance of a 2D Gaussian's points from its centre over its
 /// per-axis standard deviation (`sqrt(2 ln 2)`).
-pub const MEDIAN_OVER_SD: f64 = 1.1774;
+const MEDIAN_OVER_SD: f64 = 1.1774;
 
 /// The landmarks of `face` tied to the shipped head's vertices by
 /// `mapping`, each with its measured per-axis deviation in pixels.
@@ -204,12 +204,19 @@ pub fn front_landmarks(face: &Face, mapping: &Mapping) -> Vec<VertexMark> {
         .ties
         .iter()
         .filter(|t| t.landmark < face.landmarks.len() && t.p95 <= MAX_P95)
-        .map(|t| VertexMark {
-            vertex: t.vertex,
-            px: face.at(t.landmark),
-            sd_px: t.median / MEDIAN_OVER_SD * span,
-        })
+        .map(|t| tied(t.vertex, face.at(t.landmark), t.median, span))
         .collect()
+}
+
+/// A point found at `px` and tied to `vertex` by a measurement whose median
+/// error was `median` eye spans, in a photo whose eye span is `span`
+/// pixels: its per-axis deviation is that median's, in pixels.
+pub(crate) fn tied(vertex: u32, px: Point2<f64>, median: f64, span: f64) -> VertexMark {
+    VertexMark {
+        vertex,
+        px,
+        sd_px: median / MEDIAN_OVER_SD * span,
+    }
 }
 
 #[cfg(test)]

@@ -13,7 +13,7 @@ use face_core::model::Model;
 use nalgebra::{Point2, Point3, Vector2};
 
 use crate::ear::{Ear, find_ear};
-use crate::features::{Found, MEDIAN_OVER_SD, confidence, mapping};
+use crate::features::{self, Found, confidence, mapping};
 use crate::sampling::Pyramid;
 use crate::silhouette::Silhouette;
 
@@ -227,11 +227,7 @@ pub fn profile_points(
         ear,
         landmarks: tied
             .iter()
-            .map(|(e, (vertex, median))| VertexMark {
-                vertex: *vertex,
-                px: e.at,
-                sd_px: median / MEDIAN_OVER_SD * span,
-            })
+            .map(|(e, (vertex, median))| features::tied(*vertex, e.at, *median, span))
             .collect(),
         eye_span_px: span,
     })
