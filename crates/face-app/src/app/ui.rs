@@ -94,18 +94,20 @@ impl FaceApp {
             [ear] => Some(ear.px),
             _ => None,
         };
-        // What a view frames: its marks, and the profile's ear with them.
-        let mut seen = [doc.marks[0].clone(), doc.marks[1].clone()];
-        if let Some(ear) = ear {
-            seen[1].insert("ear".into(), Mark::At(ear));
-        }
+        // What a view frames: its marks, and the profile's ear with them
+        // (a copy of the profile's marks only where there is an ear).
+        let with_ear = ear.map(|ear| {
+            let mut marks = doc.marks[1].clone();
+            marks.insert("ear".into(), Mark::At(ear));
+            marks
+        });
+        let marks = [&doc.marks[0], with_ear.as_ref().unwrap_or(&doc.marks[1])];
         let framed = VIEWS.map(|view| {
             let k = slot(view);
             let state = &mut self.ui.photos[k];
             state.show((doc.photos[k].clone(), doc.sizes[k]));
-            anchors[k].is_none() && crate::photo_view::frame_marks(state, rect, sizes[k], &seen[k])
+            anchors[k].is_none() && crate::photo_view::frame_marks(state, rect, sizes[k], marks[k])
         });
-        let marks = [&seen[0], &seen[1]];
         crate::photo_view::match_framing(&mut self.ui.photos, rect, sizes, marks, framed);
         ui.horizontal(|ui| {
             for view in VIEWS {
