@@ -401,15 +401,15 @@ pub fn run() -> Result<(), String> {
     };
     let json = serde_json::to_string_pretty(&mapping).map_err(|e| e.to_string())? + "\n";
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    // The shipped table is measured on clean photos only.
-    if crate::people::grain().is_none() {
+    // The shipped table is measured on clean photos of the bald only.
+    if crate::people::grain().is_none() && !crate::people::hairy() {
         write_atomic(
             &root.join("crates/face-detect/src/mapping.json"),
             json.as_bytes(),
         )
         .map_err(|e| e.to_string())?;
     } else {
-        eprintln!("with grain: the table is printed, mapping.json left as it is");
+        eprintln!("with grain or hair: the table is printed, mapping.json left as it is");
     }
     println!("{table}\nfrontal faces missed: {missed} of {PEOPLE}");
     Ok(())

@@ -7,7 +7,7 @@
 //! as it is).
 use face_core::camera::{Camera, ProfileSide};
 use face_core::io::ict::IctData;
-use face_core::synthetic::photo::{Look, render_with};
+use face_core::synthetic::photo::{Hair, Look, render_with_hair};
 use face_core::synthetic::{PhoneParams, PhoneScene, Rng, phone_scene};
 use image::RgbImage;
 use nalgebra::{Point3, Unit, UnitQuaternion, Vector3};
@@ -85,8 +85,12 @@ pub fn person(data: &IctData, k: u64) -> Person {
         .angle()
         .to_degrees();
     let triangles = &data.neutral.triangles;
-    let mut front_photo = render_with(&front_cam, &turned, triangles, size, &look);
-    let mut profile_photo = render_with(&profile_cam, &scene.truth_in_rig, triangles, size, &look);
+    let hair = hairy().then(|| hair(data, &scene.truth_in_model, &mut rng));
+    let render = |camera: &Camera, positions: &[Point3<f64>]| {
+        render_with_hair(camera, positions, triangles, size, &look, hair.as_ref())
+    };
+    let mut front_photo = render(&front_cam, &turned);
+    let mut profile_photo = render(&profile_cam, &scene.truth_in_rig);
     if let Some(sigma) = grain() {
         let mut r = Rng::new(FIRST_SEED + k + 5000);
         for photo in [&mut front_photo, &mut profile_photo] {
@@ -101,6 +105,28 @@ pub fn person(data: &IctData, k: u64) -> Person {
         front_photo,
         profile_photo,
     }
+}
+
+/// Hair colours drawn from (sRGB): black, dark brown, auburn, blond, grey.
+const HAIRS: [[f64; 3]; 5] = [
+    [30.0, 26.0, 24.0],
+    [70.0, 48.0, 34.0],
+    [120.0, 60.0, 35.0],
+    [200.0, 170.0, 110.0],
+    [170.0, 170.0, 165.0],
+];
+
+/// Whether `FACEADAPT_HAIR` asks for hair on the people.
+pub fn hairy() -> bool {
+    std::env::var_os("FACEADAPT_HAIR").is_some()
+}
+
+/// Hair 0.5 to 3 cm thick on the scalp of a person (`model`: their
+/// vertices in the model frame).
+fn hair(data: &IctData, model: &[Point3<f64>], rng: &mut Rng) -> Hair {
+    let thickness = rng.range(0.5, 3.0);
+    let colour = HAIRS[(rng.uniform() * 5.0) as usize % 5];
+    Hair::on_scalp(data, model, thickness, colour)
 }
 
 /// The grain `FACEADAPT_NOISE` asks for (grey levels), if any; a value that

@@ -3,6 +3,7 @@
 //! feature points are known exactly.
 use crate::camera::Camera;
 use crate::io::export::vertex_normals;
+use crate::io::ict::IctData;
 use crate::model::MeshUvs;
 use crate::texture::{linear_of_srgb, srgb_of_linear};
 use image::{Rgb, RgbImage};
@@ -56,26 +57,112 @@ pub fn render_with(
     size: [u32; 2],
     look: &Look,
 ) -> RgbImage {
-    let normals = vertex_normals(positions, triangles);
+    render_with_hair(camera, positions, triangles, size, look, None)
+}
+
+/// Hair over a head's scalp: a shell standing off the skin along its
+/// normals, so that a photo's outline is the hair's, not the skull's.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Hair {
+    /// The hair's colour (sRGB, 0..255 per channel), fully lit.
+    pub colour: [f64; 3],
+    /// How far the hair stands off each vertex (the head's units); 0 where
+    /// the skin is bare.
+    pub thickness: Vec<f64>,
+}
+
+impl Hair {
+    /// Hair of `thickness` (cm) on the scalp of an ICT-FaceKit person
+    /// (`model`: their vertices in the model frame, cm: y up, z forward),
+    /// fading to the skin over [`HAIRLINE_FADE`]: its hairline above the
+    /// forehead halfway from the glabella to the top of the head, falling
+    /// round the sides (above the ears) to the jaw's angle at the back.
+    pub fn on_scalp(
+        data: &IctData,
+        model: &[Point3<f64>],
+        thickness: f64,
+        colour: [f64; 3],
+    ) -> Hair {
+        let at = |name: &str| {
+            data.features
+                .iter()
+                .find(|f| f.feature.name == name)
+                .and_then(|f| model.get(f.feature.vertex as usize).copied())
+                .unwrap_or_else(Point3::origin)
+        };
+        let [glabella, top, back, nape] =
+            ["glabella", "head_top", "head_back", "jaw_r_angle"].map(at);
+        let front_y = glabella.y + 0.5 * (top.y - glabella.y);
+        let thickness = model
+            .iter()
+            .map(|p| {
+                let s = ((glabella.z - p.z) / (glabella.z - back.z)).clamp(0.0, 1.0);
+                let hairline = front_y + (nape.y - front_y) * s * s;
+                let t = ((p.y - hairline) / HAIRLINE_FADE).clamp(0.0, 1.0);
+                thickness * t * t * (3.0 - 2.0 * t)
+            })
+            .collect();
+        Hair { colour, thickness }
+    }
+}
+
+/// How far above its hairline hair reaches its full thickness, cm.
+pub const HAIRLINE_FADE: f64 = 1.5;
+
+/// The head `positions` (rig frame) with `triangles` and `hair` on them,
+/// seen by `camera`.
+pub fn render_with_hair(
+    camera: &Camera,
+    positions: &[Point3<f64>],
+    triangles: &[[u32; 3]],
+    size: [u32; 2],
+    look: &Look,
+    hair: Option<&Hair>,
+) -> RgbImage {
+    let skin_normals = vertex_normals(positions, triangles);
+    let (mut all, mut faces) = (positions.to_vec(), triangles.to_vec());
+    if let Some(hair) = hair {
+        let first = positions.len() as u32;
+        let standing = |i: u32| hair.thickness.get(i as usize).is_some_and(|&t| t > 0.0);
+        all.extend(
+            positions
+                .iter()
+                .enumerate()
+                .map(|(i, p)| p + skin_normals[i] * hair.thickness.get(i).copied().unwrap_or(0.0)),
+        );
+        faces.extend(
+            triangles
+                .iter()
+                .filter(|t| t.iter().all(|&i| standing(i)))
+                .map(|t| t.map(|i| i + first)),
+        );
+    }
+    let normals = vertex_normals(&all, &faces);
     let rotation = camera.camera_from_rig.rotation;
     let light = look.light.normalize();
     let mut img = background(size, look.background);
-    rasterise(
-        camera,
-        positions,
-        triangles,
-        &mut img,
-        |k, screen, _, facing| {
-            if !facing {
-                return INSIDE;
+    rasterise(camera, &all, &faces, &mut img, |k, screen, _, facing| {
+        let on_hair = k >= triangles.len();
+        if !facing && !on_hair {
+            return INSIDE;
+        }
+        let [na, nb, nc] = faces[k].map(|i| rotation * normals[i as usize]);
+        let n = (na * screen[0] + nb * screen[1] + nc * screen[2]).normalize();
+        // Hair is seen from inside too, where its shell opens at the nape.
+        let lit = |two_sided: bool| {
+            let d = n.dot(&light);
+            look.ambient + (1.0 - look.ambient) * if two_sided { d.abs() } else { d.max(0.0) }
+        };
+        match hair {
+            // Strands: each triangle a little lighter or darker.
+            Some(hair) if on_hair => {
+                let strand =
+                    0.8 + 0.4 * ((k as u64).wrapping_mul(2_654_435_761) % 1000) as f64 / 1000.0;
+                hair.colour.map(|c| c * lit(true) * strand)
             }
-            let [na, nb, nc] = triangles[k].map(|i| rotation * normals[i as usize]);
-            let n = (na * screen[0] + nb * screen[1] + nc * screen[2]).normalize();
-            let diffuse = n.dot(&light).max(0.0);
-            look.skin
-                .map(|s| s * (look.ambient + (1.0 - look.ambient) * diffuse))
-        },
-    );
+            _ => look.skin.map(|s| s * lit(false)),
+        }
+    });
     img
 }
 
