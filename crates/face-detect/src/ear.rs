@@ -23,6 +23,15 @@ const ABOVE: (f64, f64) = (0.07, 0.15);
 /// the outline's own step against the background is not a fold.
 const RIM: f64 = 0.04;
 
+/// Where the skin's colour is sampled, head depths from the nose tip: the
+/// cheek behind and below it, a square of this side.
+const CHEEK: [f64; 3] = [0.3, 0.08, 0.1];
+
+/// A pixel whose colour (log ratios of red and blue to green, which
+/// shading leaves as they are) lies this far from the cheek's is not skin:
+/// hair, whose strands shade it in steps as an ear's folds do.
+const MAX_SKIN_CHROMA: f64 = 0.08;
+
 /// An ear found: its centre (pixels of the image searched) and how much
 /// more it is shaded in steps than the head's side around it (its box's
 /// mean gradient over the search window's median box).
@@ -58,6 +67,14 @@ pub fn find_ear(
     if x1 <= x0 + bw + 2 || y1 <= y0 + bh + 2 {
         return None;
     }
+    let skin = cheek_chroma(img, shape, nose, forward, depth);
+    let skin_like = |a: usize, b: usize| {
+        shape.inside[b * w + a]
+            && skin.is_none_or(|c| {
+                let d = chroma(img.get_pixel(a as u32, b as u32).0);
+                (d[0] - c[0]).hypot(d[1] - c[1]) <= MAX_SKIN_CHROMA
+            })
+    };
     let inside = |x: usize, y: usize| {
         x >= rim
             && y >= rim
@@ -71,7 +88,7 @@ pub fn find_ear(
                 (x, y + rim),
             ]
             .iter()
-            .all(|&(a, b)| shape.inside[b * w + a])
+            .all(|&(a, b)| skin_like(a, b))
     };
     let luma = |x: usize, y: usize| {
         let p = img.get_pixel(x as u32, y as u32).0;
@@ -134,6 +151,46 @@ pub fn find_ear(
         at: Point2::new(x0 as f64 + mx / m, y0 as f64 + my / m),
         contrast: score / median.max(1e-9),
     })
+}
+
+/// A colour's log ratios of red and of blue to green.
+fn chroma(p: [u8; 3]) -> [f64; 2] {
+    let l = |c: u8| (f64::from(c) + 1.0).ln();
+    [l(p[0]) - l(p[1]), l(p[2]) - l(p[1])]
+}
+
+/// The median [`chroma`] of the cheek ([`CHEEK`]) of the head whose nose
+/// tip is at `nose`, where the cheek is inside the person.
+fn cheek_chroma(
+    img: &RgbImage,
+    shape: &Silhouette,
+    nose: Point2<f64>,
+    forward: f64,
+    depth: f64,
+) -> Option<[f64; 2]> {
+    let [behind, below, side] = CHEEK.map(|k| k * depth);
+    let (cx, cy) = (nose.x - forward * behind, nose.y + below);
+    let mut samples: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
+    let (x0, y0) = (
+        (cx - side / 2.0).max(0.0) as usize,
+        (cy - side / 2.0).max(0.0) as usize,
+    );
+    for y in y0..((cy + side / 2.0) as usize).min(shape.height) {
+        for x in x0..((cx + side / 2.0) as usize).min(shape.width) {
+            if shape.inside[y * shape.width + x] {
+                let c = chroma(img.get_pixel(x as u32, y as u32).0);
+                samples[0].push(c[0]);
+                samples[1].push(c[1]);
+            }
+        }
+    }
+    if samples[0].len() < 16 {
+        return None;
+    }
+    Some(samples.map(|mut v| {
+        let mid = v.len() / 2;
+        *v.select_nth_unstable_by(mid, f64::total_cmp).1
+    }))
 }
 
 #[cfg(test)]

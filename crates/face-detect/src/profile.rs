@@ -117,7 +117,7 @@ pub fn profile_points(
         None => {
             let (r, l) = (outline(ProfileSide::Right), outline(ProfileSide::Left));
             match (r, l) {
-                (Some(r), Some(l)) => Some(if r.prominence >= l.prominence { r } else { l }),
+                (Some(r), Some(l)) => Some(if r.peak >= l.peak { r } else { l }),
                 (r, l) => r.or(l),
             }
         }
@@ -305,8 +305,11 @@ struct Outline {
     forward: Vec<f64>,
     nose: usize,
     chin: usize,
-    /// How far the nose stands out of the edge around it (pixels).
-    prominence: f64,
+    /// How far the edge falls back from the nose tip both above it (to the
+    /// nasion) and below (to the subnasale), the lesser (pixels): a step,
+    /// such as hair's lower edge at the back of the head, falls back on one
+    /// side only.
+    peak: f64,
 }
 
 /// Degrees below the face's forward direction of the tangent that finds
@@ -349,6 +352,17 @@ impl Outline {
         if prominence.is_nan() || prominence <= 0.02 * depth {
             return None;
         }
+        // How far the edge falls back from the nose tip within `a` to `b`
+        // head depths of it (rows).
+        let back = |a: f64, b: f64| {
+            let at =
+                |k: f64| (nose as f64 + k * depth).clamp(0.0, (shape.height - 1) as f64) as usize;
+            (at(a)..=at(b))
+                .filter(|&y| edge[y].is_some())
+                .map(|y| forward[nose] - forward[y])
+                .fold(0.0, f64::max)
+        };
+        let peak = back(-0.15, 0.0).min(back(0.0, 0.1));
 
         // The chin: the front edge's point farthest forward and down at once
         // (its tangent at 45 degrees), about where the generic head puts it.
@@ -362,7 +376,7 @@ impl Outline {
             forward,
             nose,
             chin,
-            prominence,
+            peak,
         })
     }
 

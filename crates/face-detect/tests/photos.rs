@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use face_core::camera::{ProfileSide, View};
 use face_core::io::ict::{IctData, locate};
 use face_core::io::output::shipped_head;
-use face_core::synthetic::photo::{Look, render_with};
+use face_core::synthetic::photo::{Hair, Look, render_with, render_with_hair};
 use face_core::synthetic::{PhoneParams, Rng, phone_scene};
 use face_detect::FaceError;
 use image::{Rgb, RgbImage, imageops};
@@ -384,6 +384,100 @@ fn a_profile_in_front_of_a_room_s_things_is_refused_and_a_frame_on_the_wall_is_n
             miss < 0.1,
             "person {seed}: the nose tip {miss:.2} eye spans off"
         );
+    }
+}
+
+#[test]
+fn hair_is_not_taken_for_the_ear_and_leaves_the_profile_s_points_in_place() {
+    let Some(data) = ict() else { return };
+    let head = shipped_head().unwrap();
+    let model = &head.model;
+    let vertex = |name: &str| {
+        model
+            .features
+            .iter()
+            .find(|f| f.name == name)
+            .unwrap()
+            .vertex
+    };
+    let tie = face_detect::features::mapping().ear.clone().unwrap();
+    // Hair 2.5 cm thick down to the nape, light on dark skin and dark on
+    // light: the strands shade it in steps, as an ear's folds do.
+    let (brown, dark) = ([141.0, 85.0, 54.0], [90.0, 56.0, 37.0]);
+    let (grey, blond, black) = (
+        [170.0, 170.0, 165.0],
+        [200.0, 170.0, 110.0],
+        [30.0, 26.0, 24.0],
+    );
+    let light = Look::default().skin;
+    let looks = [
+        (brown, grey),
+        (dark, blond),
+        (light, black),
+        (brown, blond),
+        (dark, grey),
+        (light, [70.0, 48.0, 34.0]),
+    ];
+    for (k, seed) in (9100..9106u64).enumerate() {
+        let mut rng = Rng::new(seed);
+        let side = if seed % 2 == 0 {
+            ProfileSide::Right
+        } else {
+            ProfileSide::Left
+        };
+        let params = PhoneParams::whole_head([1500, 2000], side);
+        let scene = phone_scene(&data, &mut rng, &params);
+        let rig = scene.views.rig;
+        let (skin, colour) = looks[k];
+        let hair = Hair::on_scalp(&data, &scene.truth_in_model, 2.5, colour);
+        let photo = render_with_hair(
+            &rig.profile,
+            &scene.truth_in_rig,
+            &data.neutral.triangles,
+            params.size_px,
+            &Look {
+                skin,
+                ..Look::default()
+            },
+            Some(&hair),
+        );
+        let found = face_detect::profile(
+            photo,
+            model,
+            &model.mesh.positions,
+            rig.profile.fx,
+            None,
+            true,
+        )
+        .unwrap();
+        let off = |v: u32, at: Point2<f64>| {
+            let t = rig
+                .profile
+                .project(&scene.truth_in_rig[v as usize])
+                .unwrap();
+            (at - t).norm() / found.eye_span_px
+        };
+        // The hair's lower edge at the back of the head is a step, not a
+        // nose (taken for one by how far it stands out alone: 9104's nose
+        // tip was put there, 2.4 eye spans off).
+        assert_eq!(found.side, side, "seed {seed}: the side the nose points to");
+        for (name, bound) in [("nose_tip", 0.05), ("chin", 0.1)] {
+            let miss = off(vertex(name), found.points[name].at);
+            assert!(miss < bound, "seed {seed}: {name} {miss:.3} eye spans off");
+        }
+        // An ear that turns the layout is the ear, not the hair (without
+        // the skin's colour to tell them apart, 9101's was on its blond
+        // hair, 0.57 eye spans off).
+        for l in &found.landmarks {
+            let v = if side == ProfileSide::Right {
+                tie.right
+            } else {
+                tie.left
+            };
+            assert_eq!(l.vertex, v);
+            let miss = off(v, l.px);
+            assert!(miss < 0.2, "seed {seed}: the ear {miss:.2} eye spans off");
+        }
     }
 }
 
