@@ -594,14 +594,21 @@ fn found_here<'a>(
 }
 
 /// The ring of a point found automatically: cyan when the detection is
-/// sure of it, through yellow to orange as it is not.
+/// sure of it (a measured 95th-percentile error of [`SURE_P95`] or less on a
+/// face the network is sure of), through yellow to orange as it is not (at
+/// [`face_detect::features::MAX_P95`], beyond which no point is placed).
+/// Spread evenly over that span of errors, the colours tell the frontal
+/// photo's surest points (the eye and nose, 3 to 4 %) from its least sure
+/// (the jaw's angle, 10 %) and those from the profile's laid-out ones.
 pub fn confidence_colour(confidence: f64) -> Color32 {
     let (orange, yellow, cyan) = (
         [255.0, 120.0, 30.0],
         [240.0, 220.0, 40.0],
         [60.0, 220.0, 255.0],
     );
-    let t = confidence.clamp(0.0, 1.0) as f32 * 2.0;
+    let of = |p95: f64| face_detect::features::confidence(1.0, p95).ln();
+    let (sure, unsure) = (of(SURE_P95), of(face_detect::features::MAX_P95));
+    let t = ((confidence.max(1e-12).ln() - unsure) / (sure - unsure)).clamp(0.0, 1.0) as f32 * 2.0;
     let (a, b, t) = if t < 1.0 {
         (orange, yellow, t)
     } else {
@@ -610,6 +617,10 @@ pub fn confidence_colour(confidence: f64) -> Color32 {
     let c = |i: usize| (a[i] + (b[i] - a[i]) * t) as u8;
     Color32::from_rgb(c(0), c(1), c(2))
 }
+
+/// A found point whose measured 95th-percentile error is this (eye spans)
+/// or less is ringed cyan: about the frontal photo's surest.
+const SURE_P95: f64 = 0.03;
 
 /// Where a label of `size` for the point at `p` goes: beside it, inside
 /// `view`, clear of the labels already `drawn`, and over as few of the
@@ -681,6 +692,30 @@ fn label(painter: &egui::Painter, at: Pos2, galley: std::sync::Arc<egui::Galley>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_rings_span_cyan_to_orange_over_the_measured_errors() {
+        let ring = |p95: f64| confidence_colour(face_detect::features::confidence(1.0, p95));
+        assert_eq!(ring(0.03), Color32::from_rgb(60, 220, 255));
+        assert_eq!(ring(0.02), ring(0.03));
+        assert_eq!(
+            ring(face_detect::features::MAX_P95),
+            Color32::from_rgb(255, 120, 30)
+        );
+        // Halfway, yellow; the frontal photo's surest and least sure
+        // points (4 and 10 %) apart by more than a shade.
+        assert_eq!(ring(0.09), Color32::from_rgb(240, 220, 40));
+        let (a, b) = (ring(0.04), ring(0.10));
+        let apart: i32 = (0..3)
+            .map(|i| (i32::from(a[i]) - i32::from(b[i])).abs())
+            .sum();
+        assert!(apart > 150, "{a:?} against {b:?}");
+        // A face the network is less sure of rings its points less surely.
+        assert_ne!(
+            confidence_colour(0.5 * face_detect::features::confidence(1.0, 0.03)),
+            ring(0.03)
+        );
+    }
 
     fn framed(points: &[[f64; 2]]) -> (PhotoState, Rect) {
         let marks = points
