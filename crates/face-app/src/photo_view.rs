@@ -594,7 +594,7 @@ fn found_here<'a>(
 }
 
 /// The ring of a point found automatically: cyan when the detection is
-/// sure of it (a measured 95th-percentile error of [`SURE_P95`] or less on a
+/// sure of it (a measured 95th-percentile error of `SURE_P95` or less on a
 /// face the network is sure of), through yellow to orange as it is not (at
 /// [`face_detect::features::MAX_P95`], beyond which no point is placed).
 /// Spread evenly over that span of errors, the colours tell the frontal

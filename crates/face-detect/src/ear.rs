@@ -27,9 +27,13 @@ const RIM: f64 = 0.04;
 /// cheek behind and below it, a square of this side.
 const CHEEK: [f64; 3] = [0.3, 0.08, 0.1];
 
-/// A pixel whose colour (log ratios of red and blue to green, which
-/// shading leaves as they are) lies this far from the cheek's is not skin:
-/// hair, whose strands shade it in steps as an ear's folds do.
+/// A pixel whose colour (the log ratios of red and blue to green, which
+/// shading leaves as they are, of the mean colour about it) lies farther
+/// than this from the cheek's is not skin: hair, whose strands shade it in
+/// steps as an ear's folds do. Measured on rendered skin and hair, whose
+/// shading scales the colour alone; a real ear may be redder than the
+/// cheek, and a real shadow bluer.
+
 const MAX_SKIN_CHROMA: f64 = 0.08;
 
 /// An ear found: its centre (pixels of the image searched) and how much
@@ -67,14 +71,25 @@ pub fn find_ear(
     if x1 <= x0 + bw + 2 || y1 <= y0 + bh + 2 {
         return None;
     }
+    // Skin: the person, in a colour near the cheek's, each pixel judged by
+    // the mean colour about it (a photo's grain moves one dark pixel's
+    // ratios far).
     let skin = cheek_chroma(img, shape, nose, forward, depth);
-    let skin_like = |a: usize, b: usize| {
-        shape.inside[b * w + a]
-            && skin.is_none_or(|c| {
-                let d = chroma(img.get_pixel(a as u32, b as u32).0);
-                (d[0] - c[0]).hypot(d[1] - c[1]) <= MAX_SKIN_CHROMA
-            })
-    };
+    let (ex0, ey0) = (x0.saturating_sub(rim), y0.saturating_sub(rim));
+    let (ex1, ey1) = ((x1 + rim).min(w - 1), (y1 + rim).min(h - 1));
+    let mean = MeanColour::new(img, [ex0, ey0], [ex1, ey1], (rim / 2).max(1));
+    let ew = ex1 - ex0 + 1;
+    let mask: Vec<bool> = (ey0..=ey1)
+        .flat_map(|b| (ex0..=ex1).map(move |a| (a, b)))
+        .map(|(a, b)| {
+            shape.inside[b * w + a]
+                && skin.is_none_or(|c| {
+                    let d = chroma(mean.at(a, b));
+                    (d[0] - c[0]).hypot(d[1] - c[1]) <= MAX_SKIN_CHROMA
+                })
+        })
+        .collect();
+    let skin_like = |a: usize, b: usize| mask[(b - ey0) * ew + (a - ex0)];
     let inside = |x: usize, y: usize| {
         x >= rim
             && y >= rim
@@ -153,14 +168,65 @@ pub fn find_ear(
     })
 }
 
-/// A colour's log ratios of red and of blue to green.
-fn chroma(p: [u8; 3]) -> [f64; 2] {
-    let l = |c: u8| (f64::from(c) + 1.0).ln();
+/// A colour's log ratios of red and of blue to green (0..255 a channel).
+fn chroma(p: [f64; 3]) -> [f64; 2] {
+    let l = |c: f64| (c + 1.0).ln();
     [l(p[0]) - l(p[1]), l(p[2]) - l(p[1])]
 }
 
-/// The median [`chroma`] of the cheek ([`CHEEK`]) of the head whose nose
-/// tip is at `nose`, where the cheek is inside the person.
+/// The mean colour of the pixels within `half` of each pixel of a region
+/// of an image (those of the region), from integral images.
+struct MeanColour {
+    from: [usize; 2],
+    size: [usize; 2],
+    half: usize,
+    sums: Vec<[f64; 3]>,
+}
+
+impl MeanColour {
+    /// Over the region from pixel `from` to pixel `to`, both included.
+    fn new(img: &RgbImage, from: [usize; 2], to: [usize; 2], half: usize) -> MeanColour {
+        let size = [to[0] + 1 - from[0], to[1] + 1 - from[1]];
+        let stride = size[0] + 1;
+        let mut sums = vec![[0.0; 3]; stride * (size[1] + 1)];
+        for y in 0..size[1] {
+            let mut row = [0.0; 3];
+            for x in 0..size[0] {
+                let p = img.get_pixel((from[0] + x) as u32, (from[1] + y) as u32).0;
+                let above = sums[y * stride + x + 1];
+                for k in 0..3 {
+                    row[k] += f64::from(p[k]);
+                }
+                sums[(y + 1) * stride + x + 1] =
+                    [row[0] + above[0], row[1] + above[1], row[2] + above[2]];
+            }
+        }
+        MeanColour {
+            from,
+            size,
+            half,
+            sums,
+        }
+    }
+
+    /// The mean colour about pixel (`x`, `y`) of the region.
+    fn at(&self, x: usize, y: usize) -> [f64; 3] {
+        let (x, y) = (x - self.from[0], y - self.from[1]);
+        let (a0, b0) = (x.saturating_sub(self.half), y.saturating_sub(self.half));
+        let (a1, b1) = (
+            (x + self.half + 1).min(self.size[0]),
+            (y + self.half + 1).min(self.size[1]),
+        );
+        let stride = self.size[0] + 1;
+        let s = |a: usize, b: usize| self.sums[b * stride + a];
+        let n = ((a1 - a0) * (b1 - b0)) as f64;
+        let [p, q, r, t] = [s(a1, b1), s(a0, b1), s(a1, b0), s(a0, b0)];
+        std::array::from_fn(|k| (p[k] - q[k] - r[k] + t[k]) / n)
+    }
+}
+
+/// The [`chroma`] of the cheek's mean colour ([`CHEEK`]: its pixels
+/// inside the person) of the head whose nose tip is at `nose`.
 fn cheek_chroma(
     img: &RgbImage,
     shape: &Silhouette,
@@ -170,27 +236,23 @@ fn cheek_chroma(
 ) -> Option<[f64; 2]> {
     let [behind, below, side] = CHEEK.map(|k| k * depth);
     let (cx, cy) = (nose.x - forward * behind, nose.y + below);
-    let mut samples: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
     let (x0, y0) = (
         (cx - side / 2.0).max(0.0) as usize,
         (cy - side / 2.0).max(0.0) as usize,
     );
-    for y in y0..((cy + side / 2.0) as usize).min(shape.height) {
-        for x in x0..((cx + side / 2.0) as usize).min(shape.width) {
+    let (mut sum, mut n) = ([0.0; 3], 0usize);
+    for y in y0..((cy + side / 2.0).max(0.0) as usize).min(shape.height) {
+        for x in x0..((cx + side / 2.0).max(0.0) as usize).min(shape.width) {
             if shape.inside[y * shape.width + x] {
-                let c = chroma(img.get_pixel(x as u32, y as u32).0);
-                samples[0].push(c[0]);
-                samples[1].push(c[1]);
+                let p = img.get_pixel(x as u32, y as u32).0;
+                for k in 0..3 {
+                    sum[k] += f64::from(p[k]);
+                }
+                n += 1;
             }
         }
     }
-    if samples[0].len() < 16 {
-        return None;
-    }
-    Some(samples.map(|mut v| {
-        let mid = v.len() / 2;
-        *v.select_nth_unstable_by(mid, f64::total_cmp).1
-    }))
+    (n >= 16).then(|| chroma(sum.map(|v| v / n as f64)))
 }
 
 #[cfg(test)]
@@ -231,6 +293,45 @@ mod tests {
                 stray: 0.0,
             },
         )
+    }
+
+    #[test]
+    fn hair_shaded_in_steps_more_than_the_ear_is_not_taken_for_it() {
+        // Brown skin shaded smoothly, an ear's folds at `at` in the skin's
+        // own hue, and blond hair above and behind it in stronger stripes.
+        let (w, h) = (800usize, 800usize);
+        let at = Point2::new(400.0, 375.0);
+        let inside: Vec<bool> = (0..w * h)
+            .map(|i| ((i % w) as f64 - 450.0).hypot((i / w) as f64 - 400.0) < 260.0)
+            .collect();
+        let hue = [1.0, 0.65, 0.45];
+        let img = RgbImage::from_fn(w as u32, h as u32, |x, y| {
+            let (fx, fy) = (f64::from(x), f64::from(y));
+            let stripe = (y / 6) % 2 == 0;
+            if fx < 340.0 && fy < 330.0 {
+                let v = if stripe { 0.55 } else { 1.0 };
+                return image::Rgb([200.0, 170.0, 110.0].map(|c| (c * v) as u8));
+            }
+            let mut v = 120.0 + 0.1 * fx;
+            let d = Point2::new(fx, fy) - at;
+            if d.x.abs() < 30.0 && d.y.abs() < 60.0 && stripe {
+                v -= 50.0;
+            }
+            image::Rgb(hue.map(|c| (c * v) as u8))
+        });
+        let shape = Silhouette {
+            width: w,
+            height: h,
+            inside,
+            stray: 0.0,
+        };
+        let ear = find_ear(&img, &shape, Point2::new(700.0, 400.0), 1.0, 500.0).unwrap();
+        assert!((ear.at - at).norm() < 10.0, "{} against {at}", ear.at);
+        assert!(
+            ear.contrast > crate::profile::MIN_EAR_CONTRAST,
+            "{}",
+            ear.contrast
+        );
     }
 
     #[test]

@@ -305,8 +305,9 @@ struct Outline {
     forward: Vec<f64>,
     nose: usize,
     chin: usize,
-    /// How far the edge falls back from the nose tip both above it (to the
-    /// nasion) and below (to the subnasale), the lesser (pixels): a step,
+    /// How far the edge falls back from the nose tip both above it (up the
+    /// bridge, 0.15 head depths) and below (to the subnasale, 0.1), the
+    /// lesser (pixels): a step,
     /// such as hair's lower edge at the back of the head, falls back on one
     /// side only.
     peak: f64,

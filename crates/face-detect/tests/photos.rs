@@ -418,6 +418,7 @@ fn hair_is_not_taken_for_the_ear_and_leaves_the_profile_s_points_in_place() {
         (dark, grey),
         (light, [70.0, 48.0, 34.0]),
     ];
+    let mut ears = 0;
     for (k, seed) in (9100..9106u64).enumerate() {
         let mut rng = Rng::new(seed);
         let side = if seed % 2 == 0 {
@@ -429,7 +430,7 @@ fn hair_is_not_taken_for_the_ear_and_leaves_the_profile_s_points_in_place() {
         let scene = phone_scene(&data, &mut rng, &params);
         let rig = scene.views.rig;
         let (skin, colour) = looks[k];
-        let hair = Hair::on_scalp(&data, &scene.truth_in_model, 2.5, colour);
+        let hair = Hair::on_scalp(&data, &scene.truth_in_model, 2.5, colour).unwrap();
         let photo = render_with_hair(
             &rig.profile,
             &scene.truth_in_rig,
@@ -477,8 +478,11 @@ fn hair_is_not_taken_for_the_ear_and_leaves_the_profile_s_points_in_place() {
             assert_eq!(l.vertex, v);
             let miss = off(v, l.px);
             assert!(miss < 0.2, "seed {seed}: the ear {miss:.2} eye spans off");
+            ears += 1;
         }
     }
+    // The hair stops at the ear's top: the ear stands out still.
+    assert!(ears >= 4, "an ear on {ears} of 6");
 }
 
 #[test]

@@ -1,10 +1,11 @@
 //! The rendered synthetic people that `landmarks` and `heads` measure on:
 //! a person from the identity model, two phone photos of them (the frontal
 //! head turned up to 15 degrees more), varied skin, light, background and
-//! photo size. `FACEADAPT_NOISE=<sigma>` adds a phone's grain to both
+//! photo size; with `FACEADAPT_HAIR=1`, hair 0.5 to 3 cm thick on their
+//! scalp. `FACEADAPT_NOISE=<sigma>` adds a phone's grain to both
 //! photos: Gaussian noise of that many grey levels a channel, then JPEG at
-//! quality 85 (`landmarks` then prints its table and leaves the shipped one
-//! as it is).
+//! quality 85 (with either, `landmarks` prints its table and leaves the
+//! shipped one as it is).
 use face_core::camera::{Camera, ProfileSide};
 use face_core::io::ict::IctData;
 use face_core::synthetic::photo::{Hair, Look, render_with_hair};
@@ -85,7 +86,9 @@ pub fn person(data: &IctData, k: u64) -> Person {
         .angle()
         .to_degrees();
     let triangles = &data.neutral.triangles;
-    let hair = hairy().then(|| hair(data, &scene.truth_in_model, &mut rng));
+    let hair = hairy()
+        .then(|| hair(data, &scene.truth_in_model, &mut rng))
+        .flatten();
     let render = |camera: &Camera, positions: &[Point3<f64>]| {
         render_with_hair(camera, positions, triangles, size, &look, hair.as_ref())
     };
@@ -116,14 +119,15 @@ const HAIRS: [[f64; 3]; 5] = [
     [170.0, 170.0, 165.0],
 ];
 
-/// Whether `FACEADAPT_HAIR` asks for hair on the people.
+/// Whether `FACEADAPT_HAIR` asks for hair on the people (set, and
+/// neither empty nor `0`).
 pub fn hairy() -> bool {
-    std::env::var_os("FACEADAPT_HAIR").is_some()
+    std::env::var("FACEADAPT_HAIR").is_ok_and(|v| !v.is_empty() && v != "0")
 }
 
 /// Hair 0.5 to 3 cm thick on the scalp of a person (`model`: their
 /// vertices in the model frame).
-fn hair(data: &IctData, model: &[Point3<f64>], rng: &mut Rng) -> Hair {
+fn hair(data: &IctData, model: &[Point3<f64>], rng: &mut Rng) -> Option<Hair> {
     let thickness = rng.range(0.5, 3.0);
     let colour = HAIRS[(rng.uniform() * 5.0) as usize % 5];
     Hair::on_scalp(data, model, thickness, colour)

@@ -77,21 +77,22 @@ impl Hair {
     /// fading to the skin over [`HAIRLINE_FADE`]: its hairline above the
     /// forehead halfway from the glabella to the top of the head, falling
     /// round the sides (above the ears) to the jaw's angle at the back.
+    /// `None` where the features are not all there.
     pub fn on_scalp(
         data: &IctData,
         model: &[Point3<f64>],
         thickness: f64,
         colour: [f64; 3],
-    ) -> Hair {
+    ) -> Option<Hair> {
         let at = |name: &str| {
             data.features
                 .iter()
                 .find(|f| f.feature.name == name)
                 .and_then(|f| model.get(f.feature.vertex as usize).copied())
-                .unwrap_or_else(Point3::origin)
         };
         let [glabella, top, back, nape] =
             ["glabella", "head_top", "head_back", "jaw_r_angle"].map(at);
+        let (glabella, top, back, nape) = (glabella?, top?, back?, nape?);
         let front_y = glabella.y + 0.5 * (top.y - glabella.y);
         let thickness = model
             .iter()
@@ -102,7 +103,7 @@ impl Hair {
                 thickness * t * t * (3.0 - 2.0 * t)
             })
             .collect();
-        Hair { colour, thickness }
+        Some(Hair { colour, thickness })
     }
 }
 
@@ -119,9 +120,10 @@ pub fn render_with_hair(
     look: &Look,
     hair: Option<&Hair>,
 ) -> RgbImage {
-    let skin_normals = vertex_normals(positions, triangles);
+    let mut normals = vertex_normals(positions, triangles);
     let (mut all, mut faces) = (positions.to_vec(), triangles.to_vec());
     if let Some(hair) = hair {
+        let skin_normals = &normals;
         let first = positions.len() as u32;
         let standing = |i: u32| hair.thickness.get(i as usize).is_some_and(|&t| t > 0.0);
         all.extend(
@@ -136,8 +138,8 @@ pub fn render_with_hair(
                 .filter(|t| t.iter().all(|&i| standing(i)))
                 .map(|t| t.map(|i| i + first)),
         );
+        normals = vertex_normals(&all, &faces);
     }
-    let normals = vertex_normals(&all, &faces);
     let rotation = camera.camera_from_rig.rotation;
     let light = look.light.normalize();
     let mut img = background(size, look.background);
