@@ -33,7 +33,6 @@ const CHEEK: [f64; 3] = [0.3, 0.08, 0.1];
 /// steps as an ear's folds do. Measured on rendered skin and hair, whose
 /// shading scales the colour alone; a real ear may be redder than the
 /// cheek, and a real shadow bluer.
-
 const MAX_SKIN_CHROMA: f64 = 0.08;
 
 /// An ear found: its centre (pixels of the image searched) and how much

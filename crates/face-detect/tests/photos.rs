@@ -7,8 +7,9 @@ use std::path::PathBuf;
 use face_core::camera::{ProfileSide, View};
 use face_core::io::ict::{IctData, locate};
 use face_core::io::output::shipped_head;
+use face_core::model::Model;
 use face_core::synthetic::photo::{Hair, Look, render_with, render_with_hair};
-use face_core::synthetic::{PhoneParams, Rng, phone_scene};
+use face_core::synthetic::{PhoneParams, PhoneScene, Rng, phone_scene};
 use face_detect::FaceError;
 use image::{Rgb, RgbImage, imageops};
 use nalgebra::Point2;
@@ -42,6 +43,26 @@ fn phone_example(name: &str) -> RgbImage {
         .join(name);
     let photo = image::open(&path).expect("the example photo").to_rgb8();
     imageops::resize(&photo, 756, 1008, imageops::FilterType::Triangle)
+}
+
+/// Person `seed` photographed whole-headed at 1500 x 2000: their right
+/// profile for an even seed, their left for an odd one.
+fn person(data: &IctData, seed: u64) -> (ProfileSide, PhoneParams, PhoneScene) {
+    let side = if seed.is_multiple_of(2) {
+        ProfileSide::Right
+    } else {
+        ProfileSide::Left
+    };
+    let params = PhoneParams::whole_head([1500, 2000], side);
+    let scene = phone_scene(data, &mut Rng::new(seed), &params);
+    (side, params, scene)
+}
+
+/// The profile points that `photo`, taken with a lens of `focal_px`, shows
+/// of the shipped head's `model`, its side found.
+fn profile_points(photo: RgbImage, model: &Model, focal_px: f64) -> face_detect::ProfilePoints {
+    face_detect::profile(photo, model, &model.mesh.positions, focal_px, None, true)
+        .expect("the profile's points")
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -83,14 +104,7 @@ fn synthetic_people_get_their_points_within_the_measured_errors() {
     let mut ear_err = Vec::new();
     // People outside the ones the table was measured on (seeds 9000..9047).
     for seed in 9100..9103u64 {
-        let mut rng = Rng::new(seed);
-        let side = if seed % 2 == 0 {
-            ProfileSide::Right
-        } else {
-            ProfileSide::Left
-        };
-        let params = PhoneParams::whole_head([1500, 2000], side);
-        let scene = phone_scene(&data, &mut rng, &params);
+        let (side, params, scene) = person(&data, seed);
         let rig = scene.views.rig;
         let span = |cam: &face_core::camera::Camera| {
             let at = |n: &str| {
@@ -134,15 +148,7 @@ fn synthetic_people_get_their_points_within_the_measured_errors() {
             params.size_px,
             &look,
         );
-        let found = face_detect::profile(
-            photo,
-            model,
-            &model.mesh.positions,
-            rig.profile.fx,
-            None,
-            true,
-        )
-        .unwrap();
+        let found = profile_points(photo, model, rig.profile.fx);
         assert_eq!(found.side, side, "seed {seed}: the side the nose points to");
         let eyes = span(&rig.profile);
         // The ear, against the vertex it is tied to.
@@ -420,14 +426,7 @@ fn hair_is_not_taken_for_the_ear_and_leaves_the_profile_s_points_in_place() {
     ];
     let mut ears = 0;
     for (k, seed) in (9100..9106u64).enumerate() {
-        let mut rng = Rng::new(seed);
-        let side = if seed % 2 == 0 {
-            ProfileSide::Right
-        } else {
-            ProfileSide::Left
-        };
-        let params = PhoneParams::whole_head([1500, 2000], side);
-        let scene = phone_scene(&data, &mut rng, &params);
+        let (side, params, scene) = person(&data, seed);
         let rig = scene.views.rig;
         let (skin, colour) = looks[k];
         let hair = Hair::on_scalp(&data, &scene.truth_in_model, 2.5, colour).unwrap();
@@ -442,15 +441,7 @@ fn hair_is_not_taken_for_the_ear_and_leaves_the_profile_s_points_in_place() {
             },
             Some(&hair),
         );
-        let found = face_detect::profile(
-            photo,
-            model,
-            &model.mesh.positions,
-            rig.profile.fx,
-            None,
-            true,
-        )
-        .unwrap();
+        let found = profile_points(photo, model, rig.profile.fx);
         let off = |v: u32, at: Point2<f64>| {
             let t = rig
                 .profile
