@@ -307,9 +307,8 @@ struct Outline {
     chin: usize,
     /// How far the edge falls back from the nose tip both above it (up the
     /// bridge, 0.15 head depths) and below (to the subnasale, 0.1), the
-    /// lesser (pixels): a step,
-    /// such as hair's lower edge at the back of the head, falls back on one
-    /// side only.
+    /// lesser (pixels): a step, such as hair's lower edge at the back of the
+    /// head, falls back on one side only.
     peak: f64,
 }
 

@@ -123,14 +123,13 @@ pub fn render_with_hair(
     let mut normals = vertex_normals(positions, triangles);
     let (mut all, mut faces) = (positions.to_vec(), triangles.to_vec());
     if let Some(hair) = hair {
-        let skin_normals = &normals;
         let first = positions.len() as u32;
         let standing = |i: u32| hair.thickness.get(i as usize).is_some_and(|&t| t > 0.0);
         all.extend(
             positions
                 .iter()
                 .enumerate()
-                .map(|(i, p)| p + skin_normals[i] * hair.thickness.get(i).copied().unwrap_or(0.0)),
+                .map(|(i, p)| p + normals[i] * hair.thickness.get(i).copied().unwrap_or(0.0)),
         );
         faces.extend(
             triangles
