@@ -14,6 +14,9 @@ use face_core::calibrate::{
 };
 use face_core::camera::View;
 use face_core::io::ict::{IctData, locate};
+use face_core::io::output::shipped_head;
+use face_core::io::resolve::focal_guesses;
+use face_core::io::views::read_views;
 use face_core::model::Model;
 use face_core::surface::SurfaceIndex;
 use face_core::synthetic::{
@@ -21,6 +24,7 @@ use face_core::synthetic::{
     similarity_error,
 };
 use nalgebra::Point2;
+use std::path::Path;
 
 struct Fixture {
     data: IctData,
@@ -802,4 +806,74 @@ fn a_profile_marked_on_its_midline_alone_says_the_turn_is_uncertain_and_an_ear_n
         assert!(eared.angle_sd_deg < few.angle_sd_deg);
         assert!((eared.angle_deg - truth).abs() < eared.angle_sd_deg);
     }
+}
+
+#[test]
+fn one_correction_does_not_make_a_true_lens_contradicted() {
+    // The phone example's marks as if found (20 px each, about what
+    // `face-cli detect` gives them), its photos' EXIF guesses right.
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/examples/phone-1");
+    let file = read_views(&Path::new(dir).join("views.json")).unwrap();
+    let model = shipped_head().unwrap();
+    let guesses = focal_guesses(&file);
+    let sd = file
+        .points
+        .clone()
+        .map(|m| m.into_keys().map(|n| (n, 20.0)).collect());
+    let estimate = |points: &Marks, sd: &Deviations, front_focal: f64| {
+        let i = EstimateInput {
+            marks: [&points[0], &points[1]],
+            mark_sd_px: [&sd[0], &sd[1]],
+            landmarks: [&[], &[]],
+            cameras: std::array::from_fn(|v| CameraGuess {
+                size_px: file.sizes[v].unwrap(),
+                focal_px: Some(if v == 0 {
+                    front_focal
+                } else {
+                    guesses[1].0.unwrap()
+                }),
+                locked: false,
+            }),
+            side: file.side,
+            known_length: None,
+            rig_per_model: 1.0,
+        };
+        estimate_rig(&model.model, &i, &EstimateOptions::default()).unwrap()
+    };
+    let contradicted = |e: &RigEstimate| {
+        (e.warnings.iter())
+            .filter(|w| matches!(w, EstimateWarning::FocalContradictsGuess { .. }))
+            .count()
+    };
+    let exif = guesses[0].0.unwrap();
+    let asis = estimate(&file.points, &sd, exif);
+    assert_eq!(contradicted(&asis), 0, "{:?}", asis.warnings);
+    // Each frontal point in turn moved down by the user, 150 px (about a
+    // sixth of the eye span; held as given: it has no deviation of its own).
+    // Before the contradiction was judged without the corrections, 5 of
+    // these 28 threw the guess away, the front focal then up to three times
+    // the EXIF one.
+    let (mut said, mut worst) = (Vec::new(), 0.0_f64);
+    for name in file.points[0].keys() {
+        let (mut points, mut sd) = (file.points.clone(), sd.clone());
+        points[0].get_mut(name).unwrap().y += 150.0;
+        sd[0].remove(name);
+        let e = estimate(&points, &sd, exif);
+        if contradicted(&e) > 0 {
+            said.push(name.clone());
+        }
+        worst = worst.max((e.cameras[0].focal_px / asis.cameras[0].focal_px - 1.0).abs());
+    }
+    eprintln!(
+        "corrections that threw a true lens away: {said:?}; worst front focal change {worst:.3}"
+    );
+    assert!(said.is_empty(), "{said:?}");
+    assert!(worst < 0.1, "{worst}");
+    // A cropped photo's guess, two and a half times its lens, is still told
+    // with a correction among the marks (as without one; twice is not told
+    // from marks of 20 px either way).
+    let mut sd = sd.clone();
+    sd[0].remove("glabella");
+    let e = estimate(&file.points, &sd, 2.5 * exif);
+    assert_eq!(contradicted(&e), 1, "{:?}", e.warnings);
 }

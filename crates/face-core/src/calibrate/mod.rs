@@ -419,10 +419,13 @@ pub fn reestimate(
     solve(model, input, options, Some(previous))
 }
 
+/// The marks of `input`, checked; with `trust`, the user's own among
+/// found ones are held as given (no robust weight).
 fn check_input(
     model: &Model,
     input: &EstimateInput<'_>,
     options: &EstimateOptions,
+    trust: bool,
 ) -> Result<Vec<Mark>, EstimateError> {
     let mut marks = Vec::new();
     let own_sd = |v: usize, name: &str| match input.mark_sd_px[v].get(name) {
@@ -459,7 +462,7 @@ fn check_input(
                 node: i,
                 px: *px,
                 sd_px,
-                trusted: crate::adapt::is_users_own(name, input.mark_sd_px[v]),
+                trusted: trust && crate::adapt::is_users_own(name, input.mark_sd_px[v]),
             });
         }
         let vertices = model.mesh.positions.len();
@@ -549,31 +552,64 @@ fn flatness(points: &[Point2<f64>]) -> f64 {
 /// The estimate; where the marks contradict a focal guess, again without
 /// that guess (a cropped photo keeps its EXIF focal length but not its
 /// diagonal), with the warning kept.
+///
+/// A lens belongs to the whole photo: a contradiction must stand with
+/// every mark weighed by how well the others bear it. The user's own
+/// corrections, held as given in the estimate, are not in that judgement,
+/// so that one moved a sixth of the eye span from where the face puts it
+/// does not throw a true EXIF focal length away (on the phone example it
+/// did for 6 of 56 such moves, the front focal then 1.8 to 9 thousand px
+/// instead of 3 thousand).
 fn solve(
     model: &Model,
     input: &EstimateInput<'_>,
     options: &EstimateOptions,
     warm: Option<&EstimateState>,
 ) -> Result<RigEstimate, EstimateError> {
-    let first = solve_once(model, input, options, warm)?;
-    let contradicted: Vec<EstimateWarning> = first
-        .warnings
-        .iter()
-        .filter(|w| matches!(w, EstimateWarning::FocalContradictsGuess { .. }))
-        .cloned()
-        .collect();
+    let first = solve_once(model, input, options, warm, true)?;
+    let mut contradicted = focal_contradictions(&first);
+    let corrected = (0..2).any(|v| {
+        (input.marks[v].keys()).any(|name| crate::adapt::is_users_own(name, input.mark_sd_px[v]))
+    });
+    if !contradicted.is_empty() && corrected {
+        let judged = solve_once(model, input, options, Some(&first.state), false)?;
+        let still = focal_contradictions(&judged);
+        contradicted.retain(|w| {
+            still
+                .iter()
+                .any(|s| contradiction_view(s) == contradiction_view(w))
+        });
+    }
     if contradicted.is_empty() {
+        let mut first = first;
+        first
+            .warnings
+            .retain(|w| !matches!(w, EstimateWarning::FocalContradictsGuess { .. }));
         return Ok(first);
     }
     let mut without = input.clone();
     for w in &contradicted {
-        if let EstimateWarning::FocalContradictsGuess { view, .. } = w {
-            without.cameras[usize::from(*view == View::Profile)].focal_px = None;
+        if let Some(view) = contradiction_view(w) {
+            without.cameras[usize::from(view == View::Profile)].focal_px = None;
         }
     }
-    let mut second = solve_once(model, &without, options, None)?;
+    let mut second = solve_once(model, &without, options, None, true)?;
     second.warnings.splice(0..0, contradicted);
     Ok(second)
+}
+
+fn focal_contradictions(e: &RigEstimate) -> Vec<EstimateWarning> {
+    (e.warnings.iter())
+        .filter(|w| contradiction_view(w).is_some())
+        .cloned()
+        .collect()
+}
+
+fn contradiction_view(w: &EstimateWarning) -> Option<View> {
+    match w {
+        EstimateWarning::FocalContradictsGuess { view, .. } => Some(*view),
+        _ => None,
+    }
 }
 
 /// The parameters the estimate changes: all but a locked focal length and
@@ -595,8 +631,9 @@ fn solve_once(
     input: &EstimateInput<'_>,
     options: &EstimateOptions,
     warm: Option<&EstimateState>,
+    trust: bool,
 ) -> Result<RigEstimate, EstimateError> {
-    let marks = check_input(model, input, options)?;
+    let marks = check_input(model, input, options, trust)?;
     let all_modes = model.modes().map_or(0, |m| m.count());
     let modes = all_modes.min(options.max_modes);
     let ids: Vec<usize> = (0..model.features.len()).collect();
