@@ -150,18 +150,7 @@ pub fn find_face(pyramid: &Pyramid) -> Result<Face, FaceError> {
             }
             return Err(FaceError::TooSmall { px: side });
         }
-        let photo = |p: Point2<f64>| square.to_photo(p.x, p.y, 1.0);
-        let eyes = [photo(detection.keypoints[0]), photo(detection.keypoints[1])];
-        let first = Square {
-            centre: photo(detection.centre),
-            side: side * ENLARGE,
-            x_axis: (eyes[1] - eyes[0])
-                .try_normalize(1e-12)
-                .unwrap_or(square.x_axis),
-        };
-        let (rough, _) = landmarks(pyramid, &first, false)?;
-        let second = square_of(&rough);
-        let (points, presence) = both_ways(pyramid, &second, &features::mapping().mirror)?;
+        let (second, points, presence) = follow(pyramid, &square, &detection)?;
         if presence < MIN_PRESENCE {
             // Not a face the landmarks follow: perhaps a turned try does.
             unfaced = Some(unfaced.map_or(presence, |p| p.max(presence)));
@@ -181,6 +170,88 @@ pub fn find_face(pyramid: &Pyramid) -> Result<Face, FaceError> {
             presence,
         }),
     )
+}
+
+/// The landmarks of `detection` (found in `square`) and the face presence:
+/// a rough run on its box enlarged and turned upright by its eye line, then
+/// both ways on the square the rough landmarks give, which is returned.
+fn follow(
+    pyramid: &Pyramid,
+    square: &Square,
+    detection: &Detection,
+) -> Result<(Square, Vec<Point3<f64>>, f64), NetworkError> {
+    let photo = |p: Point2<f64>| square.to_photo(p.x, p.y, 1.0);
+    let eyes = [photo(detection.keypoints[0]), photo(detection.keypoints[1])];
+    let first = Square {
+        centre: photo(detection.centre),
+        side: square.side * detection.size[0].max(detection.size[1]) * ENLARGE,
+        x_axis: (eyes[1] - eyes[0])
+            .try_normalize(1e-12)
+            .unwrap_or(square.x_axis),
+    };
+    let (rough, _) = landmarks(pyramid, &first, false)?;
+    let second = square_of(&rough);
+    let (points, presence) = both_ways(pyramid, &second, &features::mapping().mirror)?;
+    Ok((second, points, presence))
+}
+
+/// A face seen from the front in a photo that should show a profile.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrontalFace {
+    /// The landmark network's face presence, 0..1.
+    pub presence: f64,
+    /// How far the landmarks turn the face from the camera, degrees
+    /// ([`turn_deg`]).
+    pub turn_deg: f64,
+}
+
+/// A face in `pyramid`'s photo that is seen from the front, if there is
+/// one: the detector's largest face in the whole photo, its eyes apart and
+/// its nose between them as a frontal face's are (its eye keypoints at
+/// least 0.3 of its box's width apart, the nose within 0.2 of it from their
+/// middle: on the 144 rendered frontal photos at least 0.37 and within
+/// 0.15), with the landmark network's presence and turn there. A profile
+/// photo seldom gets so far, so its check costs a detector run.
+pub fn frontal_face(pyramid: &Pyramid) -> Result<Option<FrontalFace>, NetworkError> {
+    let whole = Square::letterbox(pyramid.size());
+    let Some((square, d)) = detect(pyramid, &whole)?
+        .into_iter()
+        .max_by(|a, b| (a.1.size[0] * a.1.size[1]).total_cmp(&(b.1.size[0] * b.1.size[1])))
+    else {
+        return Ok(None);
+    };
+    let [left, right, nose] = [d.keypoints[0], d.keypoints[1], d.keypoints[2]];
+    let middle = nalgebra::center(&left, &right);
+    if (right - left).norm() < 0.3 * d.size[0] || (nose.x - middle.x).abs() > 0.2 * d.size[0] {
+        return Ok(None);
+    }
+    let (_, points, presence) = follow(pyramid, &square, &d)?;
+    Ok(Some(FrontalFace {
+        presence,
+        turn_deg: turn_deg(&points, &features::mapping().mirror),
+    }))
+}
+
+/// How far `landmarks` turn the face from the camera about its vertical,
+/// degrees: each landmark and its mirror twin (`mirror`) lie across the
+/// face, and a turn moves the one nearer the camera in depth by as much as
+/// the sine of the turn, across by its cosine; summed over the pairs.
+pub fn turn_deg(landmarks: &[Point3<f64>], mirror: &[usize]) -> f64 {
+    if mirror.len() != landmarks.len() {
+        return f64::NAN;
+    }
+    let [a, b] = EYE_OUTER.map(|k| landmarks[k].xy());
+    let x = (b - a).try_normalize(1e-12).unwrap_or(Vector2::x());
+    let (mut across, mut depth) = (0.0, 0.0);
+    for (k, &twin) in mirror.iter().enumerate() {
+        let d = landmarks[twin] - landmarks[k];
+        let dx = d.xy().dot(&x);
+        if dx > 0.0 {
+            across += dx;
+            depth += d.z;
+        }
+    }
+    depth.atan2(across).to_degrees().abs()
 }
 
 /// The faces the detector finds in `square`, with that square.

@@ -89,6 +89,23 @@ pub fn front(photo: RgbImage) -> Result<FrontPoints, FaceError> {
     })
 }
 
+/// A face in the profile photo that the landmark network follows this
+/// surely, and turned less than [`FRONTAL_TURN_DEG`] from the camera, is
+/// seen from the front, and the profile is refused
+/// ([`ProfileError::Frontal`]). On the 144 rendered frontal photos (turned
+/// up to 15 degrees) the presence was at least 0.9995; on the 144 side
+/// views (75 to 105 degrees round) at most 0.76.
+pub const FRONTAL_PRESENCE: f64 = 0.99;
+
+/// The landmarks' turn from the camera ([`face::turn_deg`]) below which a
+/// face followed surely is seen from the front. Rendered people photographed
+/// from 0 to 55 degrees round, ten at each: the turn follows, a little short
+/// far round (0: 1 to 5, 20: 15 to 25, 30: 26 to 35, 40: 35 to 42, 50: 41
+/// to 46); the outline's nose tip was right (within 0.06 eye spans) from
+/// 45 degrees round on, and off by 1.4 to 1.9 eye spans at 30 and mostly at
+/// 40 (from 55 degrees on the network no longer follows the face).
+pub const FRONTAL_TURN_DEG: f64 = 35.0;
+
 /// The profile points of `model` (its generic head `head`, model frame) in
 /// a profile `photo` taken with a lens of `focal_px`; `side` if known;
 /// `shipped` where `model` is the shipped head (the ear found then turns
@@ -103,6 +120,15 @@ pub fn profile(
     shipped: bool,
 ) -> Result<ProfilePoints, ProfileError> {
     let pyramid = sampling::Pyramid::new(photo);
+    if let Some(f) = face::frontal_face(&pyramid)?
+        && f.presence >= FRONTAL_PRESENCE
+        && f.turn_deg < FRONTAL_TURN_DEG
+    {
+        return Err(ProfileError::Frontal {
+            presence: f.presence,
+            turn_deg: f.turn_deg,
+        });
+    }
     let mut found = profile::profile_points(&pyramid, model, head, focal_px, side, shipped)?;
     let reliable = |name: &String| {
         let measured = features::mapping().profile.iter().find(|m| &m.name == name);

@@ -42,6 +42,19 @@ pub enum ProfileError {
     /// The face reaches the photo's border.
     #[error("the face is cut by the profile photo's border: the whole head should be in the photo")]
     Cut,
+    /// The photo shows a face from the front.
+    #[error(
+        "the profile photo shows a face from the front, turned about {turn_deg:.0} degrees from the camera (the landmark network follows it: face presence {presence:.3}), not from the side: give a photo taken from the side, about 90 degrees round, or mark the profile's points yourself"
+    )]
+    Frontal {
+        /// The landmark network's face presence, 0..1.
+        presence: f64,
+        /// The face's turn from the camera that its landmarks give, degrees.
+        turn_deg: f64,
+    },
+    /// The networks could not run.
+    #[error(transparent)]
+    Network(#[from] crate::network::NetworkError),
     /// The generic head could not be laid out.
     #[error("the head could not be laid out on the profile's outline")]
     Layout,

@@ -491,3 +491,81 @@ fn the_side_photo_given_as_the_front_one_is_refused_as_the_wrong_way_round() {
         ),
     }
 }
+
+#[test]
+fn a_frontal_photo_given_as_the_side_one_is_refused() {
+    // The landmark network follows a frontal face surely (presence 1.00 on
+    // the phone example and the astronaut; at most 0.76 on the 144 rendered
+    // side views, with hair and grain or without), and the outline of a
+    // face seen from the front is no profile: its 8 points had lain on the
+    // cheek and the ear.
+    let head = shipped_head().unwrap();
+    let m = &head.model;
+    let mut photos = vec![("the phone example's front", phone_example("front.jpg"))];
+    photos.extend(astronaut().map(|a| ("the astronaut", a)));
+    for (what, photo) in photos {
+        match face_detect::profile(photo, m, &m.mesh.positions, 1000.0, None, true) {
+            Err(e @ face_detect::ProfileError::Frontal { presence, turn_deg }) => {
+                assert!(presence >= face_detect::FRONTAL_PRESENCE, "{what}: {e}");
+                assert!(turn_deg < 15.0, "{what}: {e}");
+                assert!(e.to_string().contains("from the front"), "{e}");
+            }
+            other => panic!(
+                "{what} as the side photo: {:?}",
+                other.map(|p| p.points.len())
+            ),
+        }
+    }
+    // The phone example's side photo is not refused.
+    assert!(
+        face_detect::profile(
+            phone_example("profile.jpg"),
+            m,
+            &m.mesh.positions,
+            1200.0,
+            None,
+            true
+        )
+        .is_ok()
+    );
+}
+
+#[test]
+fn a_side_photo_is_refused_as_frontal_only_while_the_face_turns_less_than_35_degrees() {
+    let Some(data) = ict() else { return };
+    let head = shipped_head().unwrap();
+    let m = &head.model;
+    for seed in 9200..9204u64 {
+        for deg in [10.0, 20.0, 50.0, 90.0] {
+            let mut params = PhoneParams::whole_head([1500, 2000], ProfileSide::Right);
+            params.side_deg = (deg, deg);
+            let scene = phone_scene(&data, &mut Rng::new(seed), &params);
+            let camera = &scene.views.rig.profile;
+            let tris = &data.neutral.triangles;
+            let photo = render_with(
+                camera,
+                &scene.truth_in_rig,
+                tris,
+                params.size_px,
+                &Look::default(),
+            );
+            let found = face_detect::profile(photo, m, &m.mesh.positions, camera.fx, None, true);
+            match found {
+                Err(face_detect::ProfileError::Frontal { turn_deg, .. }) => {
+                    assert!(deg < 35.0, "seed {seed}, {deg} degrees round: refused");
+                    assert!(
+                        (turn_deg - deg).abs() < 8.0,
+                        "seed {seed}: {turn_deg:.0} for {deg}"
+                    );
+                }
+                // Not refused as frontal (at 50 degrees the outline may
+                // still find no nose: its own refusal).
+                other => assert!(
+                    deg > 35.0 && (deg < 90.0 || other.is_ok()),
+                    "seed {seed}, {deg} degrees round: {:?}",
+                    other.map(|p| p.points.len())
+                ),
+            }
+        }
+    }
+}
