@@ -20,6 +20,7 @@ pub mod detector;
 pub mod ear;
 pub mod face;
 pub mod features;
+mod mean_colour;
 pub mod network;
 pub mod photo;
 pub mod profile;

@@ -569,3 +569,72 @@ fn a_side_photo_is_refused_as_frontal_only_while_the_face_turns_less_than_35_deg
         }
     }
 }
+
+#[test]
+fn a_shadow_on_the_wall_is_not_taken_for_the_head() {
+    // The head's shadow cast on a light wall behind it (the wall 0.6 times
+    // as light there): beside the head it had been taken for the person,
+    // and the profile refused as cut by the photo's border; overlapping the
+    // back of the head, it had widened the head and put the nose tip 0.4
+    // to 2.6 eye spans off.
+    let Some(data) = ict() else { return };
+    let head = shipped_head().unwrap();
+    let model = &head.model;
+    for seed in 9100..9103u64 {
+        let params = PhoneParams::whole_head([1500, 2000], ProfileSide::Right);
+        let scene = phone_scene(&data, &mut Rng::new(seed), &params);
+        let rig = scene.views.rig;
+        let look = Look {
+            background: Some([0, 255, 0]),
+            ..Look::default()
+        };
+        let tris = &data.neutral.triangles;
+        let photo = render_with(
+            &rig.profile,
+            &scene.truth_in_rig,
+            tris,
+            params.size_px,
+            &look,
+        );
+        let keyed = |p: &Rgb<u8>| p.0[1] > 200 && p.0[0] < 60 && p.0[2] < 60;
+        let xs: Vec<u32> = (photo.enumerate_pixels())
+            .filter(|(_, _, p)| !keyed(p))
+            .map(|(x, _, _)| x)
+            .collect();
+        let width = f64::from(xs.iter().max().unwrap() - xs.iter().min().unwrap());
+        // The keyed background a wall, darker where the head, moved
+        // `behind` of its width back (the face looks to +x) and a little
+        // down, hides the light.
+        let with_shadow = |behind: Option<f64>| {
+            let (dx, dy) = behind.map_or((i64::MAX / 4, 0), |b| {
+                ((b * width) as i64, (0.05 * width) as i64)
+            });
+            let mut out = photo.clone();
+            for (x, y, p) in out.enumerate_pixels_mut() {
+                if !keyed(photo.get_pixel(x, y)) {
+                    continue;
+                }
+                let (sx, sy) = (i64::from(x) + dx, i64::from(y) - dy);
+                let inside = |v: i64, n: u32| (0..i64::from(n)).contains(&v);
+                let shaded = inside(sx, photo.width())
+                    && inside(sy, photo.height())
+                    && !keyed(photo.get_pixel(sx as u32, sy as u32));
+                let k = if shaded { 0.6 } else { 1.0 };
+                p.0 = [200.0 * k, 200.0 * k, 190.0 * k].map(|c: f64| c as u8);
+            }
+            out
+        };
+        let nose = |photo: RgbImage| {
+            let found = profile_points(photo, model, rig.profile.fx);
+            (found.points["nose_tip"].at, found.eye_span_px)
+        };
+        let (plain, span) = nose(with_shadow(None));
+        for behind in [0.4, 1.2] {
+            let moved = (nose(with_shadow(Some(behind))).0 - plain).norm() / span;
+            assert!(
+                moved < 0.02,
+                "seed {seed}, the shadow {behind} head widths behind: the nose tip moved {moved:.2} eye spans"
+            );
+        }
+    }
+}
