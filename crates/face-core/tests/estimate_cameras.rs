@@ -848,27 +848,41 @@ fn one_correction_does_not_make_a_true_lens_contradicted() {
     let exif = guesses[0].0.unwrap();
     let asis = estimate(&file.points, &sd, exif);
     assert_eq!(contradicted(&asis), 0, "{:?}", asis.warnings);
-    // Each frontal point in turn moved down by the user, 150 px (about a
-    // sixth of the eye span; held as given: it has no deviation of its own).
-    // Before the contradiction was judged without the corrections, 5 of
-    // these 28 threw the guess away, the front focal then up to three times
-    // the EXIF one.
-    let (mut said, mut worst) = (Vec::new(), 0.0_f64);
-    for name in file.points[0].keys() {
-        let (mut points, mut sd) = (file.points.clone(), sd.clone());
-        points[0].get_mut(name).unwrap().y += 150.0;
-        sd[0].remove(name);
-        let e = estimate(&points, &sd, exif);
-        if contradicted(&e) > 0 {
-            said.push(name.clone());
+    // Each frontal point in turn moved down by the user (it has no deviation
+    // of its own), 150 px (about a sixth of the eye span) and 600 px (a
+    // point dragged across the face). Before the estimate weighed the
+    // corrections like the other points, 5 of the 28 moved 150 px threw the
+    // guess away, the front focal then up to three times the EXIF one; and
+    // before the starts were refined with robust weights, the chin moved
+    // 600 px still did, the front camera's distance 68 % off.
+    let (mut said, mut worst) = (Vec::new(), [0.0_f64; 3]);
+    for by in [150.0, 600.0] {
+        for name in file.points[0].keys() {
+            let (mut points, mut sd) = (file.points.clone(), sd.clone());
+            points[0].get_mut(name).unwrap().y += by;
+            sd[0].remove(name);
+            let e = estimate(&points, &sd, exif);
+            if contradicted(&e) > 0 {
+                said.push(format!("{name} by {by}"));
+            }
+            let change = |a: f64, b: f64| (a / b - 1.0).abs();
+            let (c, a) = (&e.cameras[0], &asis.cameras[0]);
+            let now = [
+                change(c.focal_px, a.focal_px),
+                change(c.distance, a.distance),
+                change(e.size, asis.size),
+            ];
+            worst = std::array::from_fn(|k| worst[k].max(now[k]));
         }
-        worst = worst.max((e.cameras[0].focal_px / asis.cameras[0].focal_px - 1.0).abs());
     }
     eprintln!(
-        "corrections that threw a true lens away: {said:?}; worst front focal change {worst:.3}"
+        "corrections that threw a true lens away: {said:?}; worst change of the front focal, its distance and the size {worst:.3?}"
     );
     assert!(said.is_empty(), "{said:?}");
-    assert!(worst < 0.1, "{worst}");
+    assert!(
+        worst[0] < 0.1 && worst[1] < 0.1 && worst[2] < 0.05,
+        "{worst:?}"
+    );
     // A cropped photo's guess, two and a half times its lens, is still told
     // with a correction among the marks (as without one; twice is not told
     // from marks of 20 px either way).

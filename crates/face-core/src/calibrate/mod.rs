@@ -12,7 +12,8 @@
 //! by Levenberg-Marquardt with the exact Jacobian. `sd` is a mark's
 //! uncertainty: the marking noise and the model's own error at the point
 //! (`point_sd` of the head's size, projected at its depth) in quadrature;
-//! `rho` are Cauchy weights (IRLS) so that one misplaced mark pulls little.
+//! `rho` are Cauchy weights (IRLS, from the start on) so that one misplaced
+//! mark pulls little, the user's own corrections of found points too.
 //! `g_v` is the focal guess (EXIF or typed) with `sd_g` = 5 %, or, without
 //! one, the image diagonal (a 43 mm lens) with `sd_g` = 0.5, the spread of
 //! the lenses that take portraits. The head is metric (the model's units),
@@ -419,13 +420,10 @@ pub fn reestimate(
     solve(model, input, options, Some(previous))
 }
 
-/// The marks of `input`, checked; with `trust`, the user's own among
-/// found ones are held as given (no robust weight).
 fn check_input(
     model: &Model,
     input: &EstimateInput<'_>,
     options: &EstimateOptions,
-    trust: bool,
 ) -> Result<Vec<Mark>, EstimateError> {
     let mut marks = Vec::new();
     let own_sd = |v: usize, name: &str| match input.mark_sd_px[v].get(name) {
@@ -462,7 +460,6 @@ fn check_input(
                 node: i,
                 px: *px,
                 sd_px,
-                trusted: trust && crate::adapt::is_users_own(name, input.mark_sd_px[v]),
             });
         }
         let vertices = model.mesh.positions.len();
@@ -484,7 +481,6 @@ fn check_input(
                             1.0
                         },
                 ),
-                trusted: false,
             });
         }
         let own: Vec<Point2<f64>> = marks.iter().filter(|m| m.view == v).map(|m| m.px).collect();
@@ -553,63 +549,39 @@ fn flatness(points: &[Point2<f64>]) -> f64 {
 /// that guess (a cropped photo keeps its EXIF focal length but not its
 /// diagonal), with the warning kept.
 ///
-/// A lens belongs to the whole photo: a contradiction must stand with
-/// every mark weighed by how well the others bear it. The user's own
-/// corrections, held as given in the estimate, are not in that judgement,
-/// so that one moved a sixth of the eye span from where the face puts it
-/// does not throw a true EXIF focal length away (on the phone example it
-/// did for 6 of 56 such moves, the front focal then 1.8 to 9 thousand px
-/// instead of 3 thousand).
+/// Every mark is weighed by how well the others bear it, the user's own
+/// corrections of found points too: the cameras belong to the whole photo,
+/// and the adaptation then follows a correction however far (through the
+/// identity prior and the parts, which hold it as given). Held as given
+/// here as well, one frontal point of the phone example moved 600 px put
+/// the front camera 12.5 cm from the head instead of 28 and made the head
+/// 0.65 of the mean one; moved 150 px, 5 of 28 had thrown a true EXIF focal
+/// length away as contradicted.
 fn solve(
     model: &Model,
     input: &EstimateInput<'_>,
     options: &EstimateOptions,
     warm: Option<&EstimateState>,
 ) -> Result<RigEstimate, EstimateError> {
-    let first = solve_once(model, input, options, warm, true)?;
-    let mut contradicted = focal_contradictions(&first);
-    let corrected = (0..2).any(|v| {
-        (input.marks[v].keys()).any(|name| crate::adapt::is_users_own(name, input.mark_sd_px[v]))
-    });
-    if !contradicted.is_empty() && corrected {
-        let judged = solve_once(model, input, options, Some(&first.state), false)?;
-        let still = focal_contradictions(&judged);
-        contradicted.retain(|w| {
-            still
-                .iter()
-                .any(|s| contradiction_view(s) == contradiction_view(w))
-        });
-    }
+    let first = solve_once(model, input, options, warm)?;
+    let contradicted: Vec<EstimateWarning> = first
+        .warnings
+        .iter()
+        .filter(|w| matches!(w, EstimateWarning::FocalContradictsGuess { .. }))
+        .cloned()
+        .collect();
     if contradicted.is_empty() {
-        let mut first = first;
-        first
-            .warnings
-            .retain(|w| !matches!(w, EstimateWarning::FocalContradictsGuess { .. }));
         return Ok(first);
     }
     let mut without = input.clone();
     for w in &contradicted {
-        if let Some(view) = contradiction_view(w) {
-            without.cameras[usize::from(view == View::Profile)].focal_px = None;
+        if let EstimateWarning::FocalContradictsGuess { view, .. } = w {
+            without.cameras[usize::from(*view == View::Profile)].focal_px = None;
         }
     }
-    let mut second = solve_once(model, &without, options, None, true)?;
+    let mut second = solve_once(model, &without, options, None)?;
     second.warnings.splice(0..0, contradicted);
     Ok(second)
-}
-
-fn focal_contradictions(e: &RigEstimate) -> Vec<EstimateWarning> {
-    (e.warnings.iter())
-        .filter(|w| contradiction_view(w).is_some())
-        .cloned()
-        .collect()
-}
-
-fn contradiction_view(w: &EstimateWarning) -> Option<View> {
-    match w {
-        EstimateWarning::FocalContradictsGuess { view, .. } => Some(*view),
-        _ => None,
-    }
 }
 
 /// The parameters the estimate changes: all but a locked focal length and
@@ -631,9 +603,8 @@ fn solve_once(
     input: &EstimateInput<'_>,
     options: &EstimateOptions,
     warm: Option<&EstimateState>,
-    trust: bool,
 ) -> Result<RigEstimate, EstimateError> {
-    let marks = check_input(model, input, options, trust)?;
+    let marks = check_input(model, input, options)?;
     let all_modes = model.modes().map_or(0, |m| m.count());
     let modes = all_modes.min(options.max_modes);
     let ids: Vec<usize> = (0..model.features.len()).collect();
@@ -669,13 +640,17 @@ fn solve_once(
         Some(state) => (vec![Params::from_state(state, modes)], 1, 0),
         None => start::start(&problem, input)?,
     };
-    // The best few starts refined with the modes; the lowest cost wins.
-    let ones = vec![1.0; problem.marks.len()];
+    // The best few starts refined with the modes, each mark weighed by its
+    // residual where the start leaves it (so that one far off the others,
+    // a slip or a point dragged across the face, does not bend the head and
+    // the cameras to it before the robust rounds can tell it); the lowest
+    // cost wins.
     let mut best: Option<(f64, Params)> = None;
     for mut p in candidates.into_iter().take(options.refined_starts.max(1)) {
         rebase(&mut p);
         let sds = problem.mark_sds(&p);
-        let Some((cost, its)) = minimise(&problem, &mut p, &free, &sds, &ones, 100) else {
+        let rho = robust_weights(&problem, &p, options);
+        let Some((cost, its)) = minimise(&problem, &mut p, &free, &sds, &rho, 100) else {
             continue;
         };
         iterations += its;
@@ -685,14 +660,8 @@ fn solve_once(
     }
     let (_, mut params) = best.ok_or(EstimateError::NoSolution)?;
     rebase(&mut params);
-    // A warm start weighs the marks by their residuals where it starts
-    // (the marks moved a little since), so that it stops where a start
-    // from scratch would (an undone drag gives the numbers back).
-    let mut rho = match warm {
-        Some(_) => robust_weights(&problem, &params, options),
-        None => vec![1.0; problem.marks.len()],
-    };
-    for round in 0..options.max_rounds.max(1) {
+    let mut rho = robust_weights(&problem, &params, options);
+    for _ in 0..options.max_rounds.max(1) {
         let sds = problem.mark_sds(&params);
         let (_, its) = minimise(&problem, &mut params, &free, &sds, &rho, 100)
             .ok_or(EstimateError::NoSolution)?;
@@ -705,7 +674,7 @@ fn solve_once(
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
         rho = new_rho;
-        if change < 0.05 && (round > 0 || warm.is_some()) {
+        if change < 0.05 {
             break;
         }
     }

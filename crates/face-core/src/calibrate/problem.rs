@@ -15,9 +15,6 @@ pub(super) struct Mark {
     /// [`EstimateOptions::landmark_sd_scale`]); `None`:
     /// [`EstimateOptions::mark_sd_px`].
     pub(super) sd_px: Option<f64>,
-    /// The user's own beside found marks (a correction of the detector):
-    /// the robust loss leaves it be.
-    pub(super) trusted: bool,
 }
 
 /// The fixed data of a problem.
@@ -312,10 +309,7 @@ pub(super) fn robust_weights(
     let mut sorted = u.clone();
     sorted.sort_by(f64::total_cmp);
     let scale = sorted[sorted.len() / 2].max(1.0);
-    (u.iter().zip(&problem.marks))
-        .map(|(u, m)| match m.trusted {
-            true => 1.0,
-            false => 1.0 / (1.0 + (u / (options.cauchy_k * scale)).powi(2)),
-        })
+    u.iter()
+        .map(|u| 1.0 / (1.0 + (u / (options.cauchy_k * scale)).powi(2)))
         .collect()
 }
