@@ -1089,7 +1089,7 @@ pub fn replace_dialog(ctx: &egui::Context, app: &FaceApp) -> Vec<Command> {
         ui.heading(format!("Replace your {view} points?"));
         ui.label(format!(
             "{} points were found in the {view} photo; {} of the points there are yours \
-             (placed or moved by hand). Undo brings them back.",
+             (placed or moved by hand, or laid out from your anchors). Undo brings them back.",
             found.points.len(),
             app.own_marks(*view)
         ));

@@ -879,3 +879,34 @@ fn a_window_made_narrow_keeps_both_photos_in_sight() {
         }
     }
 }
+
+#[test]
+fn a_point_chosen_on_the_old_photo_is_not_placed_by_a_click_on_a_new_one() {
+    // A newcomer's trial: the last anchor clicked stayed chosen, and the
+    // first click on the next photo opened placed it there unasked.
+    let dir = scratch("select-new-photo");
+    let mut h = app(Some(example()), &dir);
+    let ctx = h.ctx.clone();
+    h.state_mut().run(
+        &ctx,
+        Command::Select(Some((View::Profile, "nose_tip".into()))),
+    );
+    let other = root().join("assets/examples/phone-1/front.jpg");
+    h.state_mut()
+        .run(&ctx, Command::OpenPhoto(View::Profile, other));
+    settle(&mut h);
+    assert_eq!(h.state().ui.selected, None);
+    // A new front photo leaves a chosen profile point be.
+    h.state_mut().run(
+        &ctx,
+        Command::Select(Some((View::Profile, "nose_tip".into()))),
+    );
+    let front = root().join("assets/examples/phone-1/front.jpg");
+    h.state_mut()
+        .run(&ctx, Command::OpenPhoto(View::Front, front));
+    settle(&mut h);
+    assert_eq!(
+        h.state().ui.selected,
+        Some((View::Profile, "nose_tip".to_string()))
+    );
+}

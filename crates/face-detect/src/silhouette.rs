@@ -63,8 +63,8 @@ impl Silhouette {
     /// is judged on its own, so skin as dark as the background at the
     /// head's rim costs that rim, not the whole head. A shadow on the
     /// background is background: a region of the background's colour
-    /// evenly darker ([`shade`], [`MAX_SHADOW_SD`]), with the person's rim
-    /// beside it given back ([`with_rim`]).
+    /// evenly darker (`shade`, `MAX_SHADOW_SD`), with the person's rim
+    /// beside it given back (`with_rim`).
     pub fn of(img: &RgbImage) -> Silhouette {
         let (w, h) = (img.width() as usize, img.height() as usize);
         let colour = |x: usize, y: usize| -> [f64; 3] {

@@ -508,7 +508,10 @@ fn a_frontal_photo_given_as_the_side_one_is_refused() {
             Err(e @ face_detect::ProfileError::Frontal { presence, turn_deg }) => {
                 assert!(presence >= face_detect::FRONTAL_PRESENCE, "{what}: {e}");
                 assert!(turn_deg < 15.0, "{what}: {e}");
-                assert!(e.to_string().contains("from the front"), "{e}");
+                assert!(
+                    e.to_string().contains("shows the face from the front"),
+                    "{e}"
+                );
             }
             other => panic!(
                 "{what} as the side photo: {:?}",

@@ -141,6 +141,7 @@ impl FaceApp {
         }
         // The points found in the new photo replace those the last
         // detection placed; the user's own only if they say so.
+        let failed = matches!(found, Some(Err(_)));
         let told = match found {
             Some(Ok(found)) if found.points.is_empty() => None,
             Some(Ok(found)) if self.history.doc.marks[k].is_empty() => {
@@ -166,13 +167,18 @@ impl FaceApp {
         };
         self.history.end_group();
         self.ui.photos[k] = PhotoState::default();
+        // A point chosen on the old photo is not placed by a click on the
+        // new one.
+        if self.ui.selected.as_ref().is_some_and(|(v, _)| *v == view) {
+            self.ui.selected = None;
+        }
         self.remember_dir(path);
         self.say(
             format!("Opened the {view} photo {}.", path.display()),
             false,
         );
         if let Some(told) = told {
-            self.say(told, false);
+            self.say(told, failed);
         }
     }
 
