@@ -2,7 +2,7 @@
 //! (GLB, metres), against the vertices recorded in `tests/golden/`. A
 //! change that moves any vertex by more than 0.01 mm fails here; a
 //! deliberate one is recorded with `UPDATE_GOLDEN=1 cargo test -p
-//! faceadapt-tests --test golden`.
+//! face-cli --test golden`.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 use face_core::io::definition::read_mesh;
 use faceadapt_tests::{Scratch, root, stderr};
