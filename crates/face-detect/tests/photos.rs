@@ -58,6 +58,26 @@ fn person(data: &IctData, seed: u64) -> (ProfileSide, PhoneParams, PhoneScene) {
     (side, params, scene)
 }
 
+/// Person `seed`'s right profile (whole-headed, 1500 x 2000) on a keyed
+/// green background ([`keyed`]), to be replaced by a wall.
+fn keyed_profile(data: &IctData, seed: u64) -> (PhoneScene, RgbImage) {
+    let params = PhoneParams::whole_head([1500, 2000], ProfileSide::Right);
+    let scene = phone_scene(data, &mut Rng::new(seed), &params);
+    let look = Look {
+        background: Some([0, 255, 0]),
+        ..Look::default()
+    };
+    let tris = &data.neutral.triangles;
+    let camera = &scene.views.rig.profile;
+    let photo = render_with(camera, &scene.truth_in_rig, tris, params.size_px, &look);
+    (scene, photo)
+}
+
+/// Whether a pixel of [`keyed_profile`] is its background.
+fn keyed(p: &Rgb<u8>) -> bool {
+    p.0[1] > 200 && p.0[0] < 60 && p.0[2] < 60
+}
+
 /// The profile points that `photo`, taken with a lens of `focal_px`, shows
 /// of the shipped head's `model`, its side found.
 fn profile_points(photo: RgbImage, model: &Model, focal_px: f64) -> face_detect::ProfilePoints {
@@ -311,30 +331,15 @@ fn a_profile_in_front_of_a_room_s_things_is_refused_and_a_frame_on_the_wall_is_n
     let Some(data) = ict() else { return };
     let head = shipped_head().unwrap();
     let model = &head.model;
-    let key = Rgb([0, 255, 0]);
     for seed in 9100..9104u64 {
-        let mut rng = Rng::new(seed);
-        let params = PhoneParams::whole_head([1500, 2000], ProfileSide::Right);
-        let scene = phone_scene(&data, &mut rng, &params);
+        let (scene, photo) = keyed_profile(&data, seed);
         let rig = scene.views.rig;
-        let look = Look {
-            background: Some(key.0),
-            ..Look::default()
-        };
-        let tris = &data.neutral.triangles;
-        let photo = render_with(
-            &rig.profile,
-            &scene.truth_in_rig,
-            tris,
-            params.size_px,
-            &look,
-        );
         // The keyed background replaced by a grey wall with `blocks` on it
         // (x, y, width, height, colour; the last one drawn on top).
         let on_wall = |blocks: &[([u32; 4], [u8; 3])]| {
             let mut out = photo.clone();
             for (x, y, p) in out.enumerate_pixels_mut() {
-                if p.0[1] > 200 && p.0[0] < 60 && p.0[2] < 60 {
+                if keyed(p) {
                     let inside =
                         |b: &[u32; 4]| x >= b[0] && x < b[0] + b[2] && y >= b[1] && y < b[1] + b[3];
                     p.0 = blocks
@@ -584,22 +589,8 @@ fn a_shadow_on_the_wall_is_not_taken_for_the_head() {
     let head = shipped_head().unwrap();
     let model = &head.model;
     for seed in 9100..9103u64 {
-        let params = PhoneParams::whole_head([1500, 2000], ProfileSide::Right);
-        let scene = phone_scene(&data, &mut Rng::new(seed), &params);
+        let (scene, photo) = keyed_profile(&data, seed);
         let rig = scene.views.rig;
-        let look = Look {
-            background: Some([0, 255, 0]),
-            ..Look::default()
-        };
-        let tris = &data.neutral.triangles;
-        let photo = render_with(
-            &rig.profile,
-            &scene.truth_in_rig,
-            tris,
-            params.size_px,
-            &look,
-        );
-        let keyed = |p: &Rgb<u8>| p.0[1] > 200 && p.0[0] < 60 && p.0[2] < 60;
         let xs: Vec<u32> = (photo.enumerate_pixels())
             .filter(|(_, _, p)| !keyed(p))
             .map(|(x, _, _)| x)
