@@ -219,9 +219,11 @@ pub fn menu_ui(ui: &mut egui::Ui, app: &FaceApp) -> Vec<Command> {
 /// How long a message that is not an error stays in the status bar.
 const MESSAGE_FOR: std::time::Duration = std::time::Duration::from_secs(10);
 
-/// How long an error stays there when nothing is said after it (kept for
-/// good, it outlived what it was about: a newcomer's trial found an old
-/// error still shown after a success that says nothing).
+/// How long an error stays there, beside a message said after it (kept
+/// for good, it outlived what it was about: a newcomer's trial found an old
+/// error still shown after a success that says nothing; gone with the
+/// message after it, a failed detection of one photo went within ten
+/// seconds when the other photo's points came).
 const ERROR_FOR: std::time::Duration = std::time::Duration::from_secs(60);
 
 /// The status line: the adaptation's state and the last message (one
@@ -288,7 +290,7 @@ pub fn status_ui(ui: &mut egui::Ui, app: &FaceApp) {
                     .iter()
                     .rev()
                     .find(|m| m.error)
-                    .map(|m| (m, MESSAGE_FOR))
+                    .map(|m| (m, ERROR_FOR))
             });
             for (m, shown_for) in hidden_error.into_iter().chain(last) {
                 let Some(left) = shown_for.checked_sub(m.at.elapsed()) else {
@@ -1056,7 +1058,13 @@ fn parts_ui(ui: &mut egui::Ui, app: &FaceApp) {
                         ui.label("–");
                         ui.label("–");
                         let why = o.reason().unwrap_or_default();
-                        ui.label(RichText::new(format!("rigid: {why}")).color(Color32::YELLOW));
+                        // Wrapped, not cut: the reason is what to do.
+                        ui.add(
+                            egui::Label::new(
+                                RichText::new(format!("rigid: {why}")).color(Color32::YELLOW),
+                            )
+                            .wrap(),
+                        );
                     }
                 }
                 ui.end_row();
@@ -1110,8 +1118,11 @@ pub fn replace_dialog(ctx: &egui::Context, app: &FaceApp) -> Vec<Command> {
             }
         });
     });
-    // Escape or a click beside it keeps the user's points.
-    if modal.should_close() && out.is_empty() {
+    // Escape keeps the user's points; a click beside the question (one
+    // meant for the photo) leaves it asked: a newcomer's click had kept an
+    // anchor of the photo before on the new one.
+    let escape = ctx.input(|i| i.key_pressed(egui::Key::Escape));
+    if modal.should_close() && escape && out.is_empty() {
         out.push(Command::ReplaceFound(false));
     }
     out

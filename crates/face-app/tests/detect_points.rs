@@ -172,6 +172,21 @@ fn finding_points_again_asks_before_replacing_the_users_own() {
     h.run_steps(2);
     assert!(h.state().ui.replace.is_none());
     assert_eq!(front(&h), theirs.points[0]);
+    // A click beside the question (meant for the photo) leaves it asked;
+    // Escape keeps them.
+    find_again(&mut h);
+    let beside = h.state().ui.photos[0].rect.left_top() + egui::vec2(20.0, 20.0);
+    h.hover_at(beside);
+    h.step();
+    h.drag_at(beside);
+    h.step();
+    h.drop_at(beside);
+    h.run_steps(2);
+    assert!(h.state().ui.replace.is_some(), "a click beside it answered");
+    h.key_press(egui::Key::Escape);
+    h.run_steps(2);
+    assert!(h.state().ui.replace.is_none());
+    assert_eq!(front(&h), theirs.points[0]);
     // "Replace" puts the points found, one undo step.
     find_again(&mut h);
     h.get_by_label("Replace").click();

@@ -44,7 +44,7 @@ pub enum ProfileError {
     Cut,
     /// The photo shows a face from the front.
     #[error(
-        "the side photo shows the face from the front (turned only about {turn_deg:.0} degrees), not from the side: give a photo taken from the side, about 90 degrees round, or mark its points yourself"
+        "the side photo shows the face from the front, turned only about {turn_deg:.0} degrees, not from the side: give a photo taken from the side, about 90 degrees round, or mark its points yourself"
     )]
     Frontal {
         /// The landmark network's face presence, 0..1.
