@@ -220,6 +220,11 @@ pub fn frontal_face(pyramid: &Pyramid) -> Result<Option<FrontalFace>, NetworkErr
     else {
         return Ok(None);
     };
+    // A face too small for points (a poster's on the wall) is not the
+    // photo's.
+    if square.side * d.size[0].max(d.size[1]) < MIN_FACE_PX {
+        return Ok(None);
+    }
     let [left, right, nose] = [d.keypoints[0], d.keypoints[1], d.keypoints[2]];
     let middle = nalgebra::center(&left, &right);
     if (right - left).norm() < 0.3 * d.size[0] || (nose.x - middle.x).abs() > 0.2 * d.size[0] {
@@ -235,7 +240,8 @@ pub fn frontal_face(pyramid: &Pyramid) -> Result<Option<FrontalFace>, NetworkErr
 /// How far `landmarks` turn the face from the camera about its vertical,
 /// degrees: each landmark and its mirror twin (`mirror`) lie across the
 /// face, and a turn moves the one nearer the camera in depth by as much as
-/// the sine of the turn, across by its cosine; summed over the pairs.
+/// the sine of the turn, across by its cosine; summed over the pairs. NaN
+/// where no pair lies across the face.
 pub fn turn_deg(landmarks: &[Point3<f64>], mirror: &[usize]) -> f64 {
     if mirror.len() != landmarks.len() {
         return f64::NAN;
@@ -250,6 +256,9 @@ pub fn turn_deg(landmarks: &[Point3<f64>], mirror: &[usize]) -> f64 {
             across += dx;
             depth += d.z;
         }
+    }
+    if across <= 0.0 {
+        return f64::NAN;
     }
     depth.atan2(across).to_degrees().abs()
 }
@@ -377,5 +386,34 @@ fn square_of(landmarks: &[Point3<f64>]) -> Square {
         centre: Point2::from(centre),
         side: (hi[0] - lo[0]).max(hi[1] - lo[1]) * ENLARGE,
         x_axis: x,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_turn_is_the_angle_of_the_twins_depth_across_the_face() {
+        let mirror: Vec<usize> = (0..468)
+            .map(|k| match k {
+                33 => 263,
+                263 => 33,
+                k => k,
+            })
+            .collect();
+        let turned = |deg: f64| {
+            let (s, c) = deg.to_radians().sin_cos();
+            let mut points = vec![Point3::origin(); 468];
+            points[33] = Point3::new(100.0 - 30.0 * c, 50.0, -30.0 * s);
+            points[263] = Point3::new(100.0 + 30.0 * c, 50.0, 30.0 * s);
+            points
+        };
+        for deg in [0.0, 20.0, 50.0] {
+            assert!((turn_deg(&turned(deg), &mirror) - deg).abs() < 1e-9);
+        }
+        // No pair across the face: no turn to tell.
+        assert!(turn_deg(&turned(0.0), &(0..468).collect::<Vec<_>>()).is_nan());
+        assert!(turn_deg(&turned(0.0), &mirror[..10]).is_nan());
     }
 }

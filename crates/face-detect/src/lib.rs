@@ -94,7 +94,7 @@ pub fn front(photo: RgbImage) -> Result<FrontPoints, FaceError> {
 /// surely, and turned less than [`FRONTAL_TURN_DEG`] from the camera, is
 /// seen from the front, and the profile is refused
 /// ([`ProfileError::Frontal`]). On the 144 rendered frontal photos (turned
-/// up to 15 degrees) the presence was at least 0.9995; on the 144 side
+/// up to 15 degrees) the presence was at least 0.99998; on the 144 side
 /// views (75 to 105 degrees round) at most 0.76.
 pub const FRONTAL_PRESENCE: f64 = 0.99;
 

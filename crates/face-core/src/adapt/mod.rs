@@ -39,7 +39,8 @@ pub struct Views {
     /// point a detector found. A point without one is the user's own, of
     /// [`MARK_SD_PX`]: triangulation weighs each photo's mark by its
     /// deviation, and where the view has found points too, the user's own
-    /// correct the detector, so the robust losses do not discount them.
+    /// correct the detector, so the identity prior's robust loss does not
+    /// discount them (the camera estimate weighs them like every point).
     /// Empty: every point the user's, weighed alike.
     pub point_sd: [BTreeMap<String, f64>; 2],
 }
