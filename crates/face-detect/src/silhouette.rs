@@ -73,11 +73,14 @@ impl Silhouette {
         };
         let background = Background::fit(w, h, &colour);
         let threshold = MIN_CONTRAST.max(4.0 * background.spread);
-        let mean = MeanColour::new(img, [0, 0], [w - 1, h - 1], SHADE_BOX);
         // Unlike the background (`unlike`), and of those, how light the
-        // ones are that look like the background in shadow (else NaN).
+        // ones are that look like the background in shadow (else NaN): by
+        // their own colour, then by the mean colour about them, which is
+        // summed only over where the first test holds.
         let mut unlike = vec![false; w * h];
         let mut light = vec![f64::NAN; w * h];
+        let mut walls = Vec::new();
+        let (mut lo, mut hi) = ([usize::MAX; 2], [0; 2]);
         for (y, ((row, out), shaded)) in img
             .as_raw()
             .chunks_exact(3 * w)
@@ -92,11 +95,23 @@ impl Silhouette {
                 let miss: f64 = (0..3).map(|k| (f64::from(c[k]) - wall[k]).powi(2)).sum();
                 let own: [f64; 3] = std::array::from_fn(|k| f64::from(c[k]));
                 *f = miss > threshold * threshold;
-                if *f
-                    && let Some(s) = shade(own, wall, 2.0 * SHADE_CHROMA)
-                    && shade(mean.at(x, y), wall, SHADE_CHROMA).is_some()
-                {
+                if *f && let Some(s) = shade(own, wall, 2.0 * SHADE_CHROMA) {
                     *l = s;
+                    walls.push((x, y, wall));
+                    (lo, hi) = ([lo[0].min(x), lo[1].min(y)], [hi[0].max(x), hi[1].max(y)]);
+                }
+            }
+        }
+        if !walls.is_empty() {
+            let from = lo.map(|v| v.saturating_sub(SHADE_BOX));
+            let to = [
+                (hi[0] + SHADE_BOX).min(w - 1),
+                (hi[1] + SHADE_BOX).min(h - 1),
+            ];
+            let mean = MeanColour::new(img, from, to, SHADE_BOX);
+            for (x, y, wall) in walls {
+                if shade(mean.at(x, y), wall, SHADE_CHROMA).is_none() {
+                    light[y * w + x] = f64::NAN;
                 }
             }
         }
@@ -104,15 +119,18 @@ impl Silhouette {
         // whose lightness varies more is a person of the wall's hue, shaded.
         let shaded: Vec<bool> = light.iter().map(|l| !l.is_nan()).collect();
         let (patches, count) = regions(&shaded, w);
-        let mut sums = vec![[0.0; 3]; count.len()];
+        let mut sums = vec![[0.0; 2]; count.len()];
         for (&p, &l) in patches.iter().zip(&light) {
             if p != u32::MAX {
                 let s = &mut sums[p as usize];
-                *s = [s[0] + 1.0, s[1] + l, s[2] + l * l];
+                *s = [s[0] + l, s[1] + l * l];
             }
         }
-        let even: Vec<bool> = (sums.iter())
-            .map(|[n, a, b]| (b / n - (a / n).powi(2)).max(0.0).sqrt() <= MAX_SHADOW_SD)
+        let even: Vec<bool> = (sums.iter().zip(&count))
+            .map(|([a, b], &n)| {
+                let n = n as f64;
+                (b / n - (a / n).powi(2)).max(0.0).sqrt() <= MAX_SHADOW_SD
+            })
             .collect();
         let foreground: Vec<bool> = (unlike.iter().zip(&patches))
             .map(|(&u, &p)| u && (p == u32::MAX || !even[p as usize]))
@@ -203,20 +221,23 @@ fn regions(mask: &[bool], width: usize) -> (Vec<u32>, Vec<usize>) {
 /// `width` wide): the person's rim, where a pixel of the wall blended with
 /// the darker edge of the skin looks like a shadow, given back.
 fn with_rim(region: &[bool], unlike: &[bool], width: usize) -> Vec<bool> {
-    let mut grown = region.to_vec();
-    for _ in 0..SHADE_BOX {
-        let before = grown.clone();
-        for (i, g) in grown.iter_mut().enumerate() {
-            let x = i % width;
-            *g = before[i]
-                || (x > 0 && before[i - 1])
-                || (x + 1 < width && before[i + 1])
-                || (i >= width && before[i - width])
-                || before.get(i + width).copied().unwrap_or(false);
-        }
-    }
-    (grown.iter().zip(region).zip(unlike))
-        .map(|((&g, &r), &u)| r || (g && u))
+    let height = region.len() / width.max(1);
+    let reach = SHADE_BOX as isize;
+    // Within `reach` steps across and down of a pixel of `region`.
+    let near = |i: usize| {
+        let (x, y) = ((i % width) as isize, (i / width) as isize);
+        (-reach..=reach).any(|dy| {
+            let across = reach - dy.abs();
+            (-across..=across).any(|dx| {
+                let (a, b) = (x + dx, y + dy);
+                (0..width as isize).contains(&a)
+                    && (0..height as isize).contains(&b)
+                    && region[b as usize * width + a as usize]
+            })
+        })
+    };
+    (0..region.len())
+        .map(|i| region[i] || (unlike[i] && near(i)))
         .collect()
 }
 
